@@ -1,0 +1,37 @@
+//! The paper's claims (`spec/claims.md`), each checked against the model of
+//! [`crate::models::x4_flyer`]. Each submodule owns one area of the paper and transcribes what
+//! the paper *prints* there, so that it can be compared with what the toolkit derives.
+
+use crate::config::RunConfig;
+use crate::results::{Part, RunResults, Tool};
+
+pub mod flat;
+pub mod lie;
+pub mod lyap;
+pub mod stlc;
+pub mod tv;
+
+/// The subject name used in `results.json`.
+pub const SUBJECT: &str = "x4-bidirectional-flyer";
+
+/// Verify every claim and analysis of the paper.
+pub fn verify(cfg: &RunConfig) -> crate::Result<RunResults> {
+    let mut all = Part::default();
+    all.extend(lie::part(cfg)?);
+    all.extend(stlc::part(cfg)?);
+    all.extend(tv::part(cfg)?);
+    all.extend(lyap::part(cfg)?);
+    all.extend(flat::part(cfg)?);
+    Ok(RunResults {
+        schema: 1,
+        tool: Tool::default(),
+        subject: SUBJECT.into(),
+        seed: cfg.seed,
+        quick: cfg.quick,
+        claims: all.claims,
+        analyses: all.analyses,
+        figures: all.figures,
+        command: String::new(),
+        description: "Mlayeh, Beji, Abichou: Yaw-based Control of a X4-bidirectional Flyer Planar Motion".into(),
+    })
+}

@@ -1,0 +1,236 @@
+//! Results as values: verdicts, claims, analyses, figures and report text.
+//!
+//! Every algorithm returns plain data; `verify` collects it in a [`RunResults`], writes
+//! `results.json` from the serialisable part and hands the whole value to [`crate::report`].
+
+use serde::Serialize;
+use serde_json::Value;
+
+/// The verdict of one claim (see `spec/results-format.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// The toolkit established the claim (with the evidence and tolerances stated).
+    Holds,
+    /// The toolkit refuted the claim (a counterexample, residual or number in the evidence).
+    Fails,
+    /// Neither could be established; `method` says why.
+    Inconclusive,
+}
+
+impl Verdict {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Holds => "holds",
+            Verdict::Fails => "fails",
+            Verdict::Inconclusive => "inconclusive",
+        }
+    }
+}
+
+/// One checked claim: an entry of `claims` in `results.json`, plus text for the report.
+#[derive(Clone, Debug, Serialize)]
+pub struct Claim {
+    pub id: String,
+    pub source: String,
+    pub statement: String,
+    pub verdict: Verdict,
+    pub method: String,
+    /// A JSON object of plain numbers, arrays and strings (never NaN or infinity).
+    pub evidence: Value,
+    /// For a failed claim: the corrected statement that the toolkit did check.
+    pub correction: Option<String>,
+    /// The report section body (not in `results.json`).
+    #[serde(skip)]
+    pub details: Vec<Block>,
+}
+
+/// One analysis of the toolkit's own (an entry of `analyses`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Analysis {
+    pub id: String,
+    pub summary: String,
+    pub evidence: Value,
+    #[serde(skip)]
+    pub details: Vec<Block>,
+}
+
+/// Tool identification written into `results.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Tool {
+    pub name: String,
+    pub version: String,
+}
+
+impl Default for Tool {
+    fn default() -> Self {
+        Tool { name: env!("CARGO_PKG_NAME").into(), version: env!("CARGO_PKG_VERSION").into() }
+    }
+}
+
+/// Everything one `verify` run produces.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunResults {
+    pub schema: u32,
+    pub tool: Tool,
+    pub subject: String,
+    pub seed: u64,
+    pub quick: bool,
+    pub claims: Vec<Claim>,
+    pub analyses: Vec<Analysis>,
+    /// Figures referenced from the claims' and analyses' details (not in `results.json`).
+    #[serde(skip)]
+    pub figures: Vec<Figure>,
+    /// The command line that reproduces the run (for the report's title page).
+    #[serde(skip)]
+    pub command: String,
+    /// A short description of the subject (for the report's title page).
+    #[serde(skip)]
+    pub description: String,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Report text: a small document model, rendered to Markdown and PDF by `crate::report`.
+// ---------------------------------------------------------------------------------------------
+
+/// Mathematics, written in a LaTeX subset (see `crate::report` for what is supported); the
+/// Markdown report keeps it as `$...$`, the PDF typesets it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Math(pub String);
+
+/// A run of inline content.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Inline {
+    Text(String),
+    Math(Math),
+    Code(String),
+    Bold(String),
+}
+
+/// A block of a report section.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Block {
+    /// A sub-heading inside a section.
+    Heading(String),
+    Para(Vec<Inline>),
+    /// Display mathematics (one formula, possibly multi-line with `\\`).
+    Math(Math),
+    Table { header: Vec<String>, rows: Vec<Vec<Vec<Inline>>> },
+    List(Vec<Vec<Inline>>),
+    /// A reference to a [`Figure`] by its `name`.
+    Figure(String),
+    /// Preformatted text.
+    Code(String),
+}
+
+/// Shorthands for building report text.
+pub fn text(s: impl Into<String>) -> Inline {
+    Inline::Text(s.into())
+}
+pub fn math(s: impl Into<String>) -> Inline {
+    Inline::Math(Math(s.into()))
+}
+pub fn para(s: impl Into<String>) -> Block {
+    Block::Para(vec![text(s)])
+}
+pub fn display(s: impl Into<String>) -> Block {
+    Block::Math(Math(s.into()))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Figures as data: algorithms describe what to plot; `crate::report` draws PNG and SVG.
+// ---------------------------------------------------------------------------------------------
+
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File stem under `figures/` (e.g. `fig3-states`).
+    pub name: String,
+    pub caption: String,
+    pub plot: Plot,
+}
+
+#[derive(Clone, Debug)]
+pub enum Plot {
+    Lines(LinePlot),
+    /// Several line plots stacked vertically, sharing nothing but the figure.
+    Panels(Vec<LinePlot>),
+    Heatmap(Heatmap),
+    Regions(RegionPlot),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SeriesStyle {
+    #[default]
+    Line,
+    Dashed,
+    Points,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: SeriesStyle,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct LinePlot {
+    pub title: String,
+    /// Axis labels carry units, e.g. `t [s]`.
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    /// Vertical markers (x position, label), e.g. singular times.
+    pub vlines: Vec<(f64, String)>,
+    pub log_y: bool,
+    /// Same scale on both axes (paths in the plane).
+    pub equal_aspect: bool,
+}
+
+/// A scalar field on a grid: `z[iy][ix]` at `(x[ix], y[iy])`.
+#[derive(Clone, Debug, Default)]
+pub struct Heatmap {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub z_label: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub z: Vec<Vec<f64>>,
+    /// Draw the level set `z = level` (e.g. contraction factor 1).
+    pub level: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RegionKind {
+    Certified,
+    Rejected,
+    Undecided,
+}
+
+/// Axis-aligned boxes `(x0, x1, y0, y1, kind)` in a parameter plane, plus curves (e.g. the
+/// exact stability boundary).
+#[derive(Clone, Debug, Default)]
+pub struct RegionPlot {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub boxes: Vec<(f64, f64, f64, f64, RegionKind)>,
+    pub curves: Vec<Series>,
+}
+
+/// What one part of a run (one area of the paper, or one group of generic checks) contributes.
+#[derive(Clone, Debug, Default)]
+pub struct Part {
+    pub claims: Vec<Claim>,
+    pub analyses: Vec<Analysis>,
+    pub figures: Vec<Figure>,
+}
+
+impl Part {
+    pub fn extend(&mut self, other: Part) {
+        self.claims.extend(other.claims);
+        self.analyses.extend(other.analyses);
+        self.figures.extend(other.figures);
+    }
+}
