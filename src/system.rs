@@ -11,10 +11,3 @@ pub trait Dynamics: Sync {
     fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S>;
 }
 
-/// A [`Dynamics`] from a plain generic function, e.g. a model of [`crate::models`].
-pub struct FnDynamics<P, F> {
-    pub params: P,
-    pub n_states: usize,
-    pub n_inputs: usize,
-    pub f: F,
-}

@@ -76,3 +76,51 @@ pub fn translational<S: Scalar>(p: &X4Params, x: &[S], u: &[S]) -> Vec<S> {
         u[0].clone() * u[1].cos() / m,
     ]
 }
+
+/// System (3) as a [`Dynamics`]: state `(x, x1, y, y1, alpha, beta)`, input `(u, psi)`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Augmented(pub X4Params);
+
+impl crate::system::Dynamics for Augmented {
+    fn n_states(&self) -> usize {
+        6
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        augmented(&self.0, x, u)
+    }
+}
+
+/// System (2) as a [`Dynamics`]: state `(x, x1, y, y1, z, z1, psi, w)`, input `(u, v, tau_psi)`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Planar(pub X4Params);
+
+impl crate::system::Dynamics for Planar {
+    fn n_states(&self) -> usize {
+        8
+    }
+    fn n_inputs(&self) -> usize {
+        3
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        planar(&self.0, x, u)
+    }
+}
+
+/// System (15) as a [`Dynamics`]: state `(x, x1, y, y1)`, input `(u, psi)`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Translational(pub X4Params);
+
+impl crate::system::Dynamics for Translational {
+    fn n_states(&self) -> usize {
+        4
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        translational(&self.0, x, u)
+    }
+}
