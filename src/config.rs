@@ -15,7 +15,12 @@ pub struct RunConfig {
 
 impl Default for RunConfig {
     fn default() -> Self {
-        RunConfig { seed: 0, quick: false, samples: 100_000, progress: false }
+        RunConfig {
+            seed: 0,
+            quick: false,
+            samples: 100_000,
+            progress: false,
+        }
     }
 }
 

@@ -64,7 +64,10 @@ pub struct Tool {
 
 impl Default for Tool {
     fn default() -> Self {
-        Tool { name: env!("CARGO_PKG_NAME").into(), version: env!("CARGO_PKG_VERSION").into() }
+        Tool {
+            name: env!("CARGO_PKG_NAME").into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        }
     }
 }
 
@@ -115,7 +118,10 @@ pub enum Block {
     Para(Vec<Inline>),
     /// Display mathematics (one formula, possibly multi-line with `\\`).
     Math(Math),
-    Table { header: Vec<String>, rows: Vec<Vec<Vec<Inline>>> },
+    Table {
+        header: Vec<String>,
+        rows: Vec<Vec<Vec<Inline>>>,
+    },
     List(Vec<Vec<Inline>>),
     /// A reference to a [`Figure`] by its `name`.
     Figure(String),

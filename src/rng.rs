@@ -19,7 +19,14 @@ impl Rng {
     /// independent numbers from one run seed.
     pub fn new(seed: u64, stream: u64) -> Self {
         let mut st = seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03);
-        Rng { s: [splitmix64(&mut st), splitmix64(&mut st), splitmix64(&mut st), splitmix64(&mut st)] }
+        Rng {
+            s: [
+                splitmix64(&mut st),
+                splitmix64(&mut st),
+                splitmix64(&mut st),
+                splitmix64(&mut st),
+            ],
+        }
     }
 
     pub fn next_u64(&mut self) -> u64 {
@@ -66,7 +73,9 @@ impl Rng {
 /// Halton low-discrepancy point `index` (from 1) in [0,1)^dim, with a seeded Cranley-Patterson
 /// rotation `shift` (one number per dimension).
 pub fn halton(index: u64, dim: usize, shift: &[f64]) -> Vec<f64> {
-    const PRIMES: [u64; 24] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89];
+    const PRIMES: [u64; 24] = [
+        2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89,
+    ];
     (0..dim)
         .map(|d| {
             let b = PRIMES[d % PRIMES.len()];
@@ -78,6 +87,39 @@ pub fn halton(index: u64, dim: usize, shift: &[f64]) -> Vec<f64> {
             }
             let s = shift.get(d).copied().unwrap_or(0.0);
             (r + s).fract()
+        })
+        .collect()
+}
+
+/// Point `index` of the Kronecker (R_d) low-discrepancy sequence in [0,1)^dim of Roberts (2018):
+/// `frac(shift_j + index * a_j)` with `a_j = phi_d^-(j+1)`, `phi_d` the unique positive root of
+/// `x^(d+1) = x + 1`. O(1) per coordinate, so it costs nothing beside the work per point.
+pub fn kronecker_into(index: u64, shift: &[f64], out: &mut [f64]) {
+    let d = out.len();
+    let mut phi = 2.0_f64;
+    for _ in 0..64 {
+        phi = (1.0 + phi).powf(1.0 / (d as f64 + 1.0));
+    }
+    let mut a = 1.0;
+    for (j, o) in out.iter_mut().enumerate() {
+        a /= phi;
+        let s = shift.get(j).copied().unwrap_or(0.0);
+        *o = (s + (index as f64) * a).fract();
+    }
+}
+
+/// The generator constants of [`kronecker_into`] for dimension `dim`, for callers that draw
+/// many points: point `i` is `frac(shift_j + i * alpha[j])`.
+pub fn kronecker_alphas(dim: usize) -> Vec<f64> {
+    let mut phi = 2.0_f64;
+    for _ in 0..64 {
+        phi = (1.0 + phi).powf(1.0 / (dim as f64 + 1.0));
+    }
+    let mut a = 1.0;
+    (0..dim)
+        .map(|_| {
+            a /= phi;
+            a
         })
         .collect()
 }

@@ -32,6 +32,8 @@ pub fn verify(cfg: &RunConfig) -> crate::Result<RunResults> {
         analyses: all.analyses,
         figures: all.figures,
         command: String::new(),
-        description: "Mlayeh, Beji, Abichou: Yaw-based Control of a X4-bidirectional Flyer Planar Motion".into(),
+        description:
+            "Mlayeh, Beji, Abichou: Yaw-based Control of a X4-bidirectional Flyer Planar Motion"
+                .into(),
     })
 }
