@@ -16,6 +16,7 @@ pub mod controllability;
 pub mod error;
 pub mod expr;
 pub mod flat;
+pub mod generic;
 pub mod lie;
 pub mod lyapunov;
 pub mod model_file;

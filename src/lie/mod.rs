@@ -13,6 +13,7 @@
 //! finite differences.
 
 pub mod bracket;
+pub mod checks;
 pub mod rank;
 pub mod sampled;
 pub mod words;

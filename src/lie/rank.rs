@@ -138,8 +138,9 @@ pub fn lambda_min_spd(a: &[f64], n: usize, ws: &mut SigmaWorkspace) -> Option<f6
         }
         let converged = (next - lambda) <= 1e-15 * next.abs();
         if !cholesky_shifted(a, next, n, &mut ws.l) {
-            // rounding put `next` at or past the root: the root is within [lambda, next]
-            return Some(0.5 * (lambda + next));
+            // `next` is at the root (exactly, for a multiple root) or past it by rounding: the
+            // root lies in (lambda, next]. The largest certified point below `next` bounds it.
+            return Some(certified_below(a, n, lambda, next, ws));
         }
         lambda = next;
         if converged {
@@ -147,6 +148,30 @@ pub fn lambda_min_spd(a: &[f64], n: usize, ws: &mut SigmaWorkspace) -> Option<f6
         }
     }
     Some(lambda)
+}
+
+/// The largest `t` in `[lo, hi)` found for which `a - t I` is positive definite, knowing that it
+/// is so at `lo`: first just below `hi` (relative gaps 1e-15 .. 1e-4), then by bisection.
+fn certified_below(a: &[f64], n: usize, lo: f64, hi: f64, ws: &mut SigmaWorkspace) -> f64 {
+    for delta in [1e-15, 1e-13, 1e-11, 1e-9, 1e-7, 1e-5] {
+        let t = hi * (1.0 - delta);
+        if t > lo && cholesky_shifted(a, t, n, &mut ws.l) {
+            return t;
+        }
+    }
+    let (mut lo, mut hi) = (lo, hi);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if cholesky_shifted(a, mid, n, &mut ws.l) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-15 * hi {
+            break;
+        }
+    }
+    lo
 }
 
 /// The smallest singular value of the square `n x n` matrix with unit columns `cols`
@@ -252,4 +277,24 @@ pub fn rank_at(set: &BracketSet, x: &[f64]) -> PointRank {
         spanning,
         degree,
     }
+}
+
+/// Smallest singular value of a square matrix with arbitrary columns (column-major), by the
+/// Gram route when it is trustworthy relative to the matrix scale, else by SVD.
+pub fn singular_values_square_fast(cols: &[f64], n: usize, ws: &mut SigmaWorkspace) -> f64 {
+    let scale = cols.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if scale == 0.0 {
+        return 0.0;
+    }
+    let unit: Vec<f64> = cols.iter().map(|v| v / scale).collect();
+    // sigma_min_square's Gram path needs no unit columns, only a sensible scale
+    scale * sigma_min_square(&unit, n, ws)
+}
+
+/// Numerical rank of `n x k` normalised columns (singular values above [`RANK_TOL`]).
+pub fn numeric_rank(cols: &[f64], n: usize, k: usize) -> usize {
+    singular_values(cols, n, k)
+        .iter()
+        .filter(|s| **s > RANK_TOL)
+        .count()
 }

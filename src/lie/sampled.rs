@@ -271,3 +271,89 @@ pub fn sampled_accessibility(
         deficient_state: total.deficient.map(|i| sampler.point(i)),
     }
 }
+
+/// The evidence of a fixed set of `n` brackets checked at sampled states.
+#[derive(Clone, Debug)]
+pub struct FixedSetReport {
+    pub samples: usize,
+    pub min_rank: usize,
+    pub full_rank_count: usize,
+    /// Smallest singular value of the raw (unnormalised) `n x n` matrix seen, and where.
+    pub min_sigma_min: f64,
+    pub argmin_state: Vec<f64>,
+    /// Largest raw smallest singular value seen.
+    pub max_sigma_min: f64,
+}
+
+/// Rank (decided on normalised columns, [`RANK_TOL`]) and raw smallest singular value of the
+/// square matrix whose columns are the `n` brackets of `set`, at `samples` states of the box.
+pub fn sampled_fixed_set(
+    set: &BracketSet,
+    sampler: &StateSampler,
+    samples: usize,
+) -> FixedSetReport {
+    let n = set.n();
+    assert_eq!(set.len(), n, "a fixed set needs n brackets");
+    #[derive(Clone)]
+    struct A {
+        full: usize,
+        min_rank: usize,
+        min: (f64, usize),
+        max: f64,
+    }
+    let init = || A {
+        full: 0,
+        min_rank: usize::MAX,
+        min: (f64::INFINITY, usize::MAX),
+        max: 0.0,
+    };
+    let chunks = parallel::fold_chunks(samples, init, |acc: &mut A, i| {
+        thread_local! {
+            static WS: std::cell::RefCell<Scratch> = Default::default();
+        }
+        WS.with(|ws| {
+            let (x, regs, cols, sw) = &mut *ws.borrow_mut();
+            x.resize(n, 0.0);
+            sampler.point_into(i, x);
+            cols.resize(n * n, 0.0);
+            set.eval_into(x, regs, cols);
+            let raw = crate::lie::rank::singular_values_square_fast(cols, n, sw);
+            normalize_columns(cols, n);
+            let s_norm = sigma_min_square(cols, n, sw);
+            let rank = if s_norm > RANK_TOL {
+                n
+            } else {
+                crate::lie::rank::numeric_rank(cols, n, n)
+            };
+            if rank == n {
+                acc.full += 1;
+            }
+            acc.min_rank = acc.min_rank.min(rank);
+            if lower(raw, i, acc.min) {
+                acc.min = (raw, i);
+            }
+            acc.max = acc.max.max(raw);
+        });
+    });
+    let mut t = init();
+    for c in chunks {
+        t.full += c.full;
+        t.min_rank = t.min_rank.min(c.min_rank);
+        if lower(c.min.0, c.min.1, t.min) {
+            t.min = c.min;
+        }
+        t.max = t.max.max(c.max);
+    }
+    FixedSetReport {
+        samples,
+        min_rank: if samples == 0 { 0 } else { t.min_rank },
+        full_rank_count: t.full,
+        min_sigma_min: if t.min.0.is_finite() { t.min.0 } else { 0.0 },
+        argmin_state: if t.min.1 == usize::MAX {
+            Vec::new()
+        } else {
+            sampler.point(t.min.1)
+        },
+        max_sigma_min: t.max,
+    }
+}
