@@ -12,8 +12,11 @@ use crate::system::System;
 /// What the paper prints (Sec. 3, proof of the Proposition), transcribed. These are the
 /// hypotheses under test, never used as an oracle.
 pub mod printed {
+    /// A printed vector as a function of the state `X` and the mass `m`.
+    pub type PrintedField = fn(&[f64], f64) -> Vec<f64>;
+
     /// The four brackets as printed, as functions of the state `X` and the mass `m`.
-    pub fn brackets() -> Vec<(&'static str, &'static str, fn(&[f64], f64) -> Vec<f64>)> {
+    pub fn brackets() -> Vec<(&'static str, &'static str, PrintedField)> {
         vec![
             (
                 "[f1,f0]",
