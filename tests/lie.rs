@@ -24,9 +24,12 @@ fn field_t<T: DualNum<Primitive = f64> + Copy>(t: &Tape, x: &[T]) -> Vec<T> {
     t.eval(x)
 }
 
+/// A field evaluated over dual numbers.
+type DualField<'a, T> = &'a dyn Fn(&[Dual<T>]) -> Vec<Dual<T>>;
+
 /// `D g(x) v` as the eps part of `g(x + eps v)`.
 fn dir_deriv<T: DualNum<Primitive = f64> + Copy>(
-    g: &dyn Fn(&[Dual<T>]) -> Vec<Dual<T>>,
+    g: DualField<'_, T>,
     x: &[T],
     v: &[T],
 ) -> Vec<T> {
