@@ -28,11 +28,7 @@ fn field_t<T: DualNum<Primitive = f64> + Copy>(t: &Tape, x: &[T]) -> Vec<T> {
 type DualField<'a, T> = &'a dyn Fn(&[Dual<T>]) -> Vec<Dual<T>>;
 
 /// `D g(x) v` as the eps part of `g(x + eps v)`.
-fn dir_deriv<T: DualNum<Primitive = f64> + Copy>(
-    g: DualField<'_, T>,
-    x: &[T],
-    v: &[T],
-) -> Vec<T> {
+fn dir_deriv<T: DualNum<Primitive = f64> + Copy>(g: DualField<'_, T>, x: &[T], v: &[T]) -> Vec<T> {
     let xd: Vec<Dual<T>> = x.iter().zip(v).map(|(a, b)| Dual::new(*a, *b)).collect();
     g(&xd).into_iter().map(|d| d.eps).collect()
 }

@@ -35,22 +35,26 @@ pub fn singular_values(cols: &[f64], n: usize, k: usize) -> Vec<f64> {
     s
 }
 
-/// Normalise each column of `cols` (`n` rows) in place; returns the norms. Columns at rounding
-/// level (see [`ZERO_COLUMN_TOL`]) are set to zero.
-pub fn normalize_columns(cols: &mut [f64], n: usize) -> Vec<f64> {
-    let norms: Vec<f64> = cols
-        .chunks(n)
-        .map(|c| c.iter().map(|v| v * v).sum::<f64>().sqrt())
-        .collect();
-    let scale = norms.iter().copied().fold(1.0_f64, f64::max);
-    for (c, &nrm) in cols.chunks_mut(n).zip(&norms) {
+/// Normalise each column of `cols` (`n` rows) in place; returns the largest column norm.
+/// Columns at rounding level (see [`ZERO_COLUMN_TOL`]) are set to zero.
+pub fn normalize_columns(cols: &mut [f64], n: usize) -> f64 {
+    let mut scale = 1.0_f64;
+    let mut largest = 0.0_f64;
+    for c in cols.chunks(n) {
+        let nrm = c.iter().map(|v| v * v).sum::<f64>().sqrt();
+        scale = scale.max(nrm);
+        largest = largest.max(nrm);
+    }
+    for c in cols.chunks_mut(n) {
+        let nrm = c.iter().map(|v| v * v).sum::<f64>().sqrt();
         if nrm <= ZERO_COLUMN_TOL * scale || !nrm.is_finite() {
             c.iter_mut().for_each(|v| *v = 0.0);
         } else {
-            c.iter_mut().for_each(|v| *v /= nrm);
+            let inv = 1.0 / nrm;
+            c.iter_mut().for_each(|v| *v *= inv);
         }
     }
-    norms
+    largest
 }
 
 /// Workspace for the fast smallest-singular-value routine of square matrices.
@@ -178,6 +182,12 @@ fn certified_below(a: &[f64], n: usize, lo: f64, hi: f64, ws: &mut SigmaWorkspac
 /// (column-major): via the Gram matrix and [`lambda_min_spd`] when well conditioned, else by a
 /// full SVD.
 pub fn sigma_min_square(cols: &[f64], n: usize, ws: &mut SigmaWorkspace) -> f64 {
+    if let Some(fast) = gram_lambda_min_fixed(cols, n) {
+        return match fast {
+            Some(l) if l.sqrt() >= GRAM_TRUST => l.sqrt(),
+            _ => singular_values(cols, n, n).last().copied().unwrap_or(0.0),
+        };
+    }
     ws.gram.resize(n * n, 0.0);
     for i in 0..n {
         for j in 0..=i {
@@ -297,4 +307,141 @@ pub fn numeric_rank(cols: &[f64], n: usize, k: usize) -> usize {
         .iter()
         .filter(|s| **s > RANK_TOL)
         .count()
+}
+
+/// Fixed-size versions of the Gram/Laguerre routine, so that the compiler unrolls the loops and
+/// drops bounds checks for the small `n` of sampled checks.
+mod fixed {
+    #[inline(always)]
+    fn chol<const N: usize>(a: &[[f64; N]; N], shift: f64, l: &mut [[f64; N]; N]) -> bool {
+        for i in 0..N {
+            for j in 0..=i {
+                let mut s = a[i][j] - if i == j { shift } else { 0.0 };
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k];
+                }
+                if i == j {
+                    if s.is_nan() || s <= 0.0 {
+                        return false;
+                    }
+                    l[i][i] = s.sqrt();
+                } else {
+                    l[i][j] = s / l[j][j];
+                }
+            }
+        }
+        true
+    }
+
+    fn certified_below<const N: usize>(
+        a: &[[f64; N]; N],
+        lo: f64,
+        hi: f64,
+        l: &mut [[f64; N]; N],
+    ) -> f64 {
+        for delta in [1e-15, 1e-13, 1e-11, 1e-9, 1e-7, 1e-5] {
+            let t = hi * (1.0 - delta);
+            if t > lo && chol(a, t, l) {
+                return t;
+            }
+        }
+        let (mut lo, mut hi) = (lo, hi);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if chol(a, mid, l) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-15 * hi {
+                break;
+            }
+        }
+        lo
+    }
+
+    /// See [`super::lambda_min_spd`]; same algorithm on fixed-size arrays.
+    pub fn lambda_min<const N: usize>(a: &[[f64; N]; N]) -> Option<f64> {
+        let mut l = [[0.0; N]; N];
+        let nf = N as f64;
+        let mut lambda = 0.0_f64;
+        if !chol(a, lambda, &mut l) {
+            return None;
+        }
+        for _ in 0..60 {
+            let mut linv = [[0.0; N]; N];
+            for j in 0..N {
+                linv[j][j] = 1.0 / l[j][j];
+                for i in j + 1..N {
+                    let mut s = 0.0;
+                    for k in j..i {
+                        s += l[i][k] * linv[k][j];
+                    }
+                    linv[i][j] = -s / l[i][i];
+                }
+            }
+            let mut tr = 0.0;
+            for row in &linv {
+                for v in row {
+                    tr += v * v;
+                }
+            }
+            let mut tr2 = 0.0;
+            for i in 0..N {
+                for j in 0..=i {
+                    let mut s = 0.0;
+                    for k in i..N {
+                        s += linv[k][i] * linv[k][j];
+                    }
+                    tr2 += if i == j { s * s } else { 2.0 * s * s };
+                }
+            }
+            let g = -tr;
+            let disc = ((nf - 1.0) * (nf * tr2 - g * g)).max(0.0).sqrt();
+            let next = lambda - nf / (g - disc);
+            if next.is_nan() || next <= lambda {
+                break;
+            }
+            let converged = (next - lambda) <= 1e-15 * next.abs();
+            if !chol(a, next, &mut l) {
+                return Some(certified_below(a, lambda, next, &mut l));
+            }
+            lambda = next;
+            if converged {
+                break;
+            }
+        }
+        Some(lambda)
+    }
+
+    /// Gram matrix of `N` columns of length `N` (column-major slice) and its smallest eigenvalue.
+    pub fn gram_lambda_min<const N: usize>(cols: &[f64]) -> Option<f64> {
+        let mut g = [[0.0; N]; N];
+        for i in 0..N {
+            for j in 0..=i {
+                let mut s = 0.0;
+                for r in 0..N {
+                    s += cols[i * N + r] * cols[j * N + r];
+                }
+                g[i][j] = s;
+                g[j][i] = s;
+            }
+        }
+        lambda_min(&g)
+    }
+}
+
+/// `lambda_min` of the Gram matrix of `n` unit columns, on fixed-size arrays for `n <= 8`.
+fn gram_lambda_min_fixed(cols: &[f64], n: usize) -> Option<Option<f64>> {
+    Some(match n {
+        1 => fixed::gram_lambda_min::<1>(cols),
+        2 => fixed::gram_lambda_min::<2>(cols),
+        3 => fixed::gram_lambda_min::<3>(cols),
+        4 => fixed::gram_lambda_min::<4>(cols),
+        5 => fixed::gram_lambda_min::<5>(cols),
+        6 => fixed::gram_lambda_min::<6>(cols),
+        7 => fixed::gram_lambda_min::<7>(cols),
+        8 => fixed::gram_lambda_min::<8>(cols),
+        _ => return None,
+    })
 }

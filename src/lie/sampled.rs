@@ -12,7 +12,9 @@
 //!    is decided by a full SVD of every bracket up to the maximum degree.
 
 use super::bracket::{BracketSet, Field};
-use super::rank::{RANK_TOL, SigmaWorkspace, normalize_columns, rank_at, sigma_min_square};
+use super::rank::{
+    RANK_TOL, SigmaWorkspace, greedy_span, normalize_columns, rank_at, sigma_min_square,
+};
 use super::words::{Word, hall_basis};
 use crate::parallel;
 use crate::rng::{Rng, kronecker_alphas};
@@ -127,6 +129,28 @@ impl StateSampler {
     }
 }
 
+/// `n` spanning brackets at `x`, preferring the strong accessibility algebra: every bracket
+/// other than the drift itself in degree order, then the drift `f0` only if still needed (the
+/// drift varies with the state and is often nearly parallel to other brackets, which would
+/// make the fast path's margin needlessly thin).
+fn preferred_span(set: &BracketSet, x: &[f64], n: usize) -> Option<Vec<usize>> {
+    let mut order: Vec<usize> = (0..set.len())
+        .filter(|&j| set.words[j] != Word::Gen(0))
+        .collect();
+    order.extend((0..set.len()).filter(|&j| set.words[j] == Word::Gen(0)));
+    let k = set.len();
+    let mut all = vec![0.0; n * k];
+    let mut regs = Vec::new();
+    set.eval_into(x, &mut regs, &mut all);
+    normalize_columns(&mut all, n);
+    let cols: Vec<f64> = order
+        .iter()
+        .flat_map(|&j| all[j * n..(j + 1) * n].iter().copied())
+        .collect();
+    let kept = greedy_span(&cols, n, k);
+    (kept.len() == n).then(|| kept.into_iter().map(|i| order[i]).collect())
+}
+
 /// Words of the Hall basis up to `degree`, at most `max_words`.
 fn words_upto(n_gens: usize, degree: usize, max_words: usize) -> Vec<Word> {
     let mut w = hall_basis(n_gens, degree);
@@ -165,11 +189,7 @@ pub fn sampled_accessibility(
     }
 
     // 2. spanning brackets at the first full-rank probe
-    let spanning_idx = probes
-        .iter()
-        .map(|p| rank_at(&set, p))
-        .find(|r| r.rank == n)
-        .map(|r| r.spanning);
+    let spanning_idx = probes.iter().find_map(|p| preferred_span(&set, p, n));
     let fast: Option<BracketSet> = spanning_idx.as_ref().map(|idx| {
         BracketSet::new(
             generators,
