@@ -1,0 +1,236 @@
+//! The parsed form of an expression: a plain tree with the same shape as
+//! `crate::expr::Node`, evaluated over any [`Scalar`].
+
+use crate::scalar::Scalar;
+
+/// A one-argument function of the language.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Func {
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Sinh,
+    Cosh,
+    Tanh,
+    Exp,
+    Ln,
+    Sqrt,
+    Abs,
+}
+
+impl Func {
+    /// Every one-argument function, in the order of the spec.
+    pub const ALL: [Func; 13] = [
+        Func::Sin,
+        Func::Cos,
+        Func::Tan,
+        Func::Asin,
+        Func::Acos,
+        Func::Atan,
+        Func::Sinh,
+        Func::Cosh,
+        Func::Tanh,
+        Func::Exp,
+        Func::Ln,
+        Func::Sqrt,
+        Func::Abs,
+    ];
+
+    /// The name in source.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Asin => "asin",
+            Func::Acos => "acos",
+            Func::Atan => "atan",
+            Func::Sinh => "sinh",
+            Func::Cosh => "cosh",
+            Func::Tanh => "tanh",
+            Func::Exp => "exp",
+            Func::Ln => "ln",
+            Func::Sqrt => "sqrt",
+            Func::Abs => "abs",
+        }
+    }
+
+    /// The function called `name`.
+    pub fn from_name(name: &str) -> Option<Func> {
+        Func::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// Apply to a scalar.
+    pub fn apply<S: Scalar>(self, a: &S) -> S {
+        match self {
+            Func::Sin => a.sin(),
+            Func::Cos => a.cos(),
+            Func::Tan => a.tan(),
+            Func::Asin => a.asin(),
+            Func::Acos => a.acos(),
+            Func::Atan => a.atan(),
+            Func::Sinh => a.sinh(),
+            Func::Cosh => a.cosh(),
+            Func::Tanh => a.tanh(),
+            Func::Exp => a.exp(),
+            Func::Ln => a.ln(),
+            Func::Sqrt => a.sqrt(),
+            Func::Abs => a.abs(),
+        }
+    }
+}
+
+/// A parsed expression. Parameters, `pi` and `e` are already constants; `Var(i)` indexes the
+/// variables of the scope it was parsed in (states, then inputs, in a model file).
+///
+/// `Powi` is `^` with an integer-valued constant exponent; `Pow` is `pow(a, b)` or any other
+/// `^`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Tree {
+    Const(f64),
+    Var(usize),
+    Add(Box<Tree>, Box<Tree>),
+    Sub(Box<Tree>, Box<Tree>),
+    Mul(Box<Tree>, Box<Tree>),
+    Div(Box<Tree>, Box<Tree>),
+    Neg(Box<Tree>),
+    Powi(Box<Tree>, i32),
+    Pow(Box<Tree>, Box<Tree>),
+    Func(Func, Box<Tree>),
+    /// `atan2(y, x)`.
+    Atan2(Box<Tree>, Box<Tree>),
+}
+
+impl Tree {
+    /// Evaluate with `vars[i]` for `Var(i)`; a variable out of range evaluates to NaN.
+    pub fn eval<S: Scalar>(&self, vars: &[S]) -> S {
+        match self {
+            Tree::Const(c) => S::cst(*c),
+            Tree::Var(i) => vars.get(*i).cloned().unwrap_or_else(|| S::cst(f64::NAN)),
+            Tree::Add(a, b) => a.eval(vars) + b.eval(vars),
+            Tree::Sub(a, b) => a.eval(vars) - b.eval(vars),
+            Tree::Mul(a, b) => a.eval(vars) * b.eval(vars),
+            Tree::Div(a, b) => a.eval(vars) / b.eval(vars),
+            Tree::Neg(a) => -a.eval(vars),
+            Tree::Powi(a, n) => a.eval(vars).powi(*n),
+            Tree::Pow(a, b) => a.eval(vars).pow(&b.eval(vars)),
+            Tree::Func(f, a) => f.apply(&a.eval(vars)),
+            Tree::Atan2(a, b) => a.eval(vars).atan2(&b.eval(vars)),
+        }
+    }
+
+    /// The direct subtrees.
+    pub fn children(&self) -> Vec<&Tree> {
+        match self {
+            Tree::Const(_) | Tree::Var(_) => vec![],
+            Tree::Neg(a) | Tree::Powi(a, _) | Tree::Func(_, a) => vec![a],
+            Tree::Add(a, b)
+            | Tree::Sub(a, b)
+            | Tree::Mul(a, b)
+            | Tree::Div(a, b)
+            | Tree::Pow(a, b)
+            | Tree::Atan2(a, b) => vec![a, b],
+        }
+    }
+
+    /// Whether any `Var` occurs.
+    pub fn has_vars(&self) -> bool {
+        matches!(self, Tree::Var(_)) || self.children().into_iter().any(Tree::has_vars)
+    }
+
+    /// Whether `Var(i)` occurs.
+    pub fn uses_var(&self, i: usize) -> bool {
+        matches!(self, Tree::Var(j) if *j == i)
+            || self.children().into_iter().any(|c| c.uses_var(i))
+    }
+
+    /// The largest `|value|` of any subexpression (leaves included) at `vars`: the scale of the
+    /// absolute rounding error of evaluating the tree in floating point. NaN if any
+    /// subexpression is not finite.
+    pub fn magnitude(&self, vars: &[f64]) -> f64 {
+        let own = self.eval::<f64>(vars).abs();
+        self.children()
+            .into_iter()
+            .map(|c| c.magnitude(vars))
+            .fold(own, |m, c| {
+                if m.is_nan() || c.is_nan() {
+                    f64::NAN
+                } else {
+                    m.max(c)
+                }
+            })
+    }
+}
+
+/// Whether `t` is a polynomial in its variables: built from `+ - *`, `^` with a non-negative
+/// integer constant exponent, `/` by a nonzero constant, constants and variables. A
+/// variable-free subtree counts as a constant whatever it contains (`sin(pi/4)`), provided its
+/// value is finite.
+pub fn is_polynomial(t: &Tree) -> bool {
+    non_polynomial_part(t).is_none()
+}
+
+/// The outermost subtree that breaks [`is_polynomial`], if any (for error messages).
+pub fn non_polynomial_part(t: &Tree) -> Option<&Tree> {
+    if !t.has_vars() {
+        return if t.eval::<f64>(&[]).is_finite() {
+            None
+        } else {
+            Some(t)
+        };
+    }
+    match t {
+        Tree::Const(_) | Tree::Var(_) => None,
+        Tree::Add(a, b) | Tree::Sub(a, b) | Tree::Mul(a, b) => {
+            non_polynomial_part(a).or_else(|| non_polynomial_part(b))
+        }
+        Tree::Neg(a) => non_polynomial_part(a),
+        Tree::Powi(a, n) if *n >= 0 => non_polynomial_part(a),
+        Tree::Div(a, b) if !b.has_vars() => {
+            let d = b.eval::<f64>(&[]);
+            if d.is_finite() && d.abs() > 0.0 {
+                non_polynomial_part(a)
+            } else {
+                Some(t)
+            }
+        }
+        Tree::Pow(a, b) if !b.has_vars() => {
+            // `pow(x, 2)` is polynomial too.
+            match super::parse::integer_constant(b) {
+                Some(n) if n >= 0 => non_polynomial_part(a),
+                _ => Some(t),
+            }
+        }
+        _ => Some(t),
+    }
+}
+
+/// An upper bound on the total degree of a polynomial tree (exact unless terms cancel);
+/// `None` if the tree is not polynomial.
+pub fn polynomial_degree(t: &Tree) -> Option<u32> {
+    if !is_polynomial(t) {
+        return None;
+    }
+    Some(degree_bound(t))
+}
+
+fn degree_bound(t: &Tree) -> u32 {
+    if !t.has_vars() {
+        return 0;
+    }
+    match t {
+        Tree::Var(_) => 1,
+        Tree::Add(a, b) | Tree::Sub(a, b) => degree_bound(a).max(degree_bound(b)),
+        Tree::Mul(a, b) => degree_bound(a).saturating_add(degree_bound(b)),
+        Tree::Neg(a) | Tree::Div(a, _) => degree_bound(a),
+        Tree::Powi(a, n) => degree_bound(a).saturating_mul(n.unsigned_abs()),
+        Tree::Pow(a, b) => {
+            let n = super::parse::integer_constant(b).unwrap_or(0);
+            degree_bound(a).saturating_mul(n.unsigned_abs())
+        }
+        _ => 0,
+    }
+}
