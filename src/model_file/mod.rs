@@ -305,7 +305,8 @@ impl Ctx<'_> {
                 &v.span(),
                 key,
                 format!(
-                    "expected {len} numbers (one per {of}), found {}",
+                    "expected {len} number{} (one per {of}), found {}",
+                    if len == 1 { "" } else { "s" },
                     items.len()
                 ),
             ));
@@ -688,19 +689,26 @@ impl Ctx<'_> {
         point.extend_from_slice(u_eq);
         let residual: Vec<f64> = f.iter().map(|fi| fi.eval::<f64>(&point)).collect();
         let scale: Vec<f64> = f.iter().map(|fi| fi.magnitude(&point)).collect();
-        // A NaN residual or scale fails the check (`<=` is false for NaN).
+        // A non-finite residual or scale fails the check (f is not defined there).
         let ok: Vec<bool> = residual
             .iter()
             .zip(&scale)
-            .map(|(r, s)| r.abs() <= EQUILIBRIUM_REL_TOL * s)
+            .map(|(r, s)| r.is_finite() && s.is_finite() && r.abs() <= EQUILIBRIUM_REL_TOL * s)
             .collect();
         let bad: Vec<String> = (0..f.len())
             .filter(|&i| !ok[i])
             .map(|i| {
-                format!(
-                    "dynamics[{i}] ({}') = {:e} (term scale {:e})",
-                    states[i], residual[i], scale[i]
-                )
+                if residual[i].is_finite() && scale[i].is_finite() {
+                    format!(
+                        "dynamics[{i}] ({}') = {} (term scale {})",
+                        states[i], residual[i], scale[i]
+                    )
+                } else {
+                    format!(
+                        "dynamics[{i}] ({}') = {} is not finite there",
+                        states[i], residual[i]
+                    )
+                }
             })
             .collect();
         let Some(first_bad) = ok.iter().position(|o| !o) else {
@@ -724,10 +732,10 @@ impl Ctx<'_> {
             &span,
             key,
             format!(
-                "the point x_e = [{}], u_e = [{}] is not an equilibrium: f(x_e, u_e) = [{}]; {} exceed{} the tolerance {EQUILIBRIUM_REL_TOL:e} relative to the largest term of the equation",
+                "the point x_e = [{}], u_e = [{}] is not an equilibrium: f(x_e, u_e) = [{}]; {} fail{} the check |f_i| <= {EQUILIBRIUM_REL_TOL:e} times the largest term of the equation",
                 fmt(x_eq),
                 fmt(u_eq),
-                residual.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", "),
+                fmt(&residual),
                 bad.join(", "),
                 if bad.len() == 1 { "s" } else { "" }
             ),

@@ -116,6 +116,7 @@ pub fn parse_tree(src: &str, scope: &Scope) -> Result<Tree, ExprError> {
         tokens,
         pos: 0,
         scope,
+        nesting: 0,
     };
     if matches!(p.peek().tok, Tok::End) {
         return Err(ExprError::new(
@@ -170,6 +171,8 @@ struct Parser<'a> {
     tokens: Vec<Token>,
     pos: usize,
     scope: &'a Scope,
+    /// Current recursion depth of the descent, bounded by [`MAX_DEPTH`] before recursing.
+    nesting: usize,
 }
 
 type Parsed = Result<(Tree, usize), ExprError>;
@@ -200,6 +203,21 @@ impl Parser<'_> {
             ));
         }
         Ok((t, depth))
+    }
+
+    /// Recurse into `f` one level deeper, refusing beyond [`MAX_DEPTH`] (before the stack
+    /// grows, so that `((((...` of any length is an error, not a stack overflow).
+    fn deeper(&mut self, span: Range<usize>, f: impl FnOnce(&mut Self) -> Parsed) -> Parsed {
+        if self.nesting >= MAX_DEPTH {
+            return Err(self.err(
+                span,
+                format!("the expression is nested too deeply (more than {MAX_DEPTH} levels)"),
+            ));
+        }
+        self.nesting += 1;
+        let r = f(self);
+        self.nesting -= 1;
+        r
     }
 
     fn sum(&mut self) -> Parsed {
@@ -272,7 +290,7 @@ impl Parser<'_> {
         if self.peek().tok == Tok::Minus {
             let op = self.bump();
             self.expect_operand(&op)?;
-            let (inner, d) = self.unary()?;
+            let (inner, d) = self.deeper(op.span.clone(), Self::unary)?;
             let end = self.peek().span.start;
             return self.node(d + 1, op.span.start..end, Tree::Neg(inner.into()));
         }
@@ -287,7 +305,7 @@ impl Parser<'_> {
         }
         let op = self.bump();
         self.expect_operand(&op)?;
-        let (exp, de) = self.unary()?;
+        let (exp, de) = self.deeper(op.span.clone(), Self::unary)?;
         let end = self.peek().span.start;
         let t = match integer_constant(&exp) {
             Some(n) => Tree::Powi(base.into(), n),
@@ -301,7 +319,7 @@ impl Parser<'_> {
         match t.tok {
             Tok::Num(v) => Ok((Tree::Const(v), 1)),
             Tok::LParen => {
-                let (inner, d) = self.sum()?;
+                let (inner, d) = self.deeper(t.span.clone(), Self::sum)?;
                 let close = self.peek().clone();
                 match close.tok {
                     Tok::RParen => {
@@ -397,7 +415,7 @@ impl Parser<'_> {
             ));
         }
         loop {
-            let (a, d) = self.sum()?;
+            let (a, d) = self.deeper(name_span.clone(), Self::sum)?;
             depth = depth.max(d);
             args.push(a);
             let t = self.peek().clone();

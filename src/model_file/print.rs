@@ -25,6 +25,12 @@ fn number(c: f64) -> (String, u8) {
     if c.is_infinite() {
         return (if c > 0.0 { "(1/0)" } else { "(-1/0)" }.into(), PRIMARY);
     }
+    if c.to_bits() == std::f64::consts::PI.to_bits() {
+        return ("pi".into(), PRIMARY);
+    }
+    if c.to_bits() == std::f64::consts::E.to_bits() {
+        return ("e".into(), PRIMARY);
+    }
     let a = c.abs();
     let digits = if a == 0.0 || (1e-5..1e16).contains(&a) {
         format!("{a}")

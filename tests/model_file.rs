@@ -1,0 +1,804 @@
+//! Model files: every error of `spec/model-format.md` on a fixture, the shipped models, the
+//! expression language (precedence, printing round trips) and "never panics" properties.
+
+use std::path::{Path, PathBuf};
+
+use nlcheck::model_file::{
+    self, Expr, Func, MAX_DEPTH, Scope, Tree, is_polynomial, load, parse, parse_expression,
+    parse_tree, polynomial_degree, to_source, tree_to_source,
+};
+use proptest::prelude::*;
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/bad")
+        .join(format!("{name}.toml"))
+}
+
+fn model(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(format!("{name}.toml"))
+}
+
+/// The message of a file that must fail with a bad-input error (exit status 2).
+fn bad(name: &str) -> String {
+    match load(&fixture(name)) {
+        Ok(_) => panic!("{name}: accepted a bad model file"),
+        Err(e) => {
+            assert_eq!(e.exit_code(), 2, "{name}: {e}");
+            assert!(matches!(e, nlcheck::Error::Input(_)), "{name}: {e:?}");
+            let msg = e.to_string();
+            assert!(
+                !msg.contains('\n'),
+                "{name}: message is not one paragraph: {msg}"
+            );
+            msg
+        }
+    }
+}
+
+/// Each bad fixture with the position (`LINE:COL:` after the file name, or `None` when the
+/// problem has no position, e.g. a missing key) and phrases its message must contain.
+const BAD: &[(&str, Option<&str>, &[&str])] = &[
+    ("not-toml", Some("1:10:"), &["not a valid TOML file"]),
+    ("missing-name", None, &["missing required key 'name'"]),
+    ("missing-states", None, &["missing required key 'states'"]),
+    ("missing-inputs", None, &["missing required key 'inputs'"]),
+    (
+        "missing-dynamics",
+        None,
+        &["missing required key 'dynamics'"],
+    ),
+    (
+        "no-states",
+        Some("2:10:"),
+        &["states:", "at least one state"],
+    ),
+    (
+        "states-not-array",
+        Some("2:10:"),
+        &["states:", "expected an array", "found string"],
+    ),
+    (
+        "bad-identifier",
+        Some("2:16:"),
+        &["states[1]", "'2y' is not a valid identifier"],
+    ),
+    (
+        "reserved-name",
+        Some("2:16:"),
+        &["states[1]", "'sin' is reserved"],
+    ),
+    (
+        "duplicate-names",
+        Some("4:25:"),
+        &["parameters.y", "'y' is already used by states[1]"],
+    ),
+    (
+        "duplicate-state-input",
+        Some("3:11:"),
+        &["inputs[0]", "'x' is already used by states[0]"],
+    ),
+    (
+        "unknown-name",
+        Some("6:10:"),
+        &[
+            "dynamics[1]",
+            "unknown name 'thetaa'",
+            "did you mean 'theta'?",
+            "column 7",
+        ],
+    ),
+    (
+        "dynamics-count",
+        Some("4:12:"),
+        &["dynamics:", "expected 2 expressions", "found 1"],
+    ),
+    (
+        "unclosed-paren",
+        Some("4:20:"),
+        &[
+            "dynamics[1]",
+            "unbalanced parentheses",
+            "never closed",
+            "column 2",
+        ],
+    ),
+    (
+        "extra-close-paren",
+        Some("4:21:"),
+        &[
+            "dynamics[1]",
+            "unbalanced parentheses",
+            "closes nothing",
+            "column 3",
+        ],
+    ),
+    (
+        "trailing-operator",
+        Some("4:22:"),
+        &["dynamics[1]", "'+' has no right operand", "column 4"],
+    ),
+    (
+        "unknown-function",
+        Some("4:19:"),
+        &[
+            "dynamics[1]",
+            "unknown function 'sinn'",
+            "did you mean 'sin'?",
+            "column 1",
+        ],
+    ),
+    (
+        "wrong-arity",
+        Some("4:19:"),
+        &["dynamics[1]", "atan2 takes 2, got 1"],
+    ),
+    (
+        "wrong-arity-sin",
+        Some("4:19:"),
+        &["dynamics[1]", "sin takes 1, got 2"],
+    ),
+    (
+        "implicit-multiplication",
+        Some("4:19:"),
+        &["dynamics[1]", "no implicit multiplication"],
+    ),
+    ("empty-expression", Some("4:19:"), &["dynamics[1]", "empty"]),
+    (
+        "unexpected-character",
+        Some("4:21:"),
+        &["dynamics[1]", "unexpected character '='", "column 3"],
+    ),
+    (
+        "dynamics-not-string",
+        Some("4:18:"),
+        &["dynamics[1]", "expected a string, found integer"],
+    ),
+    (
+        "equilibrium-length",
+        Some("7:9:"),
+        &["equilibrium.state", "expected 2 numbers", "found 1"],
+    ),
+    (
+        "equilibrium-input-length",
+        Some("7:9:"),
+        &["equilibrium.input", "expected 1 number ", "found 2"],
+    ),
+    (
+        "sampling-length",
+        Some("7:7:"),
+        &["sampling.low", "expected 2 numbers", "found 3"],
+    ),
+    (
+        "low-above-high",
+        Some("7:7:"),
+        &["sampling.low[1]", "low = 2 is above high = 1", "state 'y'"],
+    ),
+    (
+        "nan-parameter",
+        Some("4:20:"),
+        &["parameters.k", "NaN is not finite"],
+    ),
+    (
+        "inf-sampling",
+        Some("7:14:"),
+        &["sampling.high[1]", "inf is not finite"],
+    ),
+    (
+        "inf-equilibrium",
+        Some("7:15:"),
+        &["equilibrium.state[1]", "-inf is not finite"],
+    ),
+    (
+        "huge-literal",
+        Some("4:19:"),
+        &["dynamics[1]", "'1e999' is not finite"],
+    ),
+    (
+        "unknown-key-top",
+        Some("4:1:"),
+        &["unknown key 'dynamic'", "did you mean 'dynamics'?"],
+    ),
+    (
+        "unknown-key-section",
+        Some("7:1:"),
+        &[
+            "sampling.lo",
+            "unknown key 'lo' in [sampling]",
+            "did you mean 'low'?",
+        ],
+    ),
+    (
+        "unknown-key-roa",
+        Some("7:1:"),
+        &[
+            "unknown key 'lyapunov_degre' in [roa]",
+            "did you mean 'lyapunov_degree'?",
+        ],
+    ),
+    (
+        "not-equilibrium",
+        Some("4:18:"),
+        &[
+            "not an equilibrium",
+            "f(x_e, u_e) = [0, 0.5]",
+            "dynamics[1]",
+        ],
+    ),
+    (
+        "not-equilibrium-given",
+        Some("7:1:"),
+        &[
+            "equilibrium:",
+            "u_e = [9.8]",
+            "not an equilibrium",
+            "term scale 9.81",
+        ],
+    ),
+    (
+        "nan-at-equilibrium",
+        Some("4:18:"),
+        &["not an equilibrium", "-inf", "not finite"],
+    ),
+    (
+        "roa-nonpolynomial",
+        Some("6:1:"),
+        &["roa:", "polynomial dynamics", "dynamics[1]", "'sin(x)'"],
+    ),
+    (
+        "roa-division-by-state",
+        Some("6:1:"),
+        &["roa:", "dynamics[1]", "'-x/(1 + y^2)'"],
+    ),
+    (
+        "roa-bad-lyapunov",
+        Some("7:12:"),
+        &["roa.lyapunov", "must be polynomial", "'cos(y)'"],
+    ),
+    (
+        "roa-odd-degree",
+        Some("7:19:"),
+        &["roa.lyapunov_degree", "3 is not an even integer"],
+    ),
+];
+
+#[test]
+fn every_bad_fixture_fails_with_its_position_and_reason() {
+    for (name, pos, phrases) in BAD {
+        let msg = bad(name);
+        let file = fixture(name).display().to_string();
+        match pos {
+            Some(p) => assert!(
+                msg.starts_with(&format!("{file}:{p} ")),
+                "{name}: wrong position: {msg}"
+            ),
+            None => assert!(msg.starts_with(&format!("{file}: ")), "{name}: {msg}"),
+        }
+        for ph in *phrases {
+            assert!(msg.contains(ph), "{name}: message lacks {ph:?}: {msg}");
+        }
+    }
+}
+
+#[test]
+fn every_fixture_file_is_in_the_table() {
+    let mut on_disk: Vec<String> = std::fs::read_dir(fixture("x").parent().unwrap())
+        .unwrap()
+        .map(|e| {
+            e.unwrap()
+                .path()
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    on_disk.sort();
+    let mut listed: Vec<String> = BAD.iter().map(|(n, _, _)| n.to_string()).collect();
+    listed.sort();
+    assert_eq!(on_disk, listed);
+}
+
+#[test]
+fn unreadable_and_non_utf8_files_are_input_errors() {
+    let e = load(Path::new("/nonexistent/model.toml")).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("cannot read"), "{e}");
+    let dir = std::env::temp_dir().join(format!("nlcheck-model-file-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("latin1.toml");
+    std::fs::write(&p, b"name = \"caf\xe9\"\n").unwrap();
+    let e = load(&p).unwrap_err();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(e.exit_code(), 2);
+    assert!(
+        e.to_string()
+            .contains(":1:12: the model file is not valid UTF-8"),
+        "{e}"
+    );
+}
+
+const ALL_MODELS: [&str; 9] = [
+    "x4-augmented",
+    "unicycle",
+    "brockett-integrator",
+    "double-integrator",
+    "linear-uncontrollable",
+    "drift-not-stlc",
+    "pendulum",
+    "sin-input",
+    "van-der-pol-roa",
+];
+
+#[test]
+fn shipped_models_load() {
+    for m in ALL_MODELS {
+        let mf = load(&model(m)).unwrap_or_else(|e| panic!("{m}: {e}"));
+        let s = &mf.system;
+        assert_eq!(s.f.len(), s.states.len(), "{m}");
+        assert_eq!(s.x_eq.len(), s.states.len(), "{m}");
+        assert_eq!(s.u_eq.len(), s.inputs.len(), "{m}");
+        assert!(
+            s.sample_low.iter().zip(&s.sample_high).all(|(l, h)| l <= h),
+            "{m}"
+        );
+        assert!(!s.description.is_empty(), "{m}");
+    }
+    let names: Vec<String> =
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
+            .unwrap()
+            .map(|e| {
+                e.unwrap()
+                    .path()
+                    .file_stem()
+                    .unwrap()
+                    .to_string_lossy()
+                    .into_owned()
+            })
+            .collect();
+    assert_eq!(
+        names.len(),
+        ALL_MODELS.len(),
+        "a model file is not tested: {names:?}"
+    );
+}
+
+#[test]
+fn defaults_when_sections_are_absent() {
+    let mf = load(&model("brockett-integrator")).unwrap();
+    let s = &mf.system;
+    assert_eq!(s.x_eq, vec![0.0; 3]);
+    assert_eq!(s.u_eq, vec![0.0; 2]);
+    assert_eq!(s.sample_low, vec![-1.0; 3]);
+    assert_eq!(s.sample_high, vec![1.0; 3]);
+    assert!(mf.roa.is_none());
+    assert!(s.description.contains("Brockett"));
+    assert_eq!(s.states, ["x1", "x2", "x3"]);
+    assert_eq!(s.inputs, ["u1", "u2"]);
+}
+
+#[test]
+fn roa_section_defaults_and_candidate_degree() {
+    let mf = load(&model("van-der-pol-roa")).unwrap();
+    let roa = mf.roa.unwrap();
+    assert!(roa.lyapunov.is_none());
+    assert_eq!((roa.lyapunov_degree, roa.multiplier_degree), (2, 2));
+    assert!(mf.system.inputs.is_empty());
+
+    let src = "name = \"t\"\nstates = [\"a\", \"b\"]\ninputs = []\nparameters = { k = 3 }\ndynamics = [\"b\", \"-a - k*b + a^3/6\"]\n[roa]\nlyapunov = \"a^2 + k*b^4\"\n";
+    let roa = parse(src, "t.toml").unwrap().roa.unwrap();
+    assert_eq!(roa.lyapunov_degree, 4);
+    assert_eq!(roa.multiplier_degree, model_file::DEFAULT_MULTIPLIER_DEGREE);
+    let v = roa.lyapunov.unwrap();
+    assert!((v.eval::<f64>(&[2.0, 1.0]) - 7.0).abs() < 1e-15);
+    // An input is not a state: the candidate may not use it.
+    let src2 = src
+        .replace("inputs = []", "inputs = [\"u\"]")
+        .replace("\"b\", \"-a", "\"b + u\", \"-a")
+        .replace("a^2 + k*b^4", "a^2 + u^2");
+    let e = parse(&src2, "t.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("roa.lyapunov") && e.contains("unknown name 'u'"),
+        "{e}"
+    );
+}
+
+#[test]
+fn x4_model_file_agrees_with_the_rust_model() {
+    use nlcheck::models::x4_flyer::{AUGMENTED_INPUTS, AUGMENTED_STATES, X4Params, augmented};
+    use num_dual::Dual64;
+    let mf = load(&model("x4-augmented")).unwrap();
+    let s = &mf.system;
+    assert_eq!(s.states, AUGMENTED_STATES);
+    assert_eq!(s.inputs, AUGMENTED_INPUTS);
+    let p = X4Params::default();
+    let mut rng = nlcheck::rng::Rng::new(7, 0);
+    for _ in 0..200 {
+        let pt: Vec<f64> = (0..8).map(|_| 4.0 * rng.uniform() - 2.0).collect();
+        let want = augmented(&p, &pt[..6], &pt[6..]);
+        for (i, fi) in s.f.iter().enumerate() {
+            let got = fi.eval::<f64>(&pt);
+            assert!(
+                (got - want[i]).abs() <= 1e-15 * (1.0 + want[i].abs()),
+                "f[{i}] at {pt:?}: {got} vs {}",
+                want[i]
+            );
+        }
+        // Derivatives over dual numbers, one direction at a time.
+        for j in 0..8 {
+            let d: Vec<Dual64> = pt
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| Dual64::new(v, if k == j { 1.0 } else { 0.0 }))
+                .collect();
+            let want = augmented(&p, &d[..6], &d[6..]);
+            for (i, fi) in s.f.iter().enumerate() {
+                let got = fi.eval(&d);
+                assert!((got.eps - want[i].eps).abs() <= 1e-14, "df[{i}]/dv[{j}]");
+            }
+        }
+    }
+}
+
+fn vars(names: &[&str]) -> Vec<String> {
+    names.iter().map(|s| s.to_string()).collect()
+}
+
+fn ev(src: &str, names: &[&str], at: &[f64]) -> f64 {
+    parse_expression(src, &vars(names))
+        .unwrap_or_else(|e| panic!("{src}: {e}"))
+        .eval::<f64>(at)
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-14 * (1.0 + b.abs())
+}
+
+#[test]
+fn precedence_and_associativity() {
+    let xs = ["x", "y", "z"];
+    let at = [2.0, 3.0, 5.0];
+    for (src, want) in [
+        ("-x^2", -4.0),
+        ("(-x)^2", 4.0),
+        ("2^3^2", 512.0),
+        ("x^-1", 0.5),
+        ("x - y - z", -6.0),
+        ("x/y/z", 2.0 / 15.0),
+        ("x + y*z", 17.0),
+        ("x*y^2", 18.0),
+        ("-x*y", -6.0),
+        ("x - -y", 5.0),
+        ("x*-y", -6.0),
+        ("--x", 2.0),
+        ("2*pi", 2.0 * std::f64::consts::PI),
+        ("e^x", std::f64::consts::E.powi(2)),
+        ("1e-3*x + .5 + 2.5E1", 0.002 + 0.5 + 25.0),
+        ("atan2(y, x)", 3.0f64.atan2(2.0)),
+        ("pow(x, 0.5)", 2.0f64.sqrt()),
+        ("x^0.5", 2.0f64.sqrt()),
+        ("sqrt(abs(-x)) * exp(ln(y))", 2.0f64.sqrt() * 3.0),
+        ("sin(x)^2 + cos(x)^2", 1.0),
+        ("tanh(x) - sinh(x)/cosh(x)", 0.0),
+        (
+            "tan(atan(x)) + asin(0.5) + acos(0.5)",
+            2.0 + std::f64::consts::FRAC_PI_2,
+        ),
+        ("  x\t*\n y ", 6.0),
+    ] {
+        let got = ev(src, &xs, &at);
+        assert!(close(got, want), "{src}: {got} vs {want}");
+    }
+}
+
+#[test]
+fn integer_constant_exponents_become_powi() {
+    let n = vars(&["x", "k"]);
+    let shape = |s: &str| parse_expression(s, &n).unwrap();
+    assert!(matches!(shape("x^2"), Tree::Powi(_, 2)));
+    assert!(matches!(shape("x^(1+1)"), Tree::Powi(_, 2)));
+    assert!(matches!(shape("x^-3"), Tree::Powi(_, -3)));
+    assert!(matches!(shape("x^2.5"), Tree::Pow(_, _)));
+    assert!(matches!(shape("x^k"), Tree::Pow(_, _)));
+    assert!(matches!(shape("pow(x, 2)"), Tree::Pow(_, _)));
+    assert!(matches!(shape("sin(x)"), Tree::Func(Func::Sin, _)));
+    // Parameters are constants: `x^m` with m = 2 is powi.
+    let scope = Scope {
+        vars: vec!["x".into()],
+        params: vec![("m".into(), 2.0)],
+    };
+    assert!(matches!(
+        parse_tree("x^m", &scope).unwrap(),
+        Tree::Powi(_, 2)
+    ));
+}
+
+#[test]
+fn polynomial_check() {
+    let n = vars(&["x", "y", "u"]);
+    let poly = |s: &str| is_polynomial(&parse_expression(s, &n).unwrap());
+    for s in [
+        "x",
+        "3",
+        "x*y - 2*x^3 + u",
+        "(x + y)^4/2",
+        "x/(2*pi)",
+        "sin(pi/6)*x",
+        "pow(x, 2)",
+        "-x^0",
+        "x*(y - 1)^2",
+    ] {
+        assert!(poly(s), "{s} is polynomial");
+    }
+    for s in [
+        "sin(x)",
+        "x/y",
+        "x^-1",
+        "x^0.5",
+        "pow(x, y)",
+        "sqrt(x)",
+        "abs(x)",
+        "x/(1 - 1)",
+        "exp(x) - 1",
+        "2^x",
+        "atan2(x, 1)",
+    ] {
+        assert!(!poly(s), "{s} is not polynomial");
+    }
+    let deg = |s: &str| polynomial_degree(&parse_expression(s, &n).unwrap());
+    assert_eq!(deg("x*y^2 + u"), Some(3));
+    assert_eq!(deg("(x + y)^3*x"), Some(4));
+    assert_eq!(deg("7"), Some(0));
+    assert_eq!(deg("sin(x)"), None);
+}
+
+#[test]
+fn expression_errors_carry_the_column() {
+    let n = vars(&["x", "theta"]);
+    let err = |s: &str| parse_expression(s, &n).unwrap_err();
+    assert_eq!(err("x + thetaa").column, 5);
+    assert!(err("x + thetaa").message.contains("did you mean 'theta'"));
+    // Columns count characters, not bytes.
+    let e = err("θ + x");
+    assert_eq!(e.column, 1);
+    let e = err("x + θ");
+    assert_eq!(e.column, 5);
+    assert_eq!(err("x*(theta").column, 3);
+    assert_eq!(err("x * * theta").column, 5);
+    assert_eq!(err("sin x").column, 1);
+    assert!(err("x(2)").message.contains("not a function"));
+    assert!(err("sin()").message.contains("takes 1, got 0"));
+    assert!(err("atan2(x, theta, 1)").message.contains("takes 2, got 3"));
+    assert!(
+        err("1.2.3").message.contains("no implicit multiplication")
+            || err("1.2.3").message.contains("'.'")
+    );
+    assert!(err("x,theta").message.contains("','"));
+    assert!(err("()").message.contains("')'"));
+    assert!(err("").message.contains("empty"));
+}
+
+#[test]
+fn file_columns_of_expression_errors_in_other_string_forms() {
+    // A literal string: columns map directly.
+    let head = "name = \"t\"\nstates = [\"x\"]\ninputs = []\n";
+    let e = parse(&format!("{head}dynamics = ['-x + y']\n"), "m.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("m.toml:4:19: dynamics[0]"), "{e}");
+    // A multi-line string whose first newline is trimmed.
+    let e = parse(
+        &format!("{head}dynamics = [\"\"\"\n-x + y\"\"\"]\n"),
+        "m.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with("m.toml:5:6: dynamics[0]"), "{e}");
+    // With an escape the content differs from the raw text: the position is the string's start.
+    let e = parse(&format!("{head}dynamics = [\"-x \\u002B y\"]\n"), "m.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("m.toml:4:13: dynamics[0]") && e.contains("column 6"),
+        "{e}"
+    );
+}
+
+#[test]
+fn equilibrium_tolerance_accepts_rounding_and_rejects_offsets() {
+    let head = "name = \"t\"\nstates = [\"z\", \"w\"]\ninputs = [\"v\"]\nparameters = { g = 9.81, m = 2 }\n";
+    // g - v/m at v = m g = 19.62 (not exactly representable): residual ~1e-15, accepted.
+    let ok = format!("{head}dynamics = [\"w\", \"g - v/m\"]\n[equilibrium]\ninput = [19.62]\n");
+    parse(&ok, "t.toml").unwrap();
+    // sin(z) at z = pi in double precision: residual 1.2e-16 against a term of size pi.
+    let ok = format!(
+        "{head}dynamics = [\"sin(z)\", \"w\"]\n[equilibrium]\nstate = [3.141592653589793, 0]\n"
+    );
+    parse(&ok, "t.toml").unwrap();
+    // An equilibrium typed with too few digits is not one.
+    let bad =
+        format!("{head}dynamics = [\"sin(z)\", \"w\"]\n[equilibrium]\nstate = [3.14159, 0]\n");
+    let e = parse(&bad, "t.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("not an equilibrium") && e.contains("dynamics[0]") && !e.contains("dynamics[1]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn pathological_nesting_is_an_error_not_a_stack_overflow() {
+    let n = vars(&["x"]);
+    for src in [
+        format!("{}x{}", "(".repeat(100_000), ")".repeat(100_000)),
+        format!("{}x", "-".repeat(100_000)),
+        format!("{}x", "x+".repeat(100_000)),
+        format!("{}x", "x^".repeat(100_000)),
+        format!("{}x{}", "sin(".repeat(100_000), ")".repeat(100_000)),
+    ] {
+        let e = parse_expression(&src, &n).unwrap_err();
+        assert!(e.message.contains("nested too deeply"), "{}", e.message);
+    }
+    // Just below the limit parses.
+    let ok = format!(
+        "{}x{}",
+        "(".repeat(MAX_DEPTH - 2),
+        ")".repeat(MAX_DEPTH - 2)
+    );
+    assert!(parse_expression(&ok, &n).is_ok());
+    // Deeply nested TOML.
+    let deep = format!("name = {}1{}\n", "[".repeat(100_000), "]".repeat(100_000));
+    assert_eq!(parse(&deep, "d.toml").unwrap_err().exit_code(), 2);
+}
+
+/// Random trees over 3 variables.
+fn tree_strategy() -> impl Strategy<Value = Tree> {
+    let leaf = prop_oneof![
+        (0usize..3).prop_map(Tree::Var),
+        prop_oneof![
+            Just(0.0),
+            Just(1.0),
+            Just(2.0),
+            Just(-3.0),
+            Just(0.1),
+            Just(1e-7),
+            Just(2.5e20),
+            Just(-0.0),
+            -10.0f64..10.0
+        ]
+        .prop_map(Tree::Const),
+    ];
+    leaf.prop_recursive(5, 40, 2, |inner| {
+        let b = |t: Tree| Box::new(t);
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Tree::Add(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Tree::Sub(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Tree::Mul(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Tree::Div(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Tree::Pow(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Tree::Atan2(b(x), b(y))),
+            inner.clone().prop_map(move |x| Tree::Neg(b(x))),
+            (inner.clone(), -4i32..5).prop_map(move |(x, n)| Tree::Powi(b(x), n)),
+            (inner, 0usize..Func::ALL.len()).prop_map(move |(x, k)| Tree::Func(Func::ALL[k], b(x))),
+        ]
+    })
+}
+
+/// Random source text of the language (no redundant structure, so precedence is exercised).
+fn source_strategy() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        Just("x".to_string()),
+        Just("y".to_string()),
+        Just("z".to_string()),
+        Just("pi".to_string()),
+        Just("e".to_string()),
+        (0u32..100).prop_map(|n| n.to_string()),
+        (0u32..1000).prop_map(|n| format!("{}.{}", n / 100, n % 100)),
+        (1u32..9, 0i32..4).prop_map(|(m, k)| format!("{m}e-{k}")),
+    ];
+    leaf.prop_recursive(5, 40, 2, |inner| {
+        prop_oneof![
+            (
+                inner.clone(),
+                inner.clone(),
+                prop_oneof![Just(" + "), Just(" - "), Just("*"), Just("/"), Just("^")]
+            )
+                .prop_map(|(a, b, op)| format!("{a}{op}{b}")),
+            inner.clone().prop_map(|a| format!("-{a}")),
+            inner.clone().prop_map(|a| format!("({a})")),
+            (inner.clone(), 0usize..Func::ALL.len())
+                .prop_map(|(a, k)| format!("{}({a})", Func::ALL[k].name())),
+            (inner.clone(), inner).prop_map(|(a, b)| format!("atan2({a}, {b})")),
+        ]
+    })
+}
+
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+/// Replace negative constants by negations (the one shape change printing makes).
+fn normal(t: &Tree) -> Tree {
+    let b = |t: &Tree| Box::new(normal(t));
+    match t {
+        Tree::Const(c) if c.is_sign_negative() => Tree::Neg(Box::new(Tree::Const(-c))),
+        Tree::Const(_) | Tree::Var(_) => t.clone(),
+        Tree::Add(x, y) => Tree::Add(b(x), b(y)),
+        Tree::Sub(x, y) => Tree::Sub(b(x), b(y)),
+        Tree::Mul(x, y) => Tree::Mul(b(x), b(y)),
+        Tree::Div(x, y) => Tree::Div(b(x), b(y)),
+        Tree::Pow(x, y) => Tree::Pow(b(x), b(y)),
+        Tree::Atan2(x, y) => Tree::Atan2(b(x), b(y)),
+        Tree::Neg(x) => Tree::Neg(b(x)),
+        Tree::Powi(x, n) => Tree::Powi(b(x), *n),
+        Tree::Func(f, x) => Tree::Func(*f, b(x)),
+    }
+}
+
+const XYZ: [&str; 3] = ["x", "y", "z"];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn printing_a_random_tree_parses_back_to_it(t in tree_strategy(), pt in proptest::array::uniform3(-3.0f64..3.0)) {
+        let names = vars(&XYZ);
+        let src = tree_to_source(&t, &names);
+        let back = parse_expression(&src, &names).map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
+        prop_assert_eq!(&back, &normal(&t), "{}", src);
+        prop_assert_eq!(to_source(&back, &names), src.clone());
+        prop_assert!(same(back.eval::<f64>(&pt), t.eval::<f64>(&pt)), "{}", src);
+    }
+
+    #[test]
+    fn parse_print_parse_keeps_tree_and_values(src in source_strategy(), pt in proptest::array::uniform3(-3.0f64..3.0)) {
+        let names = vars(&XYZ);
+        let t: Expr = match parse_expression(&src, &names) {
+            Ok(t) => t,
+            // Only depth can make a generated expression invalid, and 5 levels are far from it.
+            Err(e) => return Err(TestCaseError::fail(format!("{src}: {e}"))),
+        };
+        let printed = to_source(&t, &names);
+        let back = parse_expression(&printed, &names).map_err(|e| TestCaseError::fail(format!("{printed}: {e}")))?;
+        prop_assert_eq!(&back, &t, "{} printed as {}", src, printed);
+        prop_assert!(same(back.eval::<f64>(&pt), t.eval::<f64>(&pt)));
+    }
+
+    #[test]
+    fn garbage_expressions_never_panic(s in "[-+*/^(),.0-9a-zE_ \u{3b8}]{0,40}") {
+        let names = vars(&XYZ);
+        if let Err(e) = parse_expression(&s, &names) {
+            prop_assert!(e.column >= 1 && e.column <= s.chars().count() + 1);
+        }
+    }
+
+    #[test]
+    fn garbage_files_never_panic(s in "\\PC{0,300}") {
+        if let Err(e) = parse(&s, "g.toml") {
+            prop_assert_eq!(e.exit_code(), 2);
+        }
+    }
+
+    #[test]
+    fn mutated_model_files_never_panic(edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<char>(), 0u8..3), 1..6)) {
+        let mut s: Vec<char> = std::fs::read_to_string(model("x4-augmented")).unwrap().chars().collect();
+        for (i, c, kind) in edits {
+            let k = i.index(s.len() + 1);
+            match kind {
+                0 => s.insert(k, c),
+                1 if k < s.len() => { s.remove(k); }
+                _ if k < s.len() => s[k] = c,
+                _ => {}
+            }
+        }
+        let text: String = s.into_iter().collect();
+        match parse(&text, "x4.toml") {
+            Ok(mf) => prop_assert_eq!(mf.system.f.len(), mf.system.states.len()),
+            Err(e) => {
+                prop_assert_eq!(e.exit_code(), 2);
+                prop_assert!(!e.to_string().contains('\n'));
+            }
+        }
+    }
+}
