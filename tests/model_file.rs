@@ -3,9 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
+use nlcheck::expr::{Expr, Func};
 use nlcheck::model_file::{
-    self, Expr, Func, MAX_DEPTH, Scope, Tree, is_polynomial, load, parse, parse_expression,
-    parse_tree, polynomial_degree, to_source, tree_to_source,
+    self, FUNCS, MAX_DEPTH, Scope, Tree, is_polynomial, load, parse, parse_expression, parse_tree,
+    polynomial_degree, to_source, tree_to_source,
 };
 use proptest::prelude::*;
 
@@ -442,6 +443,47 @@ fn x4_model_file_agrees_with_the_rust_model() {
     }
 }
 
+#[test]
+fn printed_rust_model_and_its_jacobian_parse_back() {
+    use nlcheck::models::x4_flyer::{
+        AUGMENTED_INPUTS, AUGMENTED_STATES, Augmented, PLANAR_INPUTS, PLANAR_STATES, Planar,
+    };
+    use nlcheck::system::System;
+    let systems = [
+        System::from_dynamics(
+            "x4-3",
+            &AUGMENTED_STATES,
+            &AUGMENTED_INPUTS,
+            &Augmented::default(),
+        ),
+        System::from_dynamics("x4-2", &PLANAR_STATES, &PLANAR_INPUTS, &Planar::default()),
+    ];
+    let mut rng = nlcheck::rng::Rng::new(11, 0);
+    for s in &systems {
+        let mut names = s.states.clone();
+        names.extend(s.inputs.iter().cloned());
+        let nv = names.len();
+        for (i, fi) in s.f.iter().enumerate() {
+            let mut exprs = vec![fi.clone()];
+            exprs.extend((0..nv).map(|k| fi.diff(k)));
+            for e in exprs {
+                let src = to_source(&e, &names);
+                let back = parse_expression(&src, &names)
+                    .unwrap_or_else(|err| panic!("{}: f[{i}]: {src}: {err}", s.name));
+                for _ in 0..20 {
+                    let pt: Vec<f64> = (0..nv).map(|_| rng.range(-2.0, 2.0)).collect();
+                    let (a, b) = (back.eval::<f64>(&pt), e.eval::<f64>(&pt));
+                    assert!(
+                        (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
+                        "{}: {src}: {a} vs {b}",
+                        s.name
+                    );
+                }
+            }
+        }
+    }
+}
+
 fn vars(names: &[&str]) -> Vec<String> {
     names.iter().map(|s| s.to_string()).collect()
 }
@@ -496,7 +538,7 @@ fn precedence_and_associativity() {
 #[test]
 fn integer_constant_exponents_become_powi() {
     let n = vars(&["x", "k"]);
-    let shape = |s: &str| parse_expression(s, &n).unwrap();
+    let shape = |s: &str| parse_tree(s, &Scope::of_vars(&n)).unwrap();
     assert!(matches!(shape("x^2"), Tree::Powi(_, 2)));
     assert!(matches!(shape("x^(1+1)"), Tree::Powi(_, 2)));
     assert!(matches!(shape("x^-3"), Tree::Powi(_, -3)));
@@ -680,7 +722,7 @@ fn tree_strategy() -> impl Strategy<Value = Tree> {
             (inner.clone(), inner.clone()).prop_map(move |(x, y)| Tree::Atan2(b(x), b(y))),
             inner.clone().prop_map(move |x| Tree::Neg(b(x))),
             (inner.clone(), -4i32..5).prop_map(move |(x, n)| Tree::Powi(b(x), n)),
-            (inner, 0usize..Func::ALL.len()).prop_map(move |(x, k)| Tree::Func(Func::ALL[k], b(x))),
+            (inner, 0usize..FUNCS.len()).prop_map(move |(x, k)| Tree::Func(FUNCS[k], b(x))),
         ]
     })
 }
@@ -707,8 +749,8 @@ fn source_strategy() -> impl Strategy<Value = String> {
                 .prop_map(|(a, b, op)| format!("{a}{op}{b}")),
             inner.clone().prop_map(|a| format!("-{a}")),
             inner.clone().prop_map(|a| format!("({a})")),
-            (inner.clone(), 0usize..Func::ALL.len())
-                .prop_map(|(a, k)| format!("{}({a})", Func::ALL[k].name())),
+            (inner.clone(), 0usize..FUNCS.len())
+                .prop_map(|(a, k)| format!("{}({a})", FUNCS[k].name())),
             (inner.clone(), inner).prop_map(|(a, b)| format!("atan2({a}, {b})")),
         ]
     })
@@ -745,24 +787,38 @@ proptest! {
     fn printing_a_random_tree_parses_back_to_it(t in tree_strategy(), pt in proptest::array::uniform3(-3.0f64..3.0)) {
         let names = vars(&XYZ);
         let src = tree_to_source(&t, &names);
-        let back = parse_expression(&src, &names).map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
+        let back = parse_tree(&src, &Scope::of_vars(&names)).map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
         prop_assert_eq!(&back, &normal(&t), "{}", src);
-        prop_assert_eq!(to_source(&back, &names), src.clone());
+        prop_assert_eq!(tree_to_source(&back, &names), src.clone());
         prop_assert!(same(back.eval::<f64>(&pt), t.eval::<f64>(&pt)), "{}", src);
     }
 
     #[test]
     fn parse_print_parse_keeps_tree_and_values(src in source_strategy(), pt in proptest::array::uniform3(-3.0f64..3.0)) {
         let names = vars(&XYZ);
-        let t: Expr = match parse_expression(&src, &names) {
-            Ok(t) => t,
-            // Only depth can make a generated expression invalid, and 5 levels are far from it.
-            Err(e) => return Err(TestCaseError::fail(format!("{src}: {e}"))),
-        };
-        let printed = to_source(&t, &names);
-        let back = parse_expression(&printed, &names).map_err(|e| TestCaseError::fail(format!("{printed}: {e}")))?;
+        let scope = Scope::of_vars(&names);
+        // Only depth can make a generated expression invalid, and 5 levels are far from it.
+        let t = parse_tree(&src, &scope).map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
+        let printed = tree_to_source(&t, &names);
+        let back = parse_tree(&printed, &scope).map_err(|e| TestCaseError::fail(format!("{printed}: {e}")))?;
         prop_assert_eq!(&back, &t, "{} printed as {}", src, printed);
         prop_assert!(same(back.eval::<f64>(&pt), t.eval::<f64>(&pt)));
+    }
+
+    #[test]
+    fn printed_symbolic_expressions_parse_back_to_the_same_values(src in source_strategy(), pt in proptest::array::uniform3(-3.0f64..3.0)) {
+        let names = vars(&XYZ);
+        let e: Expr = parse_expression(&src, &names).map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
+        let printed = to_source(&e, &names);
+        let back = parse_expression(&printed, &names).map_err(|err| TestCaseError::fail(format!("{printed}: {err}")))?;
+        let (a, b) = (back.eval::<f64>(&pt), e.eval::<f64>(&pt));
+        // Expr's constructors may refold constants differently the second time (c1*(c2*x)),
+        // which changes the last bits; ill-conditioned points amplify that, so compare finite
+        // values of moderate size only.
+        if a.is_finite() && b.is_finite() && b.abs() < 1e6 {
+            prop_assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{} -> {}: {} vs {}", src, printed, a, b);
+        }
+        prop_assert_eq!(to_source(&back, &names), printed);
     }
 
     #[test]

@@ -33,29 +33,15 @@ use std::path::Path;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
+use crate::expr::Expr;
+use crate::system::System;
 use crate::{Error, Result};
 pub use parse::{ExprError, MAX_DEPTH, Scope, is_identifier, is_reserved, parse_tree};
 pub use print::tree_to_source;
-pub use tree::{Func, Tree, is_polynomial, non_polynomial_part, polynomial_degree};
-
-/// The expression type of a loaded system. Until `crate::expr::Expr` exists this is the
-/// parser's own [`Tree`] (which already evaluates over every [`crate::scalar::Scalar`]).
-pub type Expr = Tree;
-
-/// A symbolic system `x' = f(x, u)` read from a model file.
-#[derive(Clone, Debug)]
-pub struct System {
-    pub name: String,
-    pub description: String,
-    pub states: Vec<String>,
-    pub inputs: Vec<String>,
-    /// One expression per state; `Var(i)` is state `i`, `Var(n + j)` input `j`.
-    pub f: Vec<Expr>,
-    pub x_eq: Vec<f64>,
-    pub u_eq: Vec<f64>,
-    pub sample_low: Vec<f64>,
-    pub sample_high: Vec<f64>,
-}
+pub use tree::{
+    FUNCS, Tree, func_from_name, is_polynomial, non_polynomial_part, polynomial_degree,
+    tree_polynomial_degree,
+};
 
 /// The `[roa]` section: a region-of-attraction analysis of polynomial dynamics.
 #[derive(Clone, Debug)]
@@ -141,12 +127,12 @@ pub fn parse(source: &str, file_name: &str) -> Result<ModelFile> {
 /// # Errors
 /// The syntax or name error, with its column.
 pub fn parse_expression(src: &str, names: &[String]) -> std::result::Result<Expr, ExprError> {
-    parse_tree(src, &Scope::of_vars(names))
+    parse_tree(src, &Scope::of_vars(names)).map(|t| t.to_expr())
 }
 
 /// Source text of `e` in the expression language, naming variable `i` as `names[i]`.
 pub fn to_source(e: &Expr, names: &[String]) -> String {
-    tree_to_source(e, names)
+    tree_to_source(&Tree::from_expr(e), names)
 }
 
 const TOP_KEYS: [&str; 9] = [
@@ -567,18 +553,19 @@ impl Ctx<'_> {
 
         self.check_equilibrium(&f, &state_names, &x_eq, &u_eq, eq_span.as_ref(), dyn_items)?;
 
+        let mut system = System::new(
+            name,
+            state_names,
+            input_names,
+            f.iter().map(Tree::to_expr).collect(),
+        );
+        system.description = description;
+        system.x_eq = x_eq;
+        system.u_eq = u_eq;
+        system.sample_low = low;
+        system.sample_high = high;
         Ok(ModelFile {
-            system: System {
-                name,
-                description,
-                states: state_names,
-                inputs: input_names,
-                f,
-                x_eq,
-                u_eq,
-                sample_low: low,
-                sample_high: high,
-            },
+            system,
             roa,
             path: self.file.to_string(),
         })
@@ -631,11 +618,12 @@ impl Ctx<'_> {
                         ),
                     ));
                 }
-                Some(tree)
+                Some((tree.to_expr(), tree_polynomial_degree(&tree)))
             }
             None => None,
         };
-        let degree_of_v = lyapunov.as_ref().and_then(polynomial_degree);
+        let degree_of_v = lyapunov.as_ref().and_then(|(_, d)| *d);
+        let lyapunov = lyapunov.map(|(v, _)| v);
         let lyapunov_degree = match t.get("lyapunov_degree") {
             Some(v) => {
                 let d = self.degree(v, "roa.lyapunov_degree", 2)?;

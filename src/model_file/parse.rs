@@ -15,7 +15,7 @@ use std::fmt;
 use std::ops::Range;
 
 use super::lexer::{Tok, Token, lex};
-use super::tree::{Func, Tree};
+use super::tree::{FUNCS, Tree, func_from_name};
 
 /// The deepest expression tree the parser builds. Real model equations are a few dozen levels
 /// deep at most; the bound keeps every recursive walk of the tree (evaluation, printing,
@@ -94,7 +94,7 @@ pub fn is_reserved(name: &str) -> bool {
         || name == "e"
         || name == "pow"
         || name == "atan2"
-        || Func::from_name(name).is_some()
+        || func_from_name(name).is_some()
 }
 
 /// Whether `name` is an identifier of the language: an ASCII letter or `_`, then letters,
@@ -381,9 +381,9 @@ impl Parser<'_> {
     fn call(&mut self, name: &str, name_span: Range<usize>) -> Parsed {
         let arity = match name {
             "atan2" | "pow" => 2,
-            _ if Func::from_name(name).is_some() => 1,
+            _ if func_from_name(name).is_some() => 1,
             _ => {
-                let mut funcs: Vec<&str> = Func::ALL.iter().map(|f| f.name()).collect();
+                let mut funcs: Vec<&str> = FUNCS.iter().map(|f| f.name()).collect();
                 funcs.extend(["atan2", "pow"]);
                 let hint = match closest(name, &funcs) {
                     Some(c) => format!("; did you mean '{c}'?"),
@@ -440,7 +440,7 @@ impl Parser<'_> {
                     let tree = match (name, a, b) {
                         ("atan2", Some(a), Some(b)) => Tree::Atan2(a.into(), b.into()),
                         ("pow", Some(a), Some(b)) => Tree::Pow(a.into(), b.into()),
-                        (_, Some(a), None) => match Func::from_name(name) {
+                        (_, Some(a), None) => match func_from_name(name) {
                             Some(f) => Tree::Func(f, a.into()),
                             None => {
                                 return Err(
@@ -477,7 +477,7 @@ impl Parser<'_> {
 }
 
 fn is_function_name(name: &str) -> bool {
-    name == "atan2" || name == "pow" || Func::from_name(name).is_some()
+    name == "atan2" || name == "pow" || func_from_name(name).is_some()
 }
 
 /// The value of a variable-free tree, if it is an integer in `i32` range (then `^` becomes

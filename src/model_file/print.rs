@@ -20,10 +20,16 @@ pub fn tree_to_source(t: &Tree, names: &[String]) -> String {
 
 fn number(c: f64) -> (String, u8) {
     if c.is_nan() {
-        return ("(0/0)".into(), PRIMARY);
+        // Not `0/0`: `Expr::div` folds `0/x` to 0.
+        return ("sqrt(-1)".into(), PRIMARY);
     }
     if c.is_infinite() {
-        return (if c > 0.0 { "(1/0)" } else { "(-1/0)" }.into(), PRIMARY);
+        // Not `1/0`: `Expr::div` keeps that as a division node, not the constant.
+        return if c > 0.0 {
+            ("exp(1000)".into(), PRIMARY)
+        } else {
+            ("-exp(1000)".into(), UNARY)
+        };
     }
     if c.to_bits() == std::f64::consts::PI.to_bits() {
         return ("pi".into(), PRIMARY);

@@ -1,86 +1,30 @@
-//! The parsed form of an expression: a plain tree with the same shape as
-//! `crate::expr::Node`, evaluated over any [`Scalar`].
+//! The parsed form of an expression: a plain tree with the same shape as [`Node`] (no
+//! simplification, so that printing and error reporting see exactly what was written),
+//! evaluated over any [`Scalar`] and converted to the symbolic [`Expr`].
 
+use crate::expr::{Expr, Func, Node};
 use crate::scalar::Scalar;
 
-/// A one-argument function of the language.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Func {
-    Sin,
-    Cos,
-    Tan,
-    Asin,
-    Acos,
-    Atan,
-    Sinh,
-    Cosh,
-    Tanh,
-    Exp,
-    Ln,
-    Sqrt,
-    Abs,
-}
+/// Every one-argument function of the language, in the order of the spec.
+pub const FUNCS: [Func; 13] = [
+    Func::Sin,
+    Func::Cos,
+    Func::Tan,
+    Func::Asin,
+    Func::Acos,
+    Func::Atan,
+    Func::Sinh,
+    Func::Cosh,
+    Func::Tanh,
+    Func::Exp,
+    Func::Ln,
+    Func::Sqrt,
+    Func::Abs,
+];
 
-impl Func {
-    /// Every one-argument function, in the order of the spec.
-    pub const ALL: [Func; 13] = [
-        Func::Sin,
-        Func::Cos,
-        Func::Tan,
-        Func::Asin,
-        Func::Acos,
-        Func::Atan,
-        Func::Sinh,
-        Func::Cosh,
-        Func::Tanh,
-        Func::Exp,
-        Func::Ln,
-        Func::Sqrt,
-        Func::Abs,
-    ];
-
-    /// The name in source.
-    pub fn name(self) -> &'static str {
-        match self {
-            Func::Sin => "sin",
-            Func::Cos => "cos",
-            Func::Tan => "tan",
-            Func::Asin => "asin",
-            Func::Acos => "acos",
-            Func::Atan => "atan",
-            Func::Sinh => "sinh",
-            Func::Cosh => "cosh",
-            Func::Tanh => "tanh",
-            Func::Exp => "exp",
-            Func::Ln => "ln",
-            Func::Sqrt => "sqrt",
-            Func::Abs => "abs",
-        }
-    }
-
-    /// The function called `name`.
-    pub fn from_name(name: &str) -> Option<Func> {
-        Func::ALL.into_iter().find(|f| f.name() == name)
-    }
-
-    /// Apply to a scalar.
-    pub fn apply<S: Scalar>(self, a: &S) -> S {
-        match self {
-            Func::Sin => a.sin(),
-            Func::Cos => a.cos(),
-            Func::Tan => a.tan(),
-            Func::Asin => a.asin(),
-            Func::Acos => a.acos(),
-            Func::Atan => a.atan(),
-            Func::Sinh => a.sinh(),
-            Func::Cosh => a.cosh(),
-            Func::Tanh => a.tanh(),
-            Func::Exp => a.exp(),
-            Func::Ln => a.ln(),
-            Func::Sqrt => a.sqrt(),
-            Func::Abs => a.abs(),
-        }
-    }
+/// The one-argument function called `name`.
+pub fn func_from_name(name: &str) -> Option<Func> {
+    FUNCS.into_iter().find(|f| f.name() == name)
 }
 
 /// A parsed expression. Parameters, `pi` and `e` are already constants; `Var(i)` indexes the
@@ -119,6 +63,42 @@ impl Tree {
             Tree::Pow(a, b) => a.eval(vars).pow(&b.eval(vars)),
             Tree::Func(f, a) => f.apply(&a.eval(vars)),
             Tree::Atan2(a, b) => a.eval(vars).atan2(&b.eval(vars)),
+        }
+    }
+
+    /// The symbolic expression (built with [`Expr`]'s folding constructors).
+    pub fn to_expr(&self) -> Expr {
+        let b = |t: &Tree| t.to_expr();
+        match self {
+            Tree::Const(c) => Expr::cst(*c),
+            Tree::Var(i) => Expr::var(*i),
+            Tree::Add(x, y) => Expr::add(b(x), b(y)),
+            Tree::Sub(x, y) => Expr::sub(b(x), b(y)),
+            Tree::Mul(x, y) => Expr::mul(b(x), b(y)),
+            Tree::Div(x, y) => Expr::div(b(x), b(y)),
+            Tree::Neg(x) => Expr::neg(b(x)),
+            Tree::Powi(x, n) => Expr::powi(b(x), *n),
+            Tree::Pow(x, y) => Expr::pow(b(x), b(y)),
+            Tree::Func(f, x) => Expr::func(*f, b(x)),
+            Tree::Atan2(y, x) => Expr::atan2(b(y), b(x)),
+        }
+    }
+
+    /// The tree of a symbolic expression (shared sub-graphs are expanded).
+    pub fn from_expr(e: &Expr) -> Tree {
+        let b = |e: &Expr| Box::new(Tree::from_expr(e));
+        match e.node() {
+            Node::Const(c) => Tree::Const(*c),
+            Node::Var(i) => Tree::Var(*i),
+            Node::Add(x, y) => Tree::Add(b(x), b(y)),
+            Node::Sub(x, y) => Tree::Sub(b(x), b(y)),
+            Node::Mul(x, y) => Tree::Mul(b(x), b(y)),
+            Node::Div(x, y) => Tree::Div(b(x), b(y)),
+            Node::Neg(x) => Tree::Neg(b(x)),
+            Node::Powi(x, n) => Tree::Powi(b(x), *n),
+            Node::Pow(x, y) => Tree::Pow(b(x), b(y)),
+            Node::Func(f, x) => Tree::Func(*f, b(x)),
+            Node::Atan2(y, x) => Tree::Atan2(b(y), b(x)),
         }
     }
 
@@ -165,15 +145,22 @@ impl Tree {
     }
 }
 
-/// Whether `t` is a polynomial in its variables: built from `+ - *`, `^` with a non-negative
-/// integer constant exponent, `/` by a nonzero constant, constants and variables. A
-/// variable-free subtree counts as a constant whatever it contains (`sin(pi/4)`), provided its
-/// value is finite.
-pub fn is_polynomial(t: &Tree) -> bool {
-    non_polynomial_part(t).is_none()
+/// Whether `e` is a polynomial in its variables: built from `+ - *`, `^` with a non-negative
+/// integer constant exponent, `/` by a nonzero constant, constants and variables (states and
+/// inputs alike; parameters are constants). A variable-free subexpression counts as a
+/// constant whatever it contains (`sin(pi/4)`), provided its value is finite.
+pub fn is_polynomial(e: &Expr) -> bool {
+    non_polynomial_part(&Tree::from_expr(e)).is_none()
 }
 
-/// The outermost subtree that breaks [`is_polynomial`], if any (for error messages).
+/// An upper bound on the total degree of a polynomial expression (exact unless terms
+/// cancel); `None` if it is not a polynomial ([`is_polynomial`]).
+pub fn polynomial_degree(e: &Expr) -> Option<u32> {
+    tree_polynomial_degree(&Tree::from_expr(e))
+}
+
+/// The outermost subtree that keeps `t` from being a polynomial ([`is_polynomial`]), if any
+/// (for error messages).
 pub fn non_polynomial_part(t: &Tree) -> Option<&Tree> {
     if !t.has_vars() {
         return if t.eval::<f64>(&[]).is_finite() {
@@ -210,8 +197,8 @@ pub fn non_polynomial_part(t: &Tree) -> Option<&Tree> {
 
 /// An upper bound on the total degree of a polynomial tree (exact unless terms cancel);
 /// `None` if the tree is not polynomial.
-pub fn polynomial_degree(t: &Tree) -> Option<u32> {
-    if !is_polynomial(t) {
+pub fn tree_polynomial_degree(t: &Tree) -> Option<u32> {
+    if non_polynomial_part(t).is_some() {
         return None;
     }
     Some(degree_bound(t))
