@@ -2,7 +2,7 @@
 
 use std::ops::Range;
 
-use super::parse::ExprError;
+use super::parser::ExprError;
 
 /// One token of an expression.
 #[derive(Clone, Debug, PartialEq)]

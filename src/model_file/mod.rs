@@ -22,7 +22,7 @@
 //! polynomial dynamics ([`is_polynomial`]).
 
 mod lexer;
-pub mod parse;
+pub mod parser;
 pub mod print;
 pub mod tree;
 
@@ -36,7 +36,7 @@ use toml::de::{DeTable, DeValue};
 use crate::expr::Expr;
 use crate::system::System;
 use crate::{Error, Result};
-pub use parse::{ExprError, MAX_DEPTH, Scope, is_identifier, is_reserved, parse_tree};
+pub use parser::{ExprError, MAX_DEPTH, Scope, is_identifier, is_reserved, parse_tree};
 pub use print::tree_to_source;
 pub use tree::{
     FUNCS, Tree, func_from_name, is_polynomial, non_polynomial_part, polynomial_degree,
@@ -192,7 +192,7 @@ impl Ctx<'_> {
         unknown.sort_by_key(|(k, _)| k.span().start);
         if let Some((k, _)) = unknown.first() {
             let name: &str = k.get_ref();
-            let hint = match parse::closest(name, allowed) {
+            let hint = match parser::closest(name, allowed) {
                 Some(c) => format!(" (did you mean '{c}'?)"),
                 None => String::new(),
             };

@@ -1,7 +1,7 @@
 //! Printing a [`Tree`] back to the expression language, with the fewest parentheses the
-//! grammar of [`super::parse`] needs.
+//! grammar of [`super::parser`] needs.
 
-use super::parse::integer_constant;
+use super::parser::integer_constant;
 use super::tree::Tree;
 
 /// Binding strength of how a subtree is printed (higher binds tighter).

@@ -186,7 +186,7 @@ pub fn non_polynomial_part(t: &Tree) -> Option<&Tree> {
         }
         Tree::Pow(a, b) if !b.has_vars() => {
             // `pow(x, 2)` is polynomial too.
-            match super::parse::integer_constant(b) {
+            match super::parser::integer_constant(b) {
                 Some(n) if n >= 0 => non_polynomial_part(a),
                 _ => Some(t),
             }
@@ -215,7 +215,7 @@ fn degree_bound(t: &Tree) -> u32 {
         Tree::Neg(a) | Tree::Div(a, _) => degree_bound(a),
         Tree::Powi(a, n) => degree_bound(a).saturating_mul(n.unsigned_abs()),
         Tree::Pow(a, b) => {
-            let n = super::parse::integer_constant(b).unwrap_or(0);
+            let n = super::parser::integer_constant(b).unwrap_or(0);
             degree_bound(a).saturating_mul(n.unsigned_abs())
         }
         _ => 0,
