@@ -1,1 +1,727 @@
-//! (to be written)
+//! Controllability at an equilibrium: the linear (Kalman) test, small-time local
+//! controllability (STLC) by Sussmann's sufficient condition and known necessary conditions,
+//! and Brockett's necessary condition for continuous static stabilization.
+//!
+//! An equilibrium is a pair `(x_e, u_e)` with `f(x_e, u_e) = 0`; with `u_e != 0` the drift of
+//! the control-affine form is `f0 + sum_i u_e,i f_i`, so that brackets are taken about the field
+//! that actually vanishes at `x_e`, and "small time, small inputs" means inputs near `u_e`.
+//!
+//! Sign convention for brackets (shared with [`crate::lie`]): `[f, g] = Dg f - Df g`.
+//!
+//! The decisions are made on plain numbers ([`linear`], [`stlc`], [`brockett`]) and turned into
+//! [`Claim`]s here; every threshold is a named constant and the evidence says how close each
+//! decision was.
+
+pub mod brockett;
+pub mod linear;
+pub mod stlc;
+
+use serde_json::{Value, json};
+
+use crate::config::RunConfig;
+use crate::results::{Block, Claim, Verdict, math, para, text};
+use crate::system::Dynamics;
+
+use brockett::{BrockettOptions, BrockettSearch, DirectionKind};
+use linear::{Linearization, RankTest};
+use stlc::{BracketValue, SussmannResult};
+
+/// `(x_e, u_e)` is accepted as an equilibrium when
+/// `|f(x_e, u_e)|_inf <= EQ_TOL * (1 + |x_e|_inf + |u_e|_inf)`. Exact equilibria evaluate to rounding level (~1e-15); `1e-9` accepts
+/// equilibria typed to about nine significant digits and rejects anything that is visibly not
+/// one.
+pub const EQ_TOL: f64 = 1e-9;
+
+/// Default degree of the P. Hall basis for the bracket tests on small models (Sussmann's test
+/// needs the bad brackets of degree 3 and 5 for the classical examples).
+pub const DEFAULT_MAX_DEGREE: usize = 5;
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a, b| a.max(b.abs()))
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|a| format!("{a:.6e}")).collect();
+    format!("({})", parts.join(", "))
+}
+
+/// Check that `(x_e, u_e)` is an equilibrium of `sys` (any [`Dynamics`]).
+///
+/// # Errors
+/// [`crate::Error::Input`] with the residual when the lengths are wrong or `f(x_e, u_e) != 0`.
+pub fn check_equilibrium_of<D: Dynamics + ?Sized>(
+    sys: &D,
+    x_e: &[f64],
+    u_e: &[f64],
+) -> crate::Result<()> {
+    if x_e.len() != sys.n_states() || u_e.len() != sys.n_inputs() {
+        return Err(crate::Error::Input(format!(
+            "equilibrium has {} states and {} inputs, the system has {} and {}",
+            x_e.len(),
+            u_e.len(),
+            sys.n_states(),
+            sys.n_inputs()
+        )));
+    }
+    if x_e.iter().chain(u_e).any(|a| !a.is_finite()) {
+        return Err(crate::Error::Input(
+            "equilibrium has a non-finite entry".into(),
+        ));
+    }
+    let f = sys.eval(x_e, u_e);
+    let res = inf_norm(&f);
+    let tol = EQ_TOL * (1.0 + inf_norm(x_e) + inf_norm(u_e));
+    if res.is_nan() || res > tol {
+        return Err(crate::Error::Input(format!(
+            "(x_e, u_e) = ({}, {}) is not an equilibrium: f(x_e, u_e) = {} (max |f_i| = {res:.3e} > tolerance {tol:.1e})",
+            fmt_vec(x_e),
+            fmt_vec(u_e),
+            fmt_vec(&f)
+        )));
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Linear test
+// ---------------------------------------------------------------------------------------------
+
+/// The linear test at an equilibrium.
+#[derive(Clone, Debug)]
+pub struct LinearTest {
+    pub lin: Linearization,
+    pub kalman: RankTest,
+    /// Rank of `[A B]`.
+    pub jacobian: RankTest,
+    pub controllable: bool,
+}
+
+pub fn linear_test<D: Dynamics + ?Sized>(sys: &D, x_e: &[f64], u_e: &[f64]) -> LinearTest {
+    let lin = linear::linearize(sys, x_e, u_e);
+    let kalman = linear::kalman_rank(&lin.A, &lin.B);
+    let jacobian = linear::jacobian_rank(&lin.A, &lin.B);
+    let controllable = kalman.rank == sys.n_states();
+    LinearTest {
+        lin,
+        kalman,
+        jacobian,
+        controllable,
+    }
+}
+
+/// The `linearization.controllable` claim.
+pub fn linear_claim(t: &LinearTest, n: usize) -> Claim {
+    let verdict = if t.controllable {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
+    let method = format!(
+        "Jacobians A = df/dx, B = df/du at the equilibrium by forward AD; Kalman rank of [B, AB, ..., A^(n-1)B] \
+         (A, B normalized) with singular values below {:.0e} of the largest counted as zero.",
+        linear::RANK_RTOL
+    );
+    let evidence = json!({
+        "rank": t.kalman.rank,
+        "n": n,
+        "A": linear::rows(&t.lin.A),
+        "B": linear::rows(&t.lin.B),
+        "singular_values": t.kalman.singular_values,
+        "rank_rtol": linear::RANK_RTOL,
+        "smallest_kept_rel": t.kalman.smallest_kept_rel,
+        "largest_dropped_rel": t.kalman.largest_dropped_rel,
+    });
+    let mut details = vec![Block::Para(vec![
+        text("The Kalman matrix "),
+        math(r"\begin{pmatrix} B & AB & \cdots & A^{n-1}B \end{pmatrix}"),
+        text(format!(
+            " has numerical rank {} of n = {}. Smallest singular value counted as non-zero: {:.3e} of the largest; \
+             largest counted as zero: {:.3e} (cut at {:.0e}).",
+            t.kalman.rank,
+            n,
+            t.kalman.smallest_kept_rel,
+            t.kalman.largest_dropped_rel,
+            linear::RANK_RTOL
+        )),
+    ])];
+    if t.controllable {
+        details.push(para("Linear controllability implies small-time local controllability of the nonlinear system."));
+    }
+    Claim {
+        id: "linearization.controllable".into(),
+        source: "generic check".into(),
+        statement: "The Jacobian linearization at the equilibrium is controllable (Kalman rank n)."
+            .into(),
+        verdict,
+        method,
+        evidence,
+        correction: None,
+        details,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// STLC
+// ---------------------------------------------------------------------------------------------
+
+/// Bracket data for the STLC decision, independent of how the brackets were computed.
+pub struct BracketInputs<'a> {
+    /// Number of input fields `m` (generators are `0 = f0` and `1..=m`).
+    pub m: usize,
+    /// Degree of the P. Hall basis enumerated.
+    pub max_degree: usize,
+    /// The basis words' labels and multi-degrees, in basis order (by degree).
+    pub labels: Vec<String>,
+    pub degrees: Vec<Vec<usize>>,
+    /// Values of the basis brackets at any state.
+    pub eval: &'a (dyn Fn(&[f64]) -> Vec<Vec<f64>> + Sync),
+    /// `beta(B)(x_e)` per basis word (sum over permutations of the control labels), where
+    /// computed.
+    pub symmetrized: Vec<Option<Vec<f64>>>,
+    /// The drift about `u_e` vanishes identically near `x_e`.
+    pub driftless: bool,
+    /// States near `x_e` at which to test whether a rank-deficient bracket distribution is
+    /// closed (constant rank, top degree adds nothing).
+    pub probes: Vec<Vec<f64>>,
+}
+
+/// How the STLC question was decided.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StlcMethod {
+    NotAccessible,
+    Linear,
+    Chow,
+    Sussmann,
+    SecondOrderNecessary,
+    Undecided,
+    NotAffine,
+    AccessibilityUndecided,
+}
+
+impl StlcMethod {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StlcMethod::NotAccessible => "not-accessible",
+            StlcMethod::Linear => "linear-test",
+            StlcMethod::Chow => "chow-rashevskii",
+            StlcMethod::Sussmann => "sussmann",
+            StlcMethod::SecondOrderNecessary => "second-order-necessary",
+            StlcMethod::Undecided => "undecided",
+            StlcMethod::NotAffine => "not-control-affine",
+            StlcMethod::AccessibilityUndecided => "accessibility-undecided",
+        }
+    }
+}
+
+/// The closure test for a rank-deficient distribution: at each probe the rank of the brackets
+/// of degree `< D` and `<= D`.
+#[derive(Clone, Debug)]
+pub struct ClosureTest {
+    pub rank_at_xe: usize,
+    pub ranks_lower: Vec<usize>,
+    pub ranks_full: Vec<usize>,
+    pub closed: bool,
+}
+
+/// Everything the STLC decision used.
+#[derive(Clone, Debug)]
+pub struct StlcOutcome {
+    pub verdict: Verdict,
+    pub method: StlcMethod,
+    pub reason: String,
+    pub max_degree: usize,
+    pub lie_rank: Option<usize>,
+    pub lie_sigma_min_rel: Option<f64>,
+    pub scale: f64,
+    pub closure: Option<ClosureTest>,
+    pub sussmann: Option<SussmannResult>,
+    /// Label and the span test of the obstructing or first unneutralized bracket.
+    pub obstruction: Option<(String, stlc::SpanTest)>,
+    pub brackets: Vec<BracketValue>,
+}
+
+fn rank_of(vals: &[Vec<f64>], idx: impl Iterator<Item = usize>, n: usize, scale: f64) -> usize {
+    let vs: Vec<&[f64]> = idx.map(|k| vals[k].as_slice()).collect();
+    stlc::span_basis(&vs, n, scale).0.len()
+}
+
+/// Decide STLC at `x_e` in the order of the issue: accessibility, linear test, Chow, Sussmann,
+/// necessary conditions, else inconclusive.
+pub fn decide_stlc(
+    n: usize,
+    x_e: &[f64],
+    linear: &LinearTest,
+    brackets: Result<&BracketInputs<'_>, String>,
+) -> StlcOutcome {
+    let b = match brackets {
+        Err(reason) => {
+            let (verdict, method, reason) = if linear.controllable {
+                (
+                    Verdict::Holds,
+                    StlcMethod::Linear,
+                    "the linearization is controllable".to_string(),
+                )
+            } else {
+                (Verdict::Inconclusive, StlcMethod::NotAffine, reason)
+            };
+            return StlcOutcome {
+                verdict,
+                method,
+                reason,
+                max_degree: 0,
+                lie_rank: None,
+                lie_sigma_min_rel: None,
+                scale: 0.0,
+                closure: None,
+                sussmann: None,
+                obstruction: None,
+                brackets: vec![],
+            };
+        }
+        Ok(b) => b,
+    };
+    let vals = (b.eval)(x_e);
+    let mut brackets: Vec<BracketValue> = (0..vals.len())
+        .map(|k| BracketValue {
+            label: b.labels[k].clone(),
+            degree: b.degrees[k].clone(),
+            value: vals[k].clone(),
+            symmetrized: b.symmetrized.get(k).cloned().flatten(),
+        })
+        .collect();
+    // The drift vanishes at the equilibrium: store an exact zero for it so that rounding in
+    // its evaluation does not enter the span tests.
+    for bv in &mut brackets {
+        if bv.total_degree() == 1 && bv.degree[0] == 1 {
+            bv.value.iter_mut().for_each(|a| *a = 0.0);
+            bv.symmetrized = None;
+        }
+    }
+    let scale = stlc::scale_of(&brackets);
+    let (rank, sig_kept, _) = stlc::lie_rank(&brackets, n, scale);
+    let mut out = StlcOutcome {
+        verdict: Verdict::Inconclusive,
+        method: StlcMethod::Undecided,
+        reason: String::new(),
+        max_degree: b.max_degree,
+        lie_rank: Some(rank),
+        lie_sigma_min_rel: Some(if rank > 0 { sig_kept } else { 0.0 }),
+        scale,
+        closure: None,
+        sussmann: None,
+        obstruction: None,
+        brackets: brackets.clone(),
+    };
+    // 1. Accessibility.
+    if rank < n {
+        let lower: Vec<usize> = (0..b.degrees.len())
+            .filter(|&k| b.degrees[k].iter().sum::<usize>() < b.max_degree)
+            .collect();
+        let mut ranks_lower = Vec::new();
+        let mut ranks_full = Vec::new();
+        for p in std::iter::once(x_e.to_vec()).chain(b.probes.iter().cloned()) {
+            let v = (b.eval)(&p);
+            let sc = v
+                .iter()
+                .map(|w| w.iter().map(|a| a * a).sum::<f64>().sqrt())
+                .fold(0.0, f64::max)
+                .max(scale);
+            ranks_lower.push(rank_of(&v, lower.iter().copied(), n, sc));
+            ranks_full.push(rank_of(&v, 0..v.len(), n, sc));
+        }
+        let closed = b.max_degree >= 2 && ranks_lower.iter().chain(&ranks_full).all(|&r| r == rank);
+        out.closure = Some(ClosureTest {
+            rank_at_xe: rank,
+            ranks_lower,
+            ranks_full,
+            closed,
+        });
+        if closed {
+            out.verdict = Verdict::Fails;
+            out.method = StlcMethod::NotAccessible;
+            out.reason = format!(
+                "the brackets up to degree {} span only {} of {} dimensions at x_e; near x_e the distribution has constant \
+                 rank {} and the degree-{} brackets add nothing, so it is invariant under every generator and contains the \
+                 whole Lie algebra: the system is not accessible from x_e, hence not STLC",
+                b.max_degree, rank, n, rank, b.max_degree
+            );
+        } else {
+            out.method = StlcMethod::AccessibilityUndecided;
+            out.reason = format!(
+                "the brackets up to degree {} span only {} of {} dimensions at x_e, but the rank is not constant near x_e \
+                 or still grows with the degree, so brackets of higher degree may complete it",
+                b.max_degree, rank, n
+            );
+        }
+        return out;
+    }
+    // 2. Linear test.
+    if linear.controllable {
+        out.verdict = Verdict::Holds;
+        out.method = StlcMethod::Linear;
+        out.reason = "the Jacobian linearization is controllable, which implies STLC".into();
+        return out;
+    }
+    // 3. Chow-Rashevskii.
+    if b.driftless {
+        out.verdict = Verdict::Holds;
+        out.method = StlcMethod::Chow;
+        out.reason = format!(
+            "the drift vanishes near x_e and the brackets up to degree {} have full rank {} at x_e (Chow-Rashevskii)",
+            b.max_degree, n
+        );
+        return out;
+    }
+    // 4. Sussmann.
+    let s = stlc::sussmann(&brackets, n, b.max_degree, scale);
+    if let Some(ok) = &s.success {
+        out.verdict = Verdict::Holds;
+        out.method = StlcMethod::Sussmann;
+        out.reason = format!(
+            "Sussmann's condition holds with theta = {:.4}: every bad bracket of the P. Hall basis up to degree {} is, at \
+             x_e, in the span of good brackets of lower weighted degree, and the good brackets of weighted degree below {} \
+             span R^{}",
+            ok.theta, b.max_degree, ok.level, n
+        );
+        out.sussmann = Some(s);
+        return out;
+    }
+    // 5. Necessary condition (single input, second order).
+    if b.m == 1
+        && let Some(k) = brackets.iter().position(|bv| bv.degree == [1, 2])
+    {
+        let kal = linear::kalman_matrix(&linear.lin.A, &linear.lin.B);
+        let cols: Vec<Vec<f64>> = (0..kal.ncols())
+            .map(|j| kal.column(j).iter().copied().collect())
+            .collect();
+        // Kalman columns are normalized; the span test only needs their directions.
+        let t = stlc::second_order_single_input(&brackets[k].value, &cols, scale);
+        if !t.in_span {
+            out.verdict = Verdict::Fails;
+            out.method = StlcMethod::SecondOrderNecessary;
+            out.reason = format!(
+                "{}(x_e) is not in the span of {{ad_f0^k f1 (x_e)}} (the Kalman range): relative residual {:.3e} > {:.0e}; \
+                 by the single-input second-order necessary condition (Sussmann 1983) the system is not STLC",
+                brackets[k].label,
+                t.residual_rel,
+                stlc::SPAN_RTOL
+            );
+            out.obstruction = Some((brackets[k].label.clone(), t));
+            out.sussmann = Some(s);
+            return out;
+        }
+    }
+    // 6. Undecided.
+    let first = s.at_one.first_failure.map(|i| s.at_one.checks[i].clone());
+    out.reason = match &first {
+        Some(c) => format!(
+            "the bad bracket {} (degree {:?}) could not be neutralized by good brackets of lower degree at any theta tried \
+             ({} values in [0, 1]); no known necessary condition is violated",
+            c.label, c.degree, s.thetas_tried
+        ),
+        None => format!(
+            "every enumerated bad bracket is neutralized, but the good brackets of weighted degree below the first \
+             unenumerated bad level span only {} of {} dimensions; raise the basis degree above {}",
+            s.at_one.good_rank_below_level, n, b.max_degree
+        ),
+    };
+    if let Some(c) = first {
+        out.obstruction = Some((c.label, c.test));
+    }
+    out.sussmann = Some(s);
+    out
+}
+
+/// The `stlc` claim from an outcome.
+pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
+    let sus = o.sussmann.as_ref();
+    let evidence = json!({
+        "method": o.method.as_str(),
+        "max_degree": o.max_degree,
+        "lie_rank": o.lie_rank,
+        "lie_sigma_min_rel": o.lie_sigma_min_rel,
+        "n": n,
+        "bracket_scale": o.scale,
+        "span_rtol": stlc::SPAN_RTOL,
+        "hall_basis_size": o.brackets.len(),
+        "bad_brackets": o.brackets.iter().filter(|b| b.is_bad()).count(),
+        "theta": sus.and_then(|s| s.success.as_ref()).map(|a| a.theta),
+        "thetas_tried": sus.map(|s| s.thetas_tried),
+        "worst_neutralized_rel": sus.and_then(|s| s.success.as_ref()).map(|a| a.worst_neutralized_rel),
+        "good_sigma_min_rel": sus.and_then(|s| s.success.as_ref().or(Some(&s.at_one))).map(|a| a.good_sigma_min_rel),
+        "obstructing_bracket": o.obstruction.as_ref().map(|(l, _)| l.clone()),
+        "obstruction_residual_rel": o.obstruction.as_ref().map(|(_, t)| t.residual_rel),
+        "closure": o.closure.as_ref().map(|c| json!({
+            "rank_at_xe": c.rank_at_xe, "ranks_lower_degree": c.ranks_lower, "ranks_full": c.ranks_full, "closed": c.closed
+        })),
+    });
+    let mut details = vec![para(format!(
+        "Decision: {} ({}).",
+        o.verdict.as_str(),
+        o.reason
+    ))];
+    if let Some(s) = sus {
+        let at = s.success.as_ref().unwrap_or(&s.at_one);
+        let rows: Vec<Vec<Vec<crate::results::Inline>>> = at
+            .checks
+            .iter()
+            .filter(|c| c.degree.iter().sum::<usize>() > 1)
+            .take(24)
+            .map(|c| {
+                vec![
+                    vec![text(c.label.clone())],
+                    vec![text(format!("{:?}", c.degree))],
+                    vec![text(format!("{:.3}", c.weighted_degree))],
+                    vec![text(c.good_rank.to_string())],
+                    vec![text(format!("{:.2e}", c.test.residual_rel))],
+                    vec![text(if c.test.in_span {
+                        "neutralized"
+                    } else {
+                        "not neutralized"
+                    })],
+                ]
+            })
+            .collect();
+        if !rows.is_empty() {
+            details.push(para(format!(
+                "Bad brackets of the P. Hall basis up to degree {} at theta = {:.4} (relative residual of the projection \
+                 on the good brackets of lower weighted degree; the cut is {:.0e}):",
+                o.max_degree,
+                at.theta,
+                stlc::SPAN_RTOL
+            )));
+            details.push(Block::Table {
+                header: vec![
+                    "bracket".into(),
+                    "degree (f0, f1, ...)".into(),
+                    "weighted degree".into(),
+                    "rank of lower good".into(),
+                    "residual".into(),
+                    "".into(),
+                ],
+                rows,
+            });
+        }
+    }
+    Claim {
+        id: "stlc".into(),
+        source: "generic check".into(),
+        statement: "The system is small-time locally controllable at the equilibrium.".into(),
+        verdict: o.verdict,
+        method: format!("{}: {}.", o.method.as_str(), o.reason),
+        evidence,
+        correction: None,
+        details,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Brockett
+// ---------------------------------------------------------------------------------------------
+
+/// Outcome of Brockett's test.
+#[derive(Clone, Debug)]
+pub struct BrockettOutcome {
+    pub verdict: Verdict,
+    pub reason: String,
+    pub jacobian: RankTest,
+    pub complement: Vec<Vec<f64>>,
+    pub search: Option<BrockettSearch>,
+    pub options: BrockettOptions,
+}
+
+pub fn brockett_options(cfg: &RunConfig) -> BrockettOptions {
+    if cfg.quick {
+        BrockettOptions::quick()
+    } else {
+        BrockettOptions::default()
+    }
+}
+
+/// Decide Brockett's condition at `(x_e, u_e)`.
+pub fn decide_brockett<D: Dynamics + ?Sized>(
+    sys: &D,
+    x_e: &[f64],
+    u_e: &[f64],
+    linear: &LinearTest,
+    opts: &BrockettOptions,
+    seed: u64,
+) -> BrockettOutcome {
+    let n = sys.n_states();
+    let mut jac = nalgebra::DMatrix::zeros(n, n + sys.n_inputs());
+    jac.columns_mut(0, n).copy_from(&linear.lin.A);
+    jac.columns_mut(n, sys.n_inputs()).copy_from(&linear.lin.B);
+    let complement = brockett::range_complement(&jac);
+    if linear.jacobian.rank == n {
+        return BrockettOutcome {
+            verdict: Verdict::Holds,
+            reason: format!(
+                "[A B] has full rank {n} (smallest singular value {:.3e} of the largest), so (x, u) -> f(x, u) is open at \
+                 the equilibrium and the image of every neighbourhood covers a neighbourhood of 0",
+                linear.jacobian.smallest_kept_rel
+            ),
+            jacobian: linear.jacobian.clone(),
+            complement,
+            search: None,
+            options: opts.clone(),
+        };
+    }
+    let z_e: Vec<f64> = x_e.iter().chain(u_e).copied().collect();
+    let dirs = brockett::directions(n, &complement, opts.directions, seed);
+    let s = brockett::search(sys, &z_e, dirs, opts, seed);
+    let (verdict, reason) = if let Some(w) = s.witness {
+        let d = &s.directions[w];
+        (
+            Verdict::Fails,
+            format!(
+                "[A B] has rank {} < {n}; the direction w = {} ({}) is not covered: for every radius r tried the nearest \
+                 image point of the ball |z - z_e| <= r misses eps w by at least {:.3} eps (eps = {} r, and down to {:.0e} r)",
+                linear.jacobian.rank,
+                fmt_vec(&d.w),
+                d.kind.as_str(),
+                d.min_relative(),
+                opts.kappa,
+                opts.kappa * opts.shrink.iter().copied().fold(1.0, f64::min)
+            ),
+        )
+    } else if s.n_unresolved == 0 {
+        (
+            Verdict::Holds,
+            format!(
+                "[A B] has rank {} < {n}, but every one of the {} directions tested has a preimage in every ball tried \
+                 (numerical; directions sampled, not proved)",
+                linear.jacobian.rank,
+                s.directions.len()
+            ),
+        )
+    } else {
+        (
+            Verdict::Inconclusive,
+            format!(
+                "[A B] has rank {} < {n}; {} of {} directions were covered, none stayed uncovered at every radius \
+                 ({} unresolved)",
+                linear.jacobian.rank,
+                s.n_covered,
+                s.directions.len(),
+                s.n_unresolved
+            ),
+        )
+    };
+    BrockettOutcome {
+        verdict,
+        reason,
+        jacobian: linear.jacobian.clone(),
+        complement,
+        search: Some(s),
+        options: opts.clone(),
+    }
+}
+
+/// Evidence of a Brockett outcome (shared by the generic check and the paper's claims).
+pub fn brockett_evidence(o: &BrockettOutcome) -> Value {
+    let s = o.search.as_ref();
+    let witness = s.and_then(|s| s.witness.map(|w| &s.directions[w]));
+    let covered_examples: Vec<Value> = s
+        .map(|s| {
+            s.directions
+                .iter()
+                .filter(|d| d.covered())
+                .take(5)
+                .map(|d| {
+                    let last = d.per_radius.last().expect("radii");
+                    let p = last.preimage.as_ref().expect("covered");
+                    json!({
+                        "direction": d.w, "radius": last.radius, "eps": last.eps.last(),
+                        "preimage": p.z, "relative_residual": p.relative,
+                    })
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    json!({
+        "jacobian_rank": o.jacobian.rank,
+        "jacobian_singular_values": o.jacobian.singular_values,
+        "range_complement": o.complement,
+        "witness": witness.map(|d| d.w.clone()),
+        "witness_kind": witness.map(|d| d.kind.as_str()),
+        "witness_min_relative_residual": witness.map(|d| d.min_relative()),
+        "residuals": witness.map(|d| d.per_radius.iter().map(|r| json!({
+            "radius": r.radius, "eps": r.eps, "relative_residual": r.relative
+        })).collect::<Vec<_>>()),
+        "radii": o.options.radii,
+        "kappa": o.options.kappa,
+        "eps_shrink": o.options.shrink,
+        "directions_tested": s.map(|s| s.directions.len()),
+        "directions_structural": s.map(|s| s.directions.iter().filter(|d| d.kind == DirectionKind::Structural).count()),
+        "directions_covered": s.map(|s| s.n_covered),
+        "directions_uncovered": s.map(|s| s.n_witness),
+        "directions_unresolved": s.map(|s| s.n_unresolved),
+        "starts": o.options.starts,
+        "max_iter": o.options.max_iter,
+        "solver_runs": s.map(|s| s.solver_runs),
+        "f_evaluations": s.map(|s| s.evaluations),
+        "cover_rtol": brockett::COVER_RTOL,
+        "witness_rho": brockett::WITNESS_RHO,
+        "covered_examples": covered_examples,
+    })
+}
+
+/// The `brockett` claim.
+pub fn brockett_claim(o: &BrockettOutcome) -> Claim {
+    let mut details = vec![para(format!(
+        "Decision: {} ({}).",
+        o.verdict.as_str(),
+        o.reason
+    ))];
+    if let Some(s) = &o.search
+        && let Some(w) = s.witness
+    {
+        let d = &s.directions[w];
+        let rows = d
+            .per_radius
+            .iter()
+            .map(|r| {
+                vec![
+                    vec![text(format!("{:.0e}", r.radius))],
+                    vec![text(
+                        r.eps
+                            .iter()
+                            .map(|e| format!("{e:.0e}"))
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    )],
+                    vec![text(
+                        r.relative
+                            .iter()
+                            .map(|e| format!("{e:.3}"))
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    )],
+                ]
+            })
+            .collect();
+        details.push(para(
+            "Relative residual min |f(z) - eps w| / eps over the ball, per radius and eps:",
+        ));
+        details.push(Block::Table {
+            header: vec!["r".into(), "eps".into(), "relative residual".into()],
+            rows,
+        });
+    }
+    Claim {
+        id: "brockett".into(),
+        source: "generic check".into(),
+        statement: "Brockett's necessary condition for continuous static stabilization holds at the equilibrium: the image \
+                    of every neighbourhood of (x_e, u_e) under (x, u) -> f(x, u) covers a neighbourhood of 0."
+            .into(),
+        verdict: o.verdict,
+        method: format!(
+            "Rank of [A B] by AD; if deficient, projected Levenberg-Marquardt from {} starts on min |f(z) - eps w| over \
+             shrinking balls for structural, axis and low-discrepancy directions: {}.",
+            o.options.starts, o.reason
+        ),
+        evidence: brockett_evidence(o),
+        correction: None,
+        details,
+    }
+}
