@@ -225,3 +225,45 @@ proptest! {
         prop_assert!(t.kalman.rank <= 3);
     }
 }
+
+/// System (3) of the paper, derived by hand: f = (x1, a sin b / m, y1, a cos b / m, u, psi).
+/// The point (0,0,0,0,0,eps) has the preimage psi = eps (all else 0); the x1'-direction e2 is
+/// not covered near 0 (a sin b = m eps with a cos b = 0 forces b = +-pi/2 or a = 0).
+#[test]
+fn paper_brockett_claims_match_hand_derivation() {
+    let cfg = nlcheck::config::RunConfig {
+        quick: true,
+        ..Default::default()
+    };
+    let t0 = std::time::Instant::now();
+    let part = nlcheck::paper::stlc::part(&cfg).unwrap();
+    eprintln!("paper stlc part: {:?}", t0.elapsed());
+    let w = part
+        .claims
+        .iter()
+        .find(|c| c.id == "brockett.witness")
+        .unwrap();
+    let pts = w.evidence["paper_points"].as_array().unwrap();
+    for p in pts {
+        assert!(p["in_image"].as_bool().unwrap(), "{p}");
+        let z = p["preimage"].as_array().unwrap();
+        let eps = p["eps"].as_f64().unwrap();
+        assert!(
+            (z[7].as_f64().unwrap() - eps).abs() < 1e-6 * eps.abs(),
+            "{p}"
+        );
+    }
+    let u = w.evidence["uncovered_direction"]
+        .as_array()
+        .expect("a direction");
+    let u: Vec<f64> = u.iter().map(|a| a.as_f64().unwrap()).collect();
+    // Hand derivation: every direction with w2 != 0 and small |w4|/|w2| is uncovered.
+    assert!(u[1].abs() > 0.3, "{u:?}");
+    let ns = part
+        .claims
+        .iter()
+        .find(|c| c.id == "brockett.not-stabilizable")
+        .unwrap();
+    eprintln!("{}", serde_json::to_string_pretty(&ns.evidence).unwrap());
+    eprintln!("{}", serde_json::to_string_pretty(&w.evidence).unwrap());
+}

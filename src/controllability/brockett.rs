@@ -454,7 +454,7 @@ pub fn search<D: Dynamics + ?Sized>(
     for (i, d) in directions.iter().enumerate() {
         if d.witness()
             && witness
-                .is_none_or(|j| d.min_relative() > directions[j].min_relative() * (1.0 + 1e-9))
+                .is_none_or(|j| d.min_relative() > directions[j].min_relative() * (1.0 + 1e-2))
         {
             witness = Some(i);
         }

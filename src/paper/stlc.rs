@@ -1,9 +1,233 @@
-//! (to be written)
+//! Sec. 3-4 of the paper: small-time local controllability of system (3)/(4) at the
+//! equilibrium, and Brockett's condition (Proposition 1 and its proof).
+//!
+//! Everything here is derived from [`crate::models::x4_flyer::Augmented`]; what the paper
+//! prints is transcribed in [`printed`] and compared with what is derived.
+
+use serde_json::json;
 
 use crate::config::RunConfig;
-use crate::results::Part;
+use crate::controllability::{self, BrockettOutcome, brockett};
+use crate::models::x4_flyer::{AUGMENTED_INPUTS, AUGMENTED_STATES, Augmented, X4Params};
+use crate::results::{Block, Claim, Part, Verdict, math, para, text};
+use crate::system::Dynamics;
+
+/// What the paper prints (Sec. 3-4), transcribed; hypotheses, never oracles.
+pub mod printed {
+    /// The equilibrium of system (3) the paper speaks of: `X = 0`, `U = 0` ("near the
+    /// equilibrium"; Sec. 4 calls it the origin).
+    pub const EQUILIBRIUM_STATE: [f64; 6] = [0.0; 6];
+    pub const EQUILIBRIUM_INPUT: [f64; 2] = [0.0; 2];
+    /// Proof of Proposition 1: the points `X_c = (0, 0, 0, 0, 0, eps)`, `eps != 0`, "are not part
+    /// of the image set". The direction of these points in `R^6`.
+    pub const WITNESS_DIRECTION: [f64; 6] = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+    /// Sec. 3 Proposition: "the system (3) is STLC near the equilibrium" (Sussmann's sense).
+    pub const STLC_CLAIM: &str = "System (3)/(4) is small-time locally controllable at the equilibrium, in Sussmann's sense.";
+}
+
+/// The values of `eps` at which the paper's points are tested.
+pub const WITNESS_EPS: [f64; 6] = [1e-2, -1e-2, 1e-3, -1e-3, 1e-4, -1e-4];
+
+fn fmt_vec(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|a| format!("{a:.4e}")).collect();
+    format!("({})", parts.join(", "))
+}
+
+fn names(z: &[f64]) -> String {
+    AUGMENTED_STATES
+        .iter()
+        .chain(AUGMENTED_INPUTS.iter())
+        .zip(z)
+        .map(|(n, v)| format!("{n} = {v:.4e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// The claims of this area of the paper.
-pub fn part(_cfg: &RunConfig) -> crate::Result<Part> {
-    Ok(Part::default())
+pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
+    let sys = Augmented(X4Params::default());
+    let x_e = printed::EQUILIBRIUM_STATE.to_vec();
+    let u_e = printed::EQUILIBRIUM_INPUT.to_vec();
+    controllability::check_equilibrium_of(&sys, &x_e, &u_e)?;
+    let lt = controllability::linear_test(&sys, &x_e, &u_e);
+    let opts = controllability::brockett_options(cfg);
+    let b = controllability::decide_brockett(&sys, &x_e, &u_e, &lt, &opts, cfg.seed);
+    let mut part = Part::default();
+    part.claims.push(not_stabilizable(&b));
+    part.claims
+        .push(witness(&sys, &x_e, &u_e, &b, &opts, cfg.seed));
+    Ok(part)
+}
+
+fn not_stabilizable(b: &BrockettOutcome) -> Claim {
+    let verdict = match b.verdict {
+        Verdict::Fails => Verdict::Holds,
+        Verdict::Holds => Verdict::Fails,
+        Verdict::Inconclusive => Verdict::Inconclusive,
+    };
+    let mut details = vec![
+        para(
+            "Brockett (1983): if x' = f(x, u) is locally asymptotically stabilizable at (x_e, u_e) by a continuous static \
+             feedback, the image of every neighbourhood of (x_e, u_e) under (x, u) -> f(x, u) contains a neighbourhood of 0. \
+             The claim holds exactly when that condition fails.",
+        ),
+        para(format!(
+            "Brockett's condition for system (3) at X = 0, U = 0: {} ({}).",
+            b.verdict.as_str(),
+            b.reason
+        )),
+    ];
+    details.extend(
+        controllability::brockett_claim(b)
+            .details
+            .into_iter()
+            .skip(1),
+    );
+    Claim {
+        id: "brockett.not-stabilizable".into(),
+        source: "Sec. 4, Proposition 1".into(),
+        statement: "System (3) cannot be stabilized by a static continuous (smooth) feedback law: Brockett's necessary \
+                    condition fails."
+            .into(),
+        verdict,
+        method: format!("Brockett's condition decided numerically on the model: {}", b.reason),
+        evidence: controllability::brockett_evidence(b),
+        correction: match verdict {
+            Verdict::Fails => Some(
+                "Brockett's necessary condition holds at the equilibrium, so it does not rule out continuous static \
+                 stabilization."
+                    .into(),
+            ),
+            _ => None,
+        },
+        details,
+    }
+}
+
+fn witness<D: Dynamics>(
+    sys: &D,
+    x_e: &[f64],
+    u_e: &[f64],
+    b: &BrockettOutcome,
+    opts: &brockett::BrockettOptions,
+    seed: u64,
+) -> Claim {
+    let z_e: Vec<f64> = x_e.iter().chain(u_e).copied().collect();
+    let targets: Vec<Vec<f64>> = WITNESS_EPS
+        .iter()
+        .map(|&e| printed::WITNESS_DIRECTION.iter().map(|w| w * e).collect())
+        .collect();
+    let tests = brockett::test_points(sys, &z_e, &targets, opts, seed);
+    let n_in = tests.iter().filter(|t| t.in_image).count();
+    let uncovered = b
+        .search
+        .as_ref()
+        .and_then(|s| s.witness.map(|w| s.directions[w].clone()));
+    let verdict = if n_in > 0 {
+        Verdict::Fails
+    } else if tests
+        .iter()
+        .all(|t| t.preimage.relative >= brockett::WITNESS_RHO)
+    {
+        Verdict::Holds
+    } else {
+        Verdict::Inconclusive
+    };
+    let rows = tests
+        .iter()
+        .map(|t| {
+            vec![
+                vec![text(format!("{:.0e}", t.target[5]))],
+                vec![text(format!("{:.0e}", t.radius))],
+                vec![text(if t.in_image {
+                    names(&t.preimage.z)
+                } else {
+                    "none found".into()
+                })],
+                vec![text(format!("{:.2e}", t.preimage.relative))],
+                vec![text(format!("{:.3e}", t.preimage.distance))],
+            ]
+        })
+        .collect();
+    let mut details = vec![
+        Block::Para(vec![
+            text("The paper's points "),
+            math(r"X_c = (0, 0, 0, 0, 0, \varepsilon)"),
+            text(format!(
+                " were each searched for a preimage (X, U) in the ball of radius |eps| / {} about the equilibrium \
+                 (projected Levenberg-Marquardt, AD Jacobians, several starts). {} of {} are in the image.",
+                opts.kappa,
+                n_in,
+                tests.len()
+            )),
+        ]),
+        Block::Table {
+            header: vec![
+                "eps".into(),
+                "ball radius".into(),
+                "preimage (X, U)".into(),
+                "relative residual".into(),
+                "|z - z_e|".into(),
+            ],
+            rows,
+        },
+    ];
+    if n_in > 0 {
+        details.push(Block::Para(vec![
+            text("In system (3) the last component of f is the input psi itself, so "),
+            math(r"\dot\beta = \psi = \varepsilon"),
+            text(
+                " is reached with every other state and input at zero, from a point at distance |eps| from the equilibrium: \
+                 these points are in the image of every neighbourhood.",
+            ),
+        ]));
+    }
+    let correction = if verdict == Verdict::Fails {
+        Some(match &uncovered {
+            Some(d) => format!(
+                "The points (0,0,0,0,0,eps) are in the image (preimage at distance |eps| from the equilibrium). Brockett's \
+                 condition fails in another direction: small multiples of w = {} are not in the image of small \
+                 neighbourhoods (relative miss at least {:.3}).",
+                fmt_vec(&d.w),
+                d.min_relative()
+            ),
+            None => {
+                "The points (0,0,0,0,0,eps) are in the image; no uncovered direction was found."
+                    .into()
+            }
+        })
+    } else {
+        None
+    };
+    let method = format!(
+        "Preimage search for the paper's points at eps in {:?} (balls of radius |eps|/{}), and the direction search of the \
+         Brockett test for an uncovered direction.",
+        WITNESS_EPS, opts.kappa
+    );
+    Claim {
+        id: "brockett.witness".into(),
+        source: "Sec. 4, proof of Prop. 1".into(),
+        statement: "The points X_c = (0,0,0,0,0,eps), eps != 0, near the origin are not in the image of (X,U) -> f(X,U) \
+                    for (X,U) near the equilibrium."
+            .into(),
+        verdict,
+        method,
+        evidence: json!({
+            "uncovered_direction": uncovered.as_ref().map(|d| d.w.clone()),
+            "uncovered_min_relative_residual": uncovered.as_ref().map(|d| d.min_relative()),
+            "paper_points": tests.iter().map(|t| json!({
+                "eps": t.target[5],
+                "radius": t.radius,
+                "in_image": t.in_image,
+                "preimage": t.preimage.z,
+                "relative_residual": t.preimage.relative,
+                "preimage_distance": t.preimage.distance,
+            })).collect::<Vec<_>>(),
+            "points_in_image": n_in,
+            "points_tested": tests.len(),
+            "cover_rtol": brockett::COVER_RTOL,
+        }),
+        correction,
+        details,
+    }
 }
