@@ -1,10 +1,12 @@
 //! Controllability checks on textbook systems with answers known from the literature.
 
+use nlcheck::config::RunConfig;
 use nlcheck::controllability::brockett::BrockettOptions;
-use nlcheck::controllability::{self, decide_brockett, linear_test};
-use nlcheck::results::Verdict;
+use nlcheck::controllability::{self, StlcMethod, decide_brockett, linear_test};
+use nlcheck::lie::{AccessibilityOptions, BracketSet, hall_basis, rank_at, sampled_accessibility};
+use nlcheck::results::{Claim, Verdict};
 use nlcheck::scalar::Scalar;
-use nlcheck::system::Dynamics;
+use nlcheck::system::{Dynamics, System};
 use proptest::prelude::*;
 
 /// Kinematic unicycle x' = v cos th, y' = v sin th, th' = w (Brockett 1983: fails his condition;
@@ -266,4 +268,264 @@ fn paper_brockett_claims_match_hand_derivation() {
         .unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&ns.evidence).unwrap());
     eprintln!("{}", serde_json::to_string_pretty(&w.evidence).unwrap());
+}
+
+// ---------------------------------------------------------------------------------------------
+// The five generic verdicts on textbook systems (as `System`s, the form model files take).
+// ---------------------------------------------------------------------------------------------
+
+/// x' = u, y' = x^3: STLC (y moves both ways through the odd cubic; Sussmann's condition at
+/// degree 4: [f1,[f1,[f1,f0]]] = (0, 6)), linearization uncontrollable, Brockett holds
+/// ((u, x^3) is onto near 0).
+struct CubicDrift;
+impl Dynamics for CubicDrift {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone(), x[0].powi(3)]
+    }
+}
+
+/// x' = u - 1, y' = x^2: equilibrium only at u_e = 1; about it, the quadratic-drift system.
+struct ShiftedQuadratic;
+impl Dynamics for ShiftedQuadratic {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone() - S::cst(1.0), x[0].clone() * x[0].clone()]
+    }
+}
+
+/// x' = u^2, y' = u: not affine in u.
+struct NotAffineSys;
+impl Dynamics for NotAffineSys {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, _x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone() * u[0].clone(), u[0].clone()]
+    }
+}
+
+fn system<D: Dynamics>(d: &D) -> System {
+    let s: Vec<String> = (0..d.n_states()).map(|i| format!("x{i}")).collect();
+    let u: Vec<String> = (0..d.n_inputs()).map(|i| format!("u{i}")).collect();
+    let s: Vec<&str> = s.iter().map(|a| a.as_str()).collect();
+    let u: Vec<&str> = u.iter().map(|a| a.as_str()).collect();
+    System::from_dynamics("test", &s, &u, d)
+}
+
+fn quick() -> RunConfig {
+    RunConfig {
+        quick: true,
+        samples: 2000,
+        ..Default::default()
+    }
+}
+
+fn claim<'a>(cs: &'a [Claim], id: &str) -> &'a Claim {
+    cs.iter()
+        .find(|c| c.id == id)
+        .unwrap_or_else(|| panic!("no claim {id}"))
+}
+
+/// (accessibility on the box, accessibility at x_e, linearization, stlc, brockett).
+fn five(sys: &System) -> (bool, bool, Verdict, Verdict, Verdict, Vec<Claim>) {
+    let ca = sys.control_affine().expect("affine");
+    let gens = ca.generators();
+    let rep = sampled_accessibility(
+        &gens,
+        &sys.sample_low,
+        &sys.sample_high,
+        &AccessibilityOptions {
+            samples: 2000,
+            max_degree: 5,
+            ..Default::default()
+        },
+    );
+    let set = BracketSet::new(&gens, &hall_basis(sys.m() + 1, 5));
+    let at_eq = rank_at(&set, &sys.x_eq).rank == sys.n();
+    let cs = controllability::generic_checks(sys, &quick()).unwrap();
+    let v = |id| claim(&cs, id).verdict;
+    (
+        rep.min_rank == sys.n(),
+        at_eq,
+        v("linearization.controllable"),
+        v("stlc"),
+        v("brockett"),
+        cs,
+    )
+}
+
+#[test]
+fn unicycle_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&Unicycle));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Holds, Verdict::Fails)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "chow-rashevskii");
+}
+
+#[test]
+fn nonholonomic_integrator_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&NonholonomicIntegrator));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Holds, Verdict::Fails)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "chow-rashevskii");
+}
+
+#[test]
+fn double_integrator_five_verdicts() {
+    let sys = system(&Linear {
+        a: vec![vec![0.0, 1.0], vec![0.0, 0.0]],
+        b: vec![vec![0.0], vec![1.0]],
+    });
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&sys);
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Holds, Verdict::Holds, Verdict::Holds)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "linear-test");
+}
+
+#[test]
+fn linear_with_uncontrollable_stable_mode_five_verdicts() {
+    // x1' = x2, x2' = u, x3' = -x3: x3 is unreachable from 0; [A B] has rank 3 (Brockett holds,
+    // and indeed the system is stabilizable since the free mode is stable). Away from x3 = 0 the
+    // drift itself supplies the third direction, so the (non-strong) accessibility rank on the
+    // box is full; at the equilibrium it is 2.
+    let sys = system(&Linear {
+        a: vec![
+            vec![0.0, 1.0, 0.0],
+            vec![0.0, 0.0, 0.0],
+            vec![0.0, 0.0, -1.0],
+        ],
+        b: vec![vec![0.0], vec![1.0], vec![0.0]],
+    });
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&sys);
+    assert!(acc && !acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Fails, Verdict::Holds)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "not-accessible");
+}
+
+#[test]
+fn quadratic_drift_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&QuadraticDrift));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Fails, Verdict::Fails)
+    );
+    let st = claim(&cs, "stlc");
+    assert_eq!(st.evidence["method"], "second-order-necessary");
+    // The obstructing bracket has degree 1 in f0 and 2 in f1.
+    let name = st.evidence["obstructing_bracket"].as_str().unwrap();
+    assert_eq!(name.matches("f1").count(), 2, "{name}");
+    assert_eq!(name.matches("f0").count(), 1, "{name}");
+}
+
+#[test]
+fn cubic_drift_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&CubicDrift));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Holds, Verdict::Holds),
+        "{:#?}",
+        claim(&cs, "brockett").method
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "sussmann");
+}
+
+#[test]
+fn nonzero_input_equilibrium_takes_the_drift_about_u_e() {
+    let mut sys = system(&ShiftedQuadratic);
+    let e = controllability::generic_checks(&sys, &quick()).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("not an equilibrium"), "{e}");
+    sys.u_eq = vec![1.0];
+    let cs = controllability::generic_checks(&sys, &quick()).unwrap();
+    let st = claim(&cs, "stlc");
+    // About u_e = 1 the drift is (0, x^2): the second-order obstruction, as for QuadraticDrift.
+    assert_eq!(st.verdict, Verdict::Fails);
+    assert_eq!(st.evidence["method"], "second-order-necessary");
+}
+
+#[test]
+fn non_affine_model_is_inconclusive_and_names_the_input() {
+    let sys = system(&NotAffineSys);
+    let cs = controllability::generic_checks(&sys, &quick()).unwrap();
+    let st = claim(&cs, "stlc");
+    assert_eq!(st.verdict, Verdict::Inconclusive);
+    assert!(
+        st.method.contains("u0") && st.method.contains("integrator"),
+        "{}",
+        st.method
+    );
+    assert_eq!(st.evidence["method"], "not-control-affine");
+    // The checks that need no affinity still run.
+    assert_eq!(
+        claim(&cs, "linearization.controllable").verdict,
+        Verdict::Fails
+    );
+}
+
+#[test]
+fn generic_checks_on_a_three_state_model_are_fast() {
+    let sys = system(&Unicycle);
+    let t0 = std::time::Instant::now();
+    let _ = controllability::generic_checks(&sys, &quick()).unwrap();
+    let dt = t0.elapsed().as_secs_f64();
+    assert!(dt < 0.5, "{dt} s");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Random linear systems with an uncontrollable mode are never called STLC, and a state
+    /// the inputs cannot reach is never called accessible at the equilibrium.
+    #[test]
+    fn unreachable_state_is_never_stlc_nor_accessible((a, b) in lin_strategy(2, 1), lambda in -2.0..2.0f64) {
+        let mut a3: Vec<Vec<f64>> = a.iter().map(|r| { let mut r = r.clone(); r.push(0.0); r }).collect();
+        a3.push(vec![0.0, 0.0, lambda]);
+        let mut b3 = b.clone();
+        b3.push(vec![0.0]);
+        let sys = system(&Linear { a: a3, b: b3 });
+        let lt = linear_test(&sys, &zeros(3), &zeros(1));
+        let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
+        prop_assert_ne!(o.verdict, Verdict::Holds);
+        prop_assert!(o.lie_rank.unwrap() < 3);
+        prop_assert!(o.method == StlcMethod::NotAccessible || o.method == StlcMethod::AccessibilityUndecided);
+    }
+
+    /// Random controllable linear systems (as `System`s) are STLC and satisfy Brockett.
+    #[test]
+    fn random_controllable_linear_systems_are_stlc((a, b) in lin_strategy(3, 1)) {
+        let sys = system(&Linear { a, b });
+        let lt = linear_test(&sys, &zeros(3), &zeros(1));
+        prop_assume!(lt.kalman.smallest_kept_rel > 1e-6);
+        let cs = controllability::generic_checks(&sys, &quick()).unwrap();
+        prop_assert_eq!(claim(&cs, "stlc").verdict, Verdict::Holds);
+        prop_assert_eq!(claim(&cs, "brockett").verdict, Verdict::Holds);
+    }
 }

@@ -7,7 +7,7 @@
 //! minimize `|F(z) - eps w|` over the ball `|z - z_e| <= r` with `eps = kappa r` by a projected
 //! Levenberg-Marquardt iteration with AD Jacobians from several starting points. A direction
 //! is *covered* at radius `r` when a preimage is found (for `eps = kappa r` or one of the
-//! smaller `eps = kappa r s`, which admits images that grow like `r^2`, `r^3`, ...); it is a
+//! smaller `eps` down to `kappa r^k`, which admits images that grow like `r^2`, `r^3`, ...); it is a
 //! *witness* when the relative residual `min |F(z) - eps w| / eps` stays above
 //! [`WITNESS_RHO`] for every radius and every `eps` tried. A found preimage proves coverage;
 //! a witness is numerical evidence (a local solver from many starts found nothing better).
@@ -29,6 +29,9 @@ pub const COVER_RTOL: f64 = 1e-6;
 /// four orders of magnitude above [`COVER_RTOL`], so the two outcomes cannot be confused.
 pub const WITNESS_RHO: f64 = 1e-2;
 
+/// Smallest `eps` ever tried: below it the residuals approach the rounding of `f` near `z_e`.
+pub const EPS_FLOOR: f64 = 1e-12;
+
 /// Search sizes. `Default` is the full run; [`BrockettOptions::quick`] the CI run.
 #[derive(Clone, Debug)]
 pub struct BrockettOptions {
@@ -36,11 +39,13 @@ pub struct BrockettOptions {
     pub directions: usize,
     /// Shrinking radii of the neighbourhood of `z_e` (in the units of the state and input).
     pub radii: Vec<f64>,
-    /// `eps = kappa * r`.
+    /// The first `eps` at radius `r` is `kappa * r`.
     pub kappa: f64,
-    /// Further factors `s` for `eps = kappa * r * s`, tried before a direction is called
-    /// uncovered at `r`.
-    pub shrink: Vec<f64>,
+    /// Further `eps` at the same radius: multiplied by `eps_step` each time, down to
+    /// `kappa * r^poly_order` (and [`EPS_FLOOR`]), so that images growing like `r^2 .. r^k`
+    /// (quadratic, cubic, ... terms of `f`) are found before a direction is called uncovered.
+    pub eps_step: f64,
+    pub poly_order: i32,
     /// Starting points of the local solver per target.
     pub starts: usize,
     /// Levenberg-Marquardt iterations per start.
@@ -53,7 +58,8 @@ impl Default for BrockettOptions {
             directions: 192,
             radii: vec![1e-1, 3e-2, 1e-2, 3e-3],
             kappa: 0.1,
-            shrink: vec![1e-1, 1e-2, 1e-3, 1e-4],
+            eps_step: 1e-2,
+            poly_order: 4,
             starts: 8,
             max_iter: 40,
         }
@@ -64,11 +70,29 @@ impl BrockettOptions {
     pub fn quick() -> Self {
         BrockettOptions {
             directions: 40,
-            radii: vec![1e-1, 1e-2, 1e-3],
+            radii: vec![1e-1, 1e-2, 3e-3],
             starts: 4,
             max_iter: 30,
             ..Default::default()
         }
+    }
+
+    /// The `eps` values tried at radius `r`, decreasing.
+    pub fn eps_schedule(&self, r: f64) -> Vec<f64> {
+        let first = self.kappa * r;
+        let last = (self.kappa * r.powi(self.poly_order))
+            .max(EPS_FLOOR)
+            .min(first);
+        let mut out = vec![first];
+        let mut e = first * self.eps_step;
+        while e > last * (1.0 + 1e-9) {
+            out.push(e);
+            e *= self.eps_step;
+        }
+        if last < first * (1.0 - 1e-9) {
+            out.push(last);
+        }
+        out
     }
 }
 
@@ -283,16 +307,26 @@ fn local_solve<D: Dynamics + ?Sized>(
     evals += z.len();
     let mut res: Vec<f64> = fz.iter().zip(t).map(|(a, b)| a - b).collect();
     let mut rn = norm(&res);
-    let mut lambda = 1e-3 * (jac.norm_squared() + 1e-30);
+    // Marquardt scaling on the dual (n x n) system: (J J^T + lambda diag(J J^T)) y = res, so
+    // that rows of very different size (a cubic term next to a linear one) both take
+    // Newton-sized steps.
+    let mut lambda = 1e-3;
     for _ in 0..max_iter {
         if rn <= stop {
             break;
         }
-        // delta = -J^T (J J^T + lambda I)^{-1} res
-        let jjt = &jac * jac.transpose() + DMatrix::identity(n, n) * lambda;
+        let jjt = &jac * jac.transpose();
+        let floor = 1e-20 * (jjt.trace() + 1e-300);
+        let mut sys_m = jjt.clone();
+        for i in 0..n {
+            sys_m[(i, i)] += lambda * (jjt[(i, i)] + floor);
+        }
         let rv = DVector::from_column_slice(&res);
-        let Some(ch) = jjt.cholesky() else {
+        let Some(ch) = sys_m.cholesky() else {
             lambda *= 10.0;
+            if lambda > 1e16 {
+                break;
+            }
             continue;
         };
         let y = ch.solve(&rv);
@@ -307,13 +341,13 @@ fn local_solve<D: Dynamics + ?Sized>(
             z = zc;
             res = resc;
             rn = rnc;
-            lambda = (lambda / 3.0).max(1e-14 * (jac.norm_squared() + 1e-30));
+            lambda = (lambda / 3.0).max(1e-12);
             let (_, jn) = jacobian_z(sys, &z);
             evals += z.len();
             jac = jn;
         } else {
             lambda *= 5.0;
-            if lambda > 1e14 * (jac.norm_squared() + 1e-30) {
+            if lambda > 1e16 {
                 break;
             }
         }
@@ -405,9 +439,7 @@ pub fn search<D: Dynamics + ?Sized>(
             let mut eps_list = Vec::new();
             let mut rel_list = Vec::new();
             let mut pre = None;
-            let factors = std::iter::once(1.0).chain(opts.shrink.iter().copied());
-            for (si, s) in factors.enumerate() {
-                let eps = opts.kappa * r * s;
+            for (si, eps) in opts.eps_schedule(r).into_iter().enumerate() {
                 // Target f(z) = f_e + eps w (f_e = 0 at an equilibrium, kept for generality).
                 let t: Vec<f64> = f_e.iter().zip(w).map(|(a, b)| a + eps * b).collect();
                 let stream = ((d as u64) << 16) ^ ((ri as u64) << 8) ^ si as u64;

@@ -19,8 +19,9 @@ pub mod stlc;
 use serde_json::{Value, json};
 
 use crate::config::RunConfig;
+use crate::lie::{BracketSet, Word, hall_basis};
 use crate::results::{Block, Claim, Verdict, math, para, text};
-use crate::system::Dynamics;
+use crate::system::{Dynamics, NotAffine, System};
 
 use brockett::{BrockettOptions, BrockettSearch, DirectionKind};
 use linear::{Linearization, RankTest};
@@ -314,9 +315,13 @@ pub fn decide_stlc(
     };
     // 1. Accessibility.
     if rank < n {
+        // The strong accessibility distribution: words with at least one input field (the drift
+        // itself vanishes at x_e, and L(x_e) = L0(x_e) there).
+        let with_input = |k: usize| b.degrees[k][1..].iter().sum::<usize>() > 0;
         let lower: Vec<usize> = (0..b.degrees.len())
-            .filter(|&k| b.degrees[k].iter().sum::<usize>() < b.max_degree)
+            .filter(|&k| with_input(k) && b.degrees[k].iter().sum::<usize>() < b.max_degree)
             .collect();
+        let all: Vec<usize> = (0..b.degrees.len()).filter(|&k| with_input(k)).collect();
         let mut ranks_lower = Vec::new();
         let mut ranks_full = Vec::new();
         for p in std::iter::once(x_e.to_vec()).chain(b.probes.iter().cloned()) {
@@ -327,7 +332,7 @@ pub fn decide_stlc(
                 .fold(0.0, f64::max)
                 .max(scale);
             ranks_lower.push(rank_of(&v, lower.iter().copied(), n, sc));
-            ranks_full.push(rank_of(&v, 0..v.len(), n, sc));
+            ranks_full.push(rank_of(&v, all.iter().copied(), n, sc));
         }
         let closed = b.max_degree >= 2 && ranks_lower.iter().chain(&ranks_full).all(|&r| r == rank);
         out.closure = Some(ClosureTest {
@@ -340,9 +345,10 @@ pub fn decide_stlc(
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::NotAccessible;
             out.reason = format!(
-                "the brackets up to degree {} span only {} of {} dimensions at x_e; near x_e the distribution has constant \
-                 rank {} and the degree-{} brackets add nothing, so it is invariant under every generator and contains the \
-                 whole Lie algebra: the system is not accessible from x_e, hence not STLC",
+                "the brackets up to degree {} span only {} of {} dimensions at x_e; near x_e the distribution of the brackets \
+                 containing an input field has constant rank {} and those of degree {} add nothing, so it is invariant under \
+                 every generator and contains the strong accessibility algebra, which at x_e (where f0 = 0) is the whole \
+                 Lie algebra: the system is not accessible from x_e (analytic case), hence not STLC",
                 b.max_degree, rank, n, rank, b.max_degree
             );
         } else {
@@ -575,13 +581,14 @@ pub fn decide_brockett<D: Dynamics + ?Sized>(
             Verdict::Fails,
             format!(
                 "[A B] has rank {} < {n}; the direction w = {} ({}) is not covered: for every radius r tried the nearest \
-                 image point of the ball |z - z_e| <= r misses eps w by at least {:.3} eps (eps = {} r, and down to {:.0e} r)",
+                 image point of the ball |z - z_e| <= r misses eps w by at least {:.3} eps (eps from {} r down to {} r^{})",
                 linear.jacobian.rank,
                 fmt_vec(&d.w),
                 d.kind.as_str(),
                 d.min_relative(),
                 opts.kappa,
-                opts.kappa * opts.shrink.iter().copied().fold(1.0, f64::min)
+                opts.kappa,
+                opts.poly_order
             ),
         )
     } else if s.n_unresolved == 0 {
@@ -650,7 +657,8 @@ pub fn brockett_evidence(o: &BrockettOutcome) -> Value {
         })).collect::<Vec<_>>()),
         "radii": o.options.radii,
         "kappa": o.options.kappa,
-        "eps_shrink": o.options.shrink,
+        "eps_step": o.options.eps_step,
+        "eps_poly_order": o.options.poly_order,
         "directions_tested": s.map(|s| s.directions.len()),
         "directions_structural": s.map(|s| s.directions.iter().filter(|d| d.kind == DirectionKind::Structural).count()),
         "directions_covered": s.map(|s| s.n_covered),
@@ -724,4 +732,238 @@ pub fn brockett_claim(o: &BrockettOutcome) -> Claim {
         correction: None,
         details,
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Wiring to the symbolic brackets of a `System`
+// ---------------------------------------------------------------------------------------------
+
+/// Largest P. Hall basis (number of words) enumerated for the bracket tests: the degree is the
+/// largest `<= DEFAULT_MAX_DEGREE` whose basis stays within this budget (80 words for two
+/// inputs at degree 5, 294 for three).
+pub const HALL_BUDGET: usize = 400;
+
+/// Symmetrize bad brackets over permutations of the inputs only up to this many inputs
+/// (`m!` permuted words each); beyond it the unsymmetrized value is tested, which is more
+/// demanding and therefore still sound.
+pub const MAX_SYMMETRIZED_INPUTS: usize = 4;
+
+/// Probes for the closure test are at distance `PROBE_REL` times the half-width of the
+/// sampling box from `x_e` (small enough to be "near x_e", large enough that a rank change of
+/// a polynomial distribution shows well above the span threshold).
+pub const PROBE_REL: f64 = 1e-2;
+/// Number of probe states for the closure test.
+pub const PROBES: usize = 8;
+
+/// The degree of the P. Hall basis used for `n_gens` generators.
+pub fn choose_max_degree(n_gens: usize) -> usize {
+    let mut d = 1;
+    for cand in 2..=DEFAULT_MAX_DEGREE {
+        if hall_basis(n_gens, cand).len() <= HALL_BUDGET {
+            d = cand;
+        }
+    }
+    d
+}
+
+fn permute_word(w: &Word, perm: &[usize]) -> Word {
+    match w {
+        Word::Gen(0) => Word::Gen(0),
+        Word::Gen(i) => Word::Gen(perm[i - 1] + 1),
+        Word::Br(a, b) => Word::br(permute_word(a, perm), permute_word(b, perm)),
+    }
+}
+
+fn permutations(m: usize) -> Vec<Vec<usize>> {
+    if m == 0 {
+        return vec![vec![]];
+    }
+    let mut out = Vec::new();
+    for p in permutations(m - 1) {
+        for pos in 0..=p.len() {
+            let mut q = p.clone();
+            q.insert(pos, m - 1);
+            out.push(q);
+        }
+    }
+    out
+}
+
+/// Symbolic brackets of a system at its control-affine split.
+pub struct SystemBrackets {
+    pub max_degree: usize,
+    pub m: usize,
+    pub set: BracketSet,
+    /// Permuted words of the bad basis words, and for each basis word the indices (into
+    /// `sym_set`) to sum for `beta(B)`.
+    pub sym_set: Option<BracketSet>,
+    pub sym_index: Vec<Option<Vec<usize>>>,
+    pub drift: Vec<crate::expr::Expr>,
+}
+
+/// Build the P. Hall basis brackets of `sys` up to `max_degree` (or [`choose_max_degree`]).
+///
+/// # Errors
+/// The [`NotAffine`] input when the dynamics are not affine in the inputs.
+pub fn system_brackets(
+    sys: &System,
+    max_degree: Option<usize>,
+) -> Result<SystemBrackets, NotAffine> {
+    let ca = sys.control_affine()?;
+    let m = sys.m();
+    let d = max_degree.unwrap_or_else(|| choose_max_degree(m + 1));
+    let words = hall_basis(m + 1, d);
+    let gens = ca.generators();
+    let set = BracketSet::new(&gens, &words);
+    let mut sym_index = vec![None; words.len()];
+    let mut sym_set = None;
+    if (2..=MAX_SYMMETRIZED_INPUTS).contains(&m) {
+        let perms = permutations(m);
+        let mut sym_words: Vec<Word> = Vec::new();
+        let mut index: std::collections::HashMap<Word, usize> = std::collections::HashMap::new();
+        for (k, w) in words.iter().enumerate() {
+            let deg: Vec<usize> = (0..=m).map(|g| w.degree_in(g)).collect();
+            if w.degree() < 2 || !stlc::is_bad(&deg) {
+                continue;
+            }
+            let idx: Vec<usize> = perms
+                .iter()
+                .map(|p| {
+                    let pw = permute_word(w, p);
+                    let next = sym_words.len();
+                    *index.entry(pw.clone()).or_insert_with(|| {
+                        sym_words.push(pw);
+                        next
+                    })
+                })
+                .collect();
+            sym_index[k] = Some(idx);
+        }
+        if !sym_words.is_empty() {
+            sym_set = Some(BracketSet::new(&gens, &sym_words));
+        }
+    }
+    Ok(SystemBrackets {
+        max_degree: d,
+        m,
+        set,
+        sym_set,
+        sym_index,
+        drift: ca.drift,
+    })
+}
+
+/// Probe states near `x_e` for the closure test (deterministic).
+pub fn probes(sys: &System, x_e: &[f64], seed: u64) -> Vec<Vec<f64>> {
+    let n = sys.n();
+    let mut rng = crate::rng::Rng::new(seed, 0x9B0E);
+    (0..PROBES)
+        .map(|_| {
+            let d = rng.unit_vector(n);
+            (0..n)
+                .map(|i| x_e[i] + PROBE_REL * 0.5 * (sys.sample_high[i] - sys.sample_low[i]) * d[i])
+                .collect()
+        })
+        .collect()
+}
+
+/// Decide STLC for a [`System`] at `(x_e, u_e)` (the control-affine split is taken about the
+/// system's `u_eq`, which must be `u_e`).
+pub fn stlc_for_system(sys: &System, x_e: &[f64], linear: &LinearTest, seed: u64) -> StlcOutcome {
+    let n = sys.n();
+    match system_brackets(sys, None) {
+        Err(e) => decide_stlc(
+            n,
+            x_e,
+            linear,
+            Err(format!(
+                "{e}; the bracket tests need dynamics affine in the inputs. Standard remedy: add an integrator on `{}` \
+                 (make it a state and its derivative the new input), as the paper does in (3)",
+                e.input
+            )),
+        ),
+        Ok(sb) => {
+            let pr = probes(sys, x_e, seed);
+            let drift_tape = crate::expr::Tape::compile(&sb.drift);
+            let driftless = sb.drift.iter().all(|e| e.is_zero())
+                || std::iter::once(x_e.to_vec())
+                    .chain(pr.iter().cloned())
+                    .all(|p| {
+                        // Exactly zero at x_e and at every probe (an analytic drift that vanishes
+                        // at generic nearby points vanishes identically near x_e).
+                        drift_tape
+                            .eval(&p)
+                            .iter()
+                            .all(|v| v.abs() <= f64::EPSILON * (1.0 + inf_norm(&p)))
+                    });
+            let symmetrized: Vec<Option<Vec<f64>>> = match &sb.sym_set {
+                None => vec![None; sb.set.len()],
+                Some(ss) => {
+                    let vals = ss.eval(x_e);
+                    sb.sym_index
+                        .iter()
+                        .map(|o| {
+                            o.as_ref().map(|idx| {
+                                let mut acc = vec![0.0; n];
+                                for &i in idx {
+                                    for c in 0..n {
+                                        acc[c] += vals[i][c];
+                                    }
+                                }
+                                acc
+                            })
+                        })
+                        .collect()
+                }
+            };
+            let eval = |x: &[f64]| sb.set.eval(x);
+            let inputs = BracketInputs {
+                m: sb.m,
+                max_degree: sb.max_degree,
+                labels: sb.set.words.iter().map(|w| w.to_string()).collect(),
+                degrees: sb
+                    .set
+                    .words
+                    .iter()
+                    .map(|w| (0..=sb.m).map(|g| w.degree_in(g)).collect())
+                    .collect(),
+                eval: &eval,
+                symmetrized,
+                driftless,
+                probes: pr,
+            };
+            decide_stlc(n, x_e, linear, Ok(&inputs))
+        }
+    }
+}
+
+/// Check that `(x_e, u_e)` is an equilibrium of `sys`.
+///
+/// # Errors
+/// [`crate::Error::Input`] naming the system and the residual.
+pub fn check_equilibrium(sys: &System, x_e: &[f64], u_e: &[f64]) -> crate::Result<()> {
+    check_equilibrium_of(sys, x_e, u_e).map_err(|e| match e {
+        crate::Error::Input(msg) => crate::Error::Input(format!("model `{}`: {msg}", sys.name)),
+        other => other,
+    })
+}
+
+/// The generic checks of a model file at its equilibrium: `linearization.controllable`,
+/// `stlc`, `brockett`.
+///
+/// # Errors
+/// [`crate::Error::Input`] when `(x_eq, u_eq)` is not an equilibrium.
+pub fn generic_checks(sys: &System, cfg: &RunConfig) -> crate::Result<Vec<Claim>> {
+    let (x_e, u_e) = (sys.x_eq.clone(), sys.u_eq.clone());
+    check_equilibrium(sys, &x_e, &u_e)?;
+    let n = sys.n();
+    let lt = linear_test(sys, &x_e, &u_e);
+    let st = stlc_for_system(sys, &x_e, &lt, cfg.seed);
+    let opts = brockett_options(cfg);
+    let br = decide_brockett(sys, &x_e, &u_e, &lt, &opts, cfg.seed);
+    Ok(vec![
+        linear_claim(&lt, n),
+        stlc_claim(&st, n),
+        brockett_claim(&br),
+    ])
 }
