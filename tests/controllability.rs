@@ -261,6 +261,14 @@ fn paper_brockett_claims_match_hand_derivation() {
     let u: Vec<f64> = u.iter().map(|a| a.as_f64().unwrap()).collect();
     // Hand derivation: every direction with w2 != 0 and small |w4|/|w2| is uncovered.
     assert!(u[1].abs() > 0.3, "{u:?}");
+    // STLC by hand: f1, f2, [f1,f0], [f2,[f1,f0]], [[f1,f0],f0], [f2,[[f1,f0],f0]] are at 0
+    // e5, e6, e4/m, e2/m, -e3/m, -e1/m (all good, degree <= 4), and every bad bracket vanishes
+    // at alpha = 0 (f0 is affine in alpha, f1 = d/dalpha, and the brackets without f1 are
+    // proportional to alpha), so Sussmann's condition holds at theta = 1.
+    let st = part.claims.iter().find(|c| c.id == "lie.stlc").unwrap();
+    assert_eq!(st.verdict, Verdict::Holds, "{}", st.method);
+    assert_eq!(st.evidence["method"], "sussmann");
+    assert_eq!(st.evidence["lie_rank"], 6);
     let ns = part
         .claims
         .iter()

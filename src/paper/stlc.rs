@@ -10,7 +10,7 @@ use crate::config::RunConfig;
 use crate::controllability::{self, BrockettOutcome, brockett};
 use crate::models::x4_flyer::{AUGMENTED_INPUTS, AUGMENTED_STATES, Augmented, X4Params};
 use crate::results::{Block, Claim, Part, Verdict, math, para, text};
-use crate::system::Dynamics;
+use crate::system::{Dynamics, System};
 
 /// What the paper prints (Sec. 3-4), transcribed; hypotheses, never oracles.
 pub mod printed {
@@ -53,10 +53,45 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let opts = controllability::brockett_options(cfg);
     let b = controllability::decide_brockett(&sys, &x_e, &u_e, &lt, &opts, cfg.seed);
     let mut part = Part::default();
+    part.claims.push(lie_stlc(&sys, &x_e, &lt, cfg.seed));
     part.claims.push(not_stabilizable(&b));
     part.claims
         .push(witness(&sys, &x_e, &u_e, &b, &opts, cfg.seed));
     Ok(part)
+}
+
+fn lie_stlc(model: &Augmented, x_e: &[f64], lt: &controllability::LinearTest, seed: u64) -> Claim {
+    let sys = System::from_dynamics("x4-augmented", &AUGMENTED_STATES, &AUGMENTED_INPUTS, model);
+    let o = controllability::stlc_for_system(&sys, x_e, lt, seed);
+    let generic = controllability::stlc_claim(&o, sys.n());
+    let mut details = vec![Block::Para(vec![
+        text("System (3) in the form (4), "),
+        math(r"\dot X = f_0(X) + u f_1(X) + \psi f_2(X)"),
+        text(format!(
+            ", at the equilibrium X = 0, U = 0. Linearization: Kalman rank {} of 6 (so the linear test {}). \
+             Brackets of the P. Hall basis on (f0, f1, f2) up to degree {} were derived symbolically from the model \
+             and evaluated at X = 0: rank {} of 6.",
+            lt.kalman.rank,
+            if lt.controllable {
+                "decides"
+            } else {
+                "does not decide"
+            },
+            o.max_degree,
+            o.lie_rank.map_or("-".to_string(), |r| r.to_string()),
+        )),
+    ])];
+    details.extend(generic.details);
+    Claim {
+        id: "lie.stlc".into(),
+        source: "Sec. 3, Proposition".into(),
+        statement: printed::STLC_CLAIM.into(),
+        verdict: o.verdict,
+        method: generic.method,
+        evidence: generic.evidence,
+        correction: None,
+        details,
+    }
 }
 
 fn not_stabilizable(b: &BrockettOutcome) -> Claim {
