@@ -7,9 +7,12 @@ use crate::results::{Part, RunResults, Tool};
 /// Run every generic check on a loaded model file.
 pub fn verify_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<RunResults> {
     let sys = &model.system;
+    crate::controllability::check_equilibrium(sys, &sys.x_eq, &sys.u_eq)?;
     let mut part = Part::default();
     part.claims
         .extend(crate::lie::checks::accessibility_claims(sys, cfg));
+    part.claims
+        .extend(crate::controllability::generic_checks(sys, cfg)?);
     Ok(RunResults {
         schema: 1,
         tool: Tool::default(),

@@ -311,7 +311,10 @@ pub fn numeric_rank(cols: &[f64], n: usize, k: usize) -> usize {
 
 /// Fixed-size versions of the Gram/Laguerre routine, so that the compiler unrolls the loops and
 /// drops bounds checks for the small `n` of sampled checks.
-#[allow(clippy::needless_range_loop, reason = "index notation mirrors the matrix formulas")]
+#[allow(
+    clippy::needless_range_loop,
+    reason = "index notation mirrors the matrix formulas"
+)]
 mod fixed {
     #[inline(always)]
     fn chol<const N: usize>(a: &[[f64; N]; N], shift: f64, l: &mut [[f64; N]; N]) -> bool {
