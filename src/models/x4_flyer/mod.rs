@@ -7,6 +7,8 @@
 
 use crate::scalar::Scalar;
 
+pub mod tracking;
+
 /// Physical constants of the flyer.
 #[derive(Clone, Copy, Debug)]
 pub struct X4Params {
