@@ -229,7 +229,8 @@ impl<'a, R: Reference> ReferenceInputs<'a, R> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Law {
     /// (16) with (12) and (14) exactly as printed (`u^r`, `psi^r` from first derivatives, no
-    /// mass), `1/u^r` regularized as `u^r/((u^r)^2 + delta^2)` because (16)'s `u^r` vanishes.
+    /// mass), `1/u^r` regularized as `u^r/((u^r)^2 + delta^2)` because (16)'s `u^r` vanishes, and
+    /// `psi^r` by its one-sided limit where (16) is `0/0` ([`Tracker::printed_inputs`]).
     Printed,
     /// (12) and (14) as printed, with the model-derived reference inputs: isolates what (12)
     /// does to the model.
@@ -268,6 +269,22 @@ impl<'a, R: Reference> Tracker<'a, R> {
         DMatrix::from_fn(2, 2, |i, k| p.mass_kg * j[(2 * i + 1, k)])
     }
 
+    /// The printed (16) `(u^r, psi^r)` at `t`. Where `arctan(x'/y')` is `0/0` (at rest, e.g. at
+    /// both ends of (17)) the printed formula is undefined; its one-sided limit, evaluated
+    /// [`SINGULAR_OFFSET`] `T_f` inside the interval, is used instead.
+    pub fn printed_inputs(&self, t: f64) -> (f64, f64) {
+        let d = derivatives(self.inputs.reference, t, 1);
+        let (ur, pr) = printed::reference_inputs_16(d[0][1], d[1][1], 1.0);
+        if pr.is_finite() {
+            return (ur, pr);
+        }
+        let tf = self.inputs.reference.t_final();
+        let off = SINGULAR_OFFSET * tf;
+        let tp = if t < 0.5 * tf { t + off } else { t - off };
+        let d = derivatives(self.inputs.reference, tp, 1);
+        (ur, printed::reference_inputs_16(d[0][1], d[1][1], 1.0).1)
+    }
+
     /// The control `(u, psi)` at time `t` and state `(x, x', y, y')`, generic over the scalar so
     /// the closed loop can be linearized by AD.
     pub fn control<S: Scalar>(&self, t: f64, s: &[S]) -> (S, S) {
@@ -279,7 +296,7 @@ impl<'a, R: Reference> Tracker<'a, R> {
         let recip = |u: f64| u / (u * u + self.delta * self.delta);
         let (ur, pr, l) = match self.law {
             Law::Printed => {
-                let (ur, pr) = printed::reference_inputs_16(r.state[1], r.state[3], 1.0);
+                let (ur, pr) = self.printed_inputs(t);
                 (ur, pr, printed::law_12(recip(ur), pr))
             }
             Law::PrintedGainModelFeedforward => (r.u, r.psi, printed::law_12(recip(r.u), r.psi)),
