@@ -513,7 +513,7 @@ fn corrected_law_converges_from_small_errors() {
         [0.07, 0.0, 0.0, 0.0],
         [0.0, 0.0, 0.07, 0.0],
     ] {
-        let run = simulate_tracker(&tr, e0, 200, 10, "test").expect("simulation");
+        let run = simulate_tracker(&tr, e0, 200, 0.02, "test").expect("simulation");
         let n0 = (e0[0] * e0[0] + e0[2] * e0[2]).sqrt();
         assert!(
             run.final_error() <= 2.0 * 11.0 * (-10.0_f64).exp() * n0,
@@ -527,6 +527,7 @@ fn corrected_law_converges_from_small_errors() {
         law: Law::PrintedGainModelFeedforward,
         ..tr
     };
-    let run = simulate_tracker(&tr, [0.05, 0.0, -0.05, 0.0], 200, 10, "test").expect("simulation");
+    let run =
+        simulate_tracker(&tr, [0.05, 0.0, -0.05, 0.0], 200, 0.02, "test").expect("simulation");
     assert!(run.final_error() > 1.0, "{}", run.final_error());
 }

@@ -2,11 +2,12 @@
 //! a damped (regularized) inverse for passing through singular points, linearization of a
 //! closed loop about a reference, eigenvalues, and a simulation front end.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, SVector};
 use num_dual::Dual64;
 
 use super::FlatError;
 use crate::scalar::Scalar;
+use crate::sim::{Options, solve};
 use crate::system::Dynamics;
 
 /// `d f / d u` of a model at `(x, u)`, by forward AD (one dual pass per input).
@@ -85,47 +86,53 @@ pub fn spectral_abscissa(a: &DMatrix<f64>) -> f64 {
     eigenvalues(a).first().map_or(f64::NEG_INFINITY, |e| e.0)
 }
 
+/// Tolerances for the tracking simulations: relative 1e-9 and absolute 1e-11 (m, rad) keep the
+/// integration error far below the smallest tracking errors reported (~1e-6 m).
+pub const SIM_RTOL: f64 = 1e-9;
+pub const SIM_ATOL: f64 = 1e-11;
+
 /// Solution of `x' = rhs(t, x)` from `x(t_out[0]) = x0`, reported at the times `t_out`
-/// (increasing).
-///
-/// TEMPORARY: a fixed-step classical RK4 with `steps_per_interval` steps between outputs, to be
-/// replaced by the crate's integrator (`crate::sim`) once it lands.
+/// (increasing), by the crate's adaptive Dormand-Prince 5(4) ([`crate::sim`]) with dense
+/// output, tolerances [`SIM_RTOL`], [`SIM_ATOL`] and steps at most `h_max` (so that short
+/// features of the field, such as a regularized singular time, are not stepped over).
 ///
 /// # Errors
-/// [`FlatError::Simulation`] when the state becomes non-finite, [`FlatError::Dimension`] for
-/// fewer than one output time.
-pub fn simulate(
+/// [`FlatError::Simulation`] when the integrator fails (non-finite field, step underflow),
+/// [`FlatError::Dimension`] for no output times or a wrong state length.
+pub fn simulate<const N: usize>(
     rhs: &dyn Fn(f64, &[f64]) -> Vec<f64>,
     x0: &[f64],
     t_out: &[f64],
-    steps_per_interval: usize,
+    h_max: f64,
 ) -> Result<Vec<Vec<f64>>, FlatError> {
-    if t_out.is_empty() {
-        return Err(FlatError::Dimension("no output times".into()));
+    if t_out.is_empty() || x0.len() != N {
+        return Err(FlatError::Dimension(format!(
+            "{} output times, state of length {} (expected {N})",
+            t_out.len(),
+            x0.len()
+        )));
     }
-    let n = steps_per_interval.max(1);
-    let mut x = DVector::from_column_slice(x0);
-    let mut out = vec![x0.to_vec()];
-    for w in t_out.windows(2) {
-        let h = (w[1] - w[0]) / n as f64;
-        for s in 0..n {
-            let t = w[0] + h * s as f64;
-            let f = |t: f64, x: &DVector<f64>| DVector::from_vec(rhs(t, x.as_slice()));
-            let k1 = f(t, &x);
-            let k2 = f(t + 0.5 * h, &(&x + &k1 * (0.5 * h)));
-            let k3 = f(t + 0.5 * h, &(&x + &k2 * (0.5 * h)));
-            let k4 = f(t + h, &(&x + &k3 * h));
-            x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-        }
-        if !x.iter().all(|v| v.is_finite()) {
-            return Err(FlatError::Simulation(format!(
-                "state not finite at t = {}",
-                w[1]
-            )));
-        }
-        out.push(x.as_slice().to_vec());
-    }
-    Ok(out)
+    let (t0, t1) = (t_out[0], t_out[t_out.len() - 1]);
+    let f = |t: f64, x: &SVector<f64, N>| {
+        let v = rhs(t, x.as_slice());
+        SVector::<f64, N>::from_fn(|i, _| v.get(i).copied().unwrap_or(f64::NAN))
+    };
+    let opts = Options {
+        rtol: SIM_RTOL,
+        atol: SIM_ATOL,
+        h_max,
+        ..Default::default()
+    };
+    let sol = solve(f, t0, SVector::<f64, N>::from_column_slice(x0), t1, &opts)
+        .map_err(|e| FlatError::Simulation(e.to_string()))?;
+    t_out
+        .iter()
+        .map(|t| {
+            sol.at(*t)
+                .map(|x| x.as_slice().to_vec())
+                .map_err(|e| FlatError::Simulation(e.to_string()))
+        })
+        .collect()
 }
 
 /// `(Delta_x, Delta_x')` errors: the Euclidean norm of a slice.

@@ -43,6 +43,10 @@ const DEFECT_TOL: f64 = 1e-9;
 /// margin above eigenvalue rounding (~1e-12 for these 4x4 matrices).
 const HURWITZ_MARGIN: f64 = 1e-8;
 
+/// Largest integration step (s): T_f / 500, well below the width (~2 delta / |u^r'|, about
+/// 0.3 s at delta = 0.02 N) of the window around a singular time where the regularized law
+/// changes fast, so that the adaptive step cannot jump over it.
+const H_MAX: f64 = 0.02;
 const P_D: f64 = 2.0;
 const T_F: f64 = 10.0;
 const K1: f64 = 2.0;
@@ -632,7 +636,7 @@ fn tracking_stable_claim(
             &printed_tr,
             e0,
             cfg.pick(500, 200),
-            4,
+            H_MAX,
             &format!("printed, {name}"),
         )?)
     });
@@ -658,7 +662,7 @@ fn tracking_stable_claim(
         Verdict::Fails
     };
     c.method = format!(
-        "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s): (a) with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the defect |e'| at e = 0 says whether the reference solves the closed loop; (b) with (12), (14) and the model's own u^r, psi^r, the spectral abscissa of the linearization for {} positive gain pairs (times within {window} s of the singular time T_f/2 skipped); (c) simulation of the printed law from {} initial errors (RK4, {} output steps). Hurwitz margin {HURWITZ_MARGIN:.0e}, defect tolerance {DEFECT_TOL:.0e}.",
+        "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s): (a) with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the defect |e'| at e = 0 says whether the reference solves the closed loop; (b) with (12), (14) and the model's own u^r, psi^r, the spectral abscissa of the linearization for {} positive gain pairs (times within {window} s of the singular time T_f/2 skipped); (c) simulation of the printed law from {} initial errors (Dormand-Prince 5(4), {} output times). Hurwitz margin {HURWITZ_MARGIN:.0e}, defect tolerance {DEFECT_TOL:.0e}.",
         GAIN_SET.len(),
         INITIAL_ERRORS.len(),
         cfg.pick(500, 200)
@@ -782,7 +786,7 @@ fn yaw_claim<R: Reference>(
         };
         let r0 = ib.at(0.0);
         let times: Vec<f64> = (0..=200).map(|i| T_F * i as f64 / 200.0).collect();
-        let xs = crate::flat::tracking::simulate(&rhs, &[r0.psi, r0.psi_dot], &times, 10)?;
+        let xs = crate::flat::tracking::simulate::<2>(&rhs, &[r0.psi, r0.psi_dot], &times, H_MAX)?;
         let psis: Vec<f64> = xs.iter().map(|s| s[0]).collect();
         let refs: Vec<f64> = crate::models::x4_flyer::tracking::unwrap(
             &times.iter().map(|t| ib.at(*t).psi).collect::<Vec<_>>(),
@@ -1054,21 +1058,23 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
 
 // ----- tracking.corrected -------------------------------------------------------------------
 
-/// Choose the lateral bump height that maximizes min |u^r| over a few candidates.
+/// Choose the lateral bump height (m) from 16 candidates up to 2 p_d by min |u^r|.
 fn best_bump(p: &X4Params, cfg: &RunConfig) -> crate::Result<(f64, Vec<(f64, f64)>)> {
     let n = cfg.pick(2000, 400);
     let mut table = Vec::new();
-    let mut best = (0.0, f64::NEG_INFINITY);
     for k in 1..=16 {
         let h = 0.125 * k as f64 * P_D;
         let r = lateral_bump_reference(P_D, T_F, h)?;
-        let m = min_thrust(p, &r, n);
-        table.push((h, m));
-        if m > best.1 {
-            best = (h, m);
-        }
+        table.push((h, min_thrust(p, &r, n)));
     }
-    Ok((best.0, table))
+    // min |u^r| saturates once the bump dominates (it is then bounded by the diagonal part at
+    // the zeros of the bump's acceleration): take the smallest height within 1 % of the best.
+    let top = table.iter().fold(f64::NEG_INFINITY, |m, e| m.max(e.1));
+    let h = table
+        .iter()
+        .find(|e| e.1 >= 0.99 * top)
+        .map_or(P_D, |e| e.0);
+    Ok((h, table))
 }
 
 fn err_series(run: &Run, label: &str, style: SeriesStyle) -> Series {
@@ -1107,7 +1113,6 @@ fn corrected_analysis<R: Reference>(
     cfg: &RunConfig,
 ) -> crate::Result<(Analysis, Vec<Figure>)> {
     let n_out = cfg.pick(500, 200);
-    let steps = 4;
     let gains = Gains::uniform(K1, K2);
     let corrected = trackers(p, r17, sing, Law::Corrected, gains, DELTA);
     let sb = singular_points(
@@ -1126,29 +1131,42 @@ fn corrected_analysis<R: Reference>(
     };
     // Runs: corrected on (17), yaw loop on (17), corrected on the bump reference.
     let ne = INITIAL_ERRORS.len();
-    let jobs: Vec<crate::Result<Run>> = crate::parallel::map(3 * ne, |j| {
+    let flat_inv = trackers(p, r17, sing, Law::FlatInverse, gains, DELTA);
+    let jobs: Vec<crate::Result<Run>> = crate::parallel::map(4 * ne, |j| {
         let (name, e0) = INITIAL_ERRORS[j % ne];
         Ok(match j / ne {
-            0 => simulate_tracker(&corrected, e0, n_out, steps, &format!("corrected, {name}"))?,
+            0 => simulate_tracker(&corrected, e0, n_out, H_MAX, &format!("corrected, {name}"))?,
             1 => simulate_yaw_loop(
                 &corrected,
                 YAW,
                 e0,
                 n_out,
-                steps,
+                H_MAX,
                 &format!("yaw loop, {name}"),
+            )?,
+            2 => simulate_tracker(
+                &flat_inv,
+                e0,
+                n_out,
+                H_MAX,
+                &format!("flat inverse, {name}"),
             )?,
             _ => simulate_tracker(
                 &bump_tr,
                 e0,
                 n_out,
-                steps,
+                H_MAX,
                 &format!("corrected on bump ref., {name}"),
             )?,
         })
     });
     let runs: Vec<Run> = jobs.into_iter().collect::<crate::Result<_>>()?;
-    let (corr, yaw, onbump) = (&runs[..ne], &runs[ne..2 * ne], &runs[2 * ne..]);
+    let (corr, yaw, finv, onbump) = (
+        &runs[..ne],
+        &runs[ne..2 * ne],
+        &runs[2 * ne..3 * ne],
+        &runs[3 * ne..],
+    );
 
     let mut rows = Vec::new();
     let mut ev_runs = Vec::new();
@@ -1157,6 +1175,7 @@ fn corrected_analysis<R: Reference>(
             ("printed", &printed_runs[i]),
             ("corrected", &corr[i]),
             ("yaw loop (Remark)", &yaw[i]),
+            ("exact flat inverse", &finv[i]),
             ("corrected, bump ref.", &onbump[i]),
         ] {
             rows.push(row(vec![
@@ -1165,15 +1184,16 @@ fn corrected_analysis<R: Reference>(
                 fmt(run.max_error()),
                 fmt(run.final_error()),
                 fmt(run.max_dpsi),
+                fmt(run.max_yaw_rate()),
             ]));
-            ev_runs.push(json!({"initial_error": e0.to_vec(), "law": law, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "max_abs_dpsi": num(run.max_dpsi)}));
+            ev_runs.push(json!({"initial_error": e0.to_vec(), "law": law, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "max_abs_dpsi": num(run.max_dpsi), "max_yaw_rate": num(run.max_yaw_rate())}));
         }
     }
     // Dependence on delta (antisymmetric error, (17)) and on the gains (bump reference).
     let e_asym = INITIAL_ERRORS[1].1;
     let delta_runs: Vec<crate::Result<Run>> = crate::parallel::map(DELTAS.len(), |i| {
         let tr = trackers(p, r17, sing, Law::Corrected, gains, DELTAS[i]);
-        Ok(simulate_tracker(&tr, e_asym, n_out, steps, "delta")?)
+        Ok(simulate_tracker(&tr, e_asym, n_out, H_MAX, "delta")?)
     });
     let mut delta_rows = Vec::new();
     let mut ev_delta = Vec::new();
@@ -1198,8 +1218,8 @@ fn corrected_analysis<R: Reference>(
         };
         let b = trackers(p, r17, sing, Law::Corrected, g, DELTA);
         Ok((
-            simulate_tracker(&a, e_asym, n_out, steps, "gains")?,
-            simulate_tracker(&b, e_asym, n_out, steps, "gains")?,
+            simulate_tracker(&a, e_asym, n_out, H_MAX, "gains")?,
+            simulate_tracker(&b, e_asym, n_out, H_MAX, "gains")?,
         ))
     });
     let mut gain_rows = Vec::new();
@@ -1222,20 +1242,46 @@ fn corrected_analysis<R: Reference>(
     let ev_lin = eigenvalues(&corrected.error_linearization(0.3 * T_F).0);
     let min_u_bump = min_thrust(p, bump, cfg.pick(4000, 1000));
 
+    let finals = |runs: &[Run]| {
+        runs.iter()
+            .map(|r| fmt(r.final_error()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let recovered = |runs: &[Run]| {
+        runs.iter()
+            .zip(INITIAL_ERRORS)
+            .filter(|(r, (_, e0))| r.final_error() < 0.1 * (e0[0] * e0[0] + e0[2] * e0[2]).sqrt())
+            .count()
+    };
+    let max_u17 = (0..=400)
+        .map(|k| {
+            ReferenceInputs::new(*p, r17, sing)
+                .at(T_F * k as f64 / 400.0)
+                .u
+                .abs()
+        })
+        .fold(0.0, f64::max);
     let summary = format!(
-        "Corrected law (model flat map u^r = s m |(x^r'', y^r'')|, psi^r = atan2, and (Delta u, Delta psi) = m M^+ nu with the model's AD Jacobian M): its linearized error dynamics are Hurwitz (spectral abscissa {} 1/s) with zero defect ({}) away from the singular time {} s of (17); through it a damped inverse (delta = {DELTA} N) bounds Delta psi, at the cost of losing the transverse correction for a while (antisymmetric error: max {} m, final {} m). Along a curved reference with the same endpoints (lateral bump h = {} m) u^r >= {} N and the exact inverse tracks every initial error (final errors <= {} m).",
-        fmt(cmax),
-        fmt(cdef),
+        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) u^r vanishes at t = {} s. The law rebuilt from the model (flat map u^r = s m |(x^r'', y^r'')|, psi^r = atan2; (Delta u, Delta psi) = m M^+ nu with the AD Jacobian M, damped inverse delta = {DELTA} N) has zero defect and a Hurwitz linearization (spectral abscissa {} 1/s) away from it; from the {} initial errors its final errors are [{}] m ({} of {} reduced tenfold). The Remark's yaw loop: [{}] m ({} reduced; it leaves the error transverse to the thrust uncorrected). Exact inversion through the flat map: [{}] m ({} reduced, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, no singular time) the corrected law with the exact inverse gives [{}] m.",
         sing_t
             .iter()
             .map(|t| fmt(*t))
             .collect::<Vec<_>>()
             .join(", "),
-        fmt(corr[1].max_error()),
-        fmt(corr[1].final_error()),
+        fmt(cmax),
+        INITIAL_ERRORS.len(),
+        finals(corr),
+        recovered(corr),
+        INITIAL_ERRORS.len(),
+        finals(yaw),
+        recovered(yaw),
+        finals(finv),
+        recovered(finv),
+        fmt(finv.iter().map(Run::max_yaw_rate).fold(0.0, f64::max)),
         fmt(bump_h.0),
         fmt(min_u_bump),
-        fmt(onbump.iter().map(Run::final_error).fold(0.0, f64::max))
+        finals(onbump)
     );
     let evidence = json!({
         "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA, "yaw_k1": YAW.k1, "yaw_k2": YAW.k2, "mass": p.mass_kg,
@@ -1250,9 +1296,10 @@ fn corrected_analysis<R: Reference>(
         "bump_abscissa_max": num(bmax), "bump_defect": num(bdef),
         "bump_singular_times": sb.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
         "runs": ev_runs,
+        "r17_max_abs_u_r": num(max_u17),
         "delta_dependence": ev_delta,
         "gain_dependence": ev_gain,
-        "integrator": format!("RK4, {} output steps x {} substeps over [0, T_f]", n_out, steps),
+        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}, steps <= {H_MAX} s, {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, n_out + 1),
     });
     let details = vec![
         para(format!(
@@ -1269,9 +1316,15 @@ fn corrected_analysis<R: Reference>(
                 "max |e|".into(),
                 "|e(T_f)|".into(),
                 "max |Delta psi|".into(),
+                "max |psi'| [rad/s]".into(),
             ],
             rows,
         },
+        para(format!(
+            "The Jacobian-based law is a linearization about the reference: it needs m |nu| << |u^r|, and along (17) |u^r| never exceeds {} N (a reference acceleration of {} m/s^2), so errors of a few centimetres already leave its linear range near the singular time; an initial error that is not reduced tenfold at T_f in the table has left it. The exact flat inverse needs no linearization (its error dynamics are exactly Delta'' = nu), at the price of yaw jumps where the commanded acceleration passes through zero (largest yaw rate in the table).",
+            fmt(max_u17),
+            fmt(max_u17 / p.mass_kg)
+        )),
         para(
             "Near the singular time the corrected law's Delta psi = m (cos psi^r nu_x - sin psi^r nu_y) / u^r diverges unless the error is along the thrust direction (the symmetric error is, the antisymmetric one is transverse). The damped inverse passes through it; its cost grows with delta (the transverse error is uncorrected while |u^r| < delta) and its peak yaw demand grows as delta shrinks:",
         ),
@@ -1319,6 +1372,7 @@ fn corrected_analysis<R: Reference>(
         printed_runs,
         corr,
         yaw,
+        finv,
         onbump,
         cfg,
     );
@@ -1346,6 +1400,7 @@ fn figures<R: Reference>(
     printed_runs: &[Run],
     corr: &[Run],
     yaw: &[Run],
+    finv: &[Run],
     onbump: &[Run],
     cfg: &RunConfig,
 ) -> Vec<Figure> {
@@ -1367,18 +1422,19 @@ fn figures<R: Reference>(
     let fig5 = Figure {
         name: "fig5-tracking-path".into(),
         caption: format!(
-            "Toolkit's Fig. 5: path in the x-y plane from the antisymmetric initial error {:?}, p_d = {P_D} m, T_f = {T_F} s. Top: reference (17) with the corrected law and the Remark's yaw loop; middle: the printed law (it leaves the reference); bottom: the corrected law on the curved reference with the same endpoints.",
+            "Toolkit's Fig. 5: path in the x-y plane from the antisymmetric initial error {:?}, p_d = {P_D} m, T_f = {T_F} s. Top: reference (17) with the corrected law, the Remark's yaw loop and the exact flat inverse; middle: the printed law (it leaves the reference); bottom: the corrected law on the curved reference with the same endpoints.",
             INITIAL_ERRORS[i].1
         ),
         plot: Plot::Panels(vec![
             LinePlot {
-                title: "(17): corrected law and yaw loop".into(),
+                title: "(17): corrected law, yaw loop, flat inverse".into(),
                 x_label: "x [m]".into(),
                 y_label: "y [m]".into(),
                 series: vec![
                     p17.clone(),
                     path_series(&corr[i], "corrected", SeriesStyle::Line),
                     path_series(&yaw[i], "yaw loop (Remark)", SeriesStyle::Line),
+                    path_series(&finv[i], "exact flat inverse", SeriesStyle::Dashed),
                 ],
                 equal_aspect: true,
                 ..Default::default()
@@ -1432,7 +1488,7 @@ fn figures<R: Reference>(
                 title: "(17)".into(),
                 x_label: "t [s]".into(),
                 y_label: "psi [rad]".into(),
-                series: vec![psir_series(&corr[i]), psi_series(&corr[i], "corrected"), psi_series(&yaw[i], "yaw loop (Remark)")],
+                series: vec![psir_series(&corr[i]), psi_series(&corr[i], "corrected"), psi_series(&yaw[i], "yaw loop (Remark)"), psi_series(&finv[i], "exact flat inverse")],
                 vlines: vl.clone(),
                 ..Default::default()
             },
@@ -1479,6 +1535,7 @@ fn figures<R: Reference>(
             panel("printed law on (17)", printed_runs, true, vl.clone()),
             panel("corrected law on (17)", corr, true, vl.clone()),
             panel("yaw loop (Remark) on (17)", yaw, true, vl.clone()),
+            panel("exact flat inverse on (17)", finv, true, vl.clone()),
             panel(
                 "corrected law on the curved reference",
                 onbump,
@@ -1576,5 +1633,15 @@ mod tests {
             eprintln!("{} {:?}: {}", c.id, c.verdict, c.evidence);
         }
         eprintln!("{}", part.analyses[0].summary);
+    }
+
+    #[test]
+    #[ignore = "timing of the full run"]
+    fn part_full_timing() {
+        let t = std::time::Instant::now();
+        let cfg = RunConfig::default();
+        let part = part(&cfg).expect("part");
+        eprintln!("full part: {:?}, {} claims", t.elapsed(), part.claims.len());
+        eprintln!("{}", part.analyses[0].evidence);
     }
 }

@@ -239,6 +239,12 @@ pub enum Law {
     /// `(Du, Dpsi) = m J^+ nu` with `J` the AD Jacobian of (15) in `(u, psi)` and `J^+` its damped
     /// inverse (exact inverse for `delta = 0`).
     Corrected,
+    /// Exact inversion through the model's flat map (beyond the paper): with the desired
+    /// acceleration `a_d = (x^r'', y^r'') + nu`, take `(u, psi)` with
+    /// `u (sin psi, cos psi) = m a_d` on the branch whose `psi` is within `pi/2` of `psi^r`. The
+    /// error dynamics are then exactly `Delta'' = nu` (no linearization); `psi` jumps where
+    /// `a_d` passes through zero off the thrust axis.
+    FlatInverse,
 }
 
 impl Law {
@@ -247,6 +253,7 @@ impl Law {
             Law::Printed => "printed (12),(14),(16)",
             Law::PrintedGainModelFeedforward => "printed (12) + model u^r, psi^r",
             Law::Corrected => "corrected (model Jacobian + flat map)",
+            Law::FlatInverse => "exact flat inverse",
         }
     }
 }
@@ -293,6 +300,16 @@ impl<'a, R: Reference> Tracker<'a, R> {
         let e: Vec<S> = (0..4).map(|i| s[i].clone() - S::cst(r.state[i])).collect();
         let nx = S::cst(-g.k1x) * e[1].clone() - S::cst(g.k2x) * e[0].clone();
         let ny = S::cst(-g.k1y) * e[3].clone() - S::cst(g.k2y) * e[2].clone();
+        if self.law == Law::FlatInverse {
+            let m = S::cst(self.inputs.params.mass_kg);
+            let (ax, ay) = (S::cst(r.accel[0]) + nx, S::cst(r.accel[1]) + ny);
+            let mut psi = ax.atan2(&ay);
+            if wrap_angle(psi.value() - r.psi).abs() > 0.5 * std::f64::consts::PI {
+                psi = (-ax.clone()).atan2(&(-ay.clone()));
+            }
+            let u = m * (ax * psi.sin() + ay * psi.cos());
+            return (u, psi);
+        }
         let recip = |u: f64| u / (u * u + self.delta * self.delta);
         let (ur, pr, l) = match self.law {
             Law::Printed => {
@@ -300,7 +317,7 @@ impl<'a, R: Reference> Tracker<'a, R> {
                 (ur, pr, printed::law_12(recip(ur), pr))
             }
             Law::PrintedGainModelFeedforward => (r.u, r.psi, printed::law_12(recip(r.u), r.psi)),
-            Law::Corrected => {
+            Law::Corrected | Law::FlatInverse => {
                 let m = self.model_deviation_matrix(&r);
                 let k = damped_inverse(&m, self.delta)
                     .unwrap_or_else(|| DMatrix::from_element(2, 2, f64::NAN))
@@ -366,6 +383,18 @@ pub struct Run {
 }
 
 impl Run {
+    /// Largest yaw rate `|psi(t_k+1) - psi(t_k)| / (t_k+1 - t_k)` between reported times
+    /// (rad/s): what a real yaw loop would have to deliver.
+    pub fn max_yaw_rate(&self) -> f64 {
+        self.psi
+            .windows(2)
+            .zip(self.times.windows(2))
+            .map(|(p, t)| (p[1] - p[0]).abs() / (t[1] - t[0]))
+            .fold(0.0, f64::max)
+    }
+}
+
+impl Run {
     pub fn max_error(&self) -> f64 {
         self.error.iter().fold(0.0, |m, e| m.max(*e))
     }
@@ -389,7 +418,7 @@ pub fn unwrap(a: &[f64]) -> Vec<f64> {
 }
 
 /// Simulate the tracker on (15) from `s^r(0) + e0` over `[0, T_f]`, reporting at `n_out + 1`
-/// times with `steps` RK4 steps between reports.
+/// times; integration steps are at most `h_max` seconds.
 ///
 /// # Errors
 /// [`FlatError::Simulation`] when the state leaves the finite numbers.
@@ -397,7 +426,7 @@ pub fn simulate_tracker<R: Reference>(
     tr: &Tracker<'_, R>,
     e0: [f64; 4],
     n_out: usize,
-    steps: usize,
+    h_max: f64,
     label: &str,
 ) -> Result<Run, FlatError> {
     let tf = tr.inputs.reference.t_final();
@@ -405,7 +434,7 @@ pub fn simulate_tracker<R: Reference>(
     let r0 = tr.inputs.at(0.0);
     let x0: Vec<f64> = (0..4).map(|i| r0.state[i] + e0[i]).collect();
     let rhs = |t: f64, s: &[f64]| tr.rhs(t, s);
-    let xs = simulate(&rhs, &x0, &times, steps)?;
+    let xs = simulate::<4>(&rhs, &x0, &times, h_max)?;
     let mut run = Run {
         label: label.into(),
         times: times.clone(),
@@ -443,7 +472,7 @@ pub fn simulate_yaw_loop<R: Reference>(
     yaw: YawGains,
     e0: [f64; 4],
     n_out: usize,
-    steps: usize,
+    h_max: f64,
     label: &str,
 ) -> Result<Run, FlatError> {
     let p = tr.inputs.params;
@@ -460,7 +489,7 @@ pub fn simulate_yaw_loop<R: Reference>(
         let f = planar(&p, &full, &[u, p.mass_kg * p.gravity, tau]);
         vec![f[0], f[1], f[2], f[3], f[6], f[7]]
     };
-    let xs = simulate(&rhs, &x0, &times, steps)?;
+    let xs = simulate::<6>(&rhs, &x0, &times, h_max)?;
     let mut run = Run {
         label: label.into(),
         times: times.clone(),
