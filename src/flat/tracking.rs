@@ -7,7 +7,7 @@ use num_dual::Dual64;
 
 use super::FlatError;
 use crate::scalar::Scalar;
-use crate::sim::{Options, solve};
+use crate::sim::{Options, solve_final};
 use crate::system::Dynamics;
 
 /// `d f / d u` of a model at `(x, u)`, by forward AD (one dual pass per input).
@@ -92,9 +92,12 @@ pub const SIM_RTOL: f64 = 1e-9;
 pub const SIM_ATOL: f64 = 1e-11;
 
 /// Solution of `x' = rhs(t, x)` from `x(t_out[0]) = x0`, reported at the times `t_out`
-/// (increasing), by the crate's adaptive Dormand-Prince 5(4) ([`crate::sim`]) with dense
-/// output, tolerances [`SIM_RTOL`], [`SIM_ATOL`] and steps at most `h_max` (so that short
-/// features of the field, such as a regularized singular time, are not stepped over).
+/// (increasing), by the crate's adaptive Dormand-Prince 5(4) ([`crate::sim`]), tolerances
+/// [`SIM_RTOL`], [`SIM_ATOL`] and steps at most `h_max` (so that short features of the field,
+/// such as a regularized singular time, are not stepped over). The integration runs from one
+/// output time to the next and stops early, after the first output state for which
+/// `stop(t, x)` is true (a run that has left the region of interest); the result then holds
+/// fewer states than `t_out`.
 ///
 /// # Errors
 /// [`FlatError::Simulation`] when the integrator fails (non-finite field, step underflow),
@@ -104,6 +107,7 @@ pub fn simulate<const N: usize>(
     x0: &[f64],
     t_out: &[f64],
     h_max: f64,
+    stop: &dyn Fn(f64, &[f64]) -> bool,
 ) -> Result<Vec<Vec<f64>>, FlatError> {
     if t_out.is_empty() || x0.len() != N {
         return Err(FlatError::Dimension(format!(
@@ -112,7 +116,6 @@ pub fn simulate<const N: usize>(
             x0.len()
         )));
     }
-    let (t0, t1) = (t_out[0], t_out[t_out.len() - 1]);
     let f = |t: f64, x: &SVector<f64, N>| {
         let v = rhs(t, x.as_slice());
         SVector::<f64, N>::from_fn(|i, _| v.get(i).copied().unwrap_or(f64::NAN))
@@ -121,18 +124,24 @@ pub fn simulate<const N: usize>(
         rtol: SIM_RTOL,
         atol: SIM_ATOL,
         h_max,
+        dense: false,
         ..Default::default()
     };
-    let sol = solve(f, t0, SVector::<f64, N>::from_column_slice(x0), t1, &opts)
-        .map_err(|e| FlatError::Simulation(e.to_string()))?;
-    t_out
-        .iter()
-        .map(|t| {
-            sol.at(*t)
-                .map(|x| x.as_slice().to_vec())
-                .map_err(|e| FlatError::Simulation(e.to_string()))
-        })
-        .collect()
+    let mut x = SVector::<f64, N>::from_column_slice(x0);
+    let mut out = vec![x0.to_vec()];
+    if stop(t_out[0], x0) {
+        return Ok(out);
+    }
+    for w in t_out.windows(2) {
+        let (xn, _) = solve_final(f, w[0], x, w[1], &opts)
+            .map_err(|e| FlatError::Simulation(e.to_string()))?;
+        x = xn;
+        out.push(x.as_slice().to_vec());
+        if stop(w[1], x.as_slice()) {
+            break;
+        }
+    }
+    Ok(out)
 }
 
 /// `(Delta_x, Delta_x')` errors: the Euclidean norm of a slice.

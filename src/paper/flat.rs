@@ -19,8 +19,9 @@ use crate::flat::reference::{PolynomialReference, RationalPointToPoint, Referenc
 use crate::flat::roots::Root;
 use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa};
 use crate::models::x4_flyer::tracking::{
-    Branch, FlyerFlatMap, Gains, Law, PrintedFlatMap, ReferenceInputs, Run, Tracker, YawGains,
-    lateral_bump_reference, min_thrust, printed, root_options, simulate_tracker, simulate_yaw_loop,
+    Branch, ESCAPE_ERROR_M, FlyerFlatMap, Gains, Law, PrintedFlatMap, ReferenceInputs, Run,
+    Tracker, YawGains, lateral_bump_reference, min_thrust, printed, root_options, simulate_tracker,
+    simulate_yaw_loop,
 };
 use crate::models::x4_flyer::{Translational, X4Params};
 use crate::results::{
@@ -559,13 +560,17 @@ fn trackers<'a>(
 }
 
 /// Spectral abscissa range and defect of the error linearization over a time grid.
+/// `(max, min)` spectral abscissa, largest defect, largest entry variation of the matrix over
+/// time, and largest |trace|, of the error linearization over a time grid (skipping `window`
+/// around the times in `skip`).
 fn linearization_scan<R: Reference>(
     tr: &Tracker<'_, R>,
     n: usize,
     skip: &[f64],
     window: f64,
-) -> (f64, f64, f64, f64) {
+) -> (f64, f64, f64, f64, f64) {
     let tf = tr.inputs.reference.t_final();
+    let mut trace = 0.0_f64;
     let (mut amax, mut amin, mut defect, mut var) =
         (f64::NEG_INFINITY, f64::INFINITY, 0.0_f64, 0.0_f64);
     let mut first: Option<DMatrix<f64>> = None;
@@ -576,6 +581,7 @@ fn linearization_scan<R: Reference>(
         }
         let (a, d) = tr.error_linearization(t);
         let s = spectral_abscissa(&a);
+        trace = trace.max(a.trace().abs());
         amax = amax.max(s);
         amin = amin.min(s);
         defect = defect.max(d);
@@ -584,7 +590,7 @@ fn linearization_scan<R: Reference>(
             Some(f) => var = var.max((&a - f).amax()),
         }
     }
-    (amax, amin, defect, var)
+    (amax, amin, defect, var, trace)
 }
 
 fn tracking_stable_claim(
@@ -602,10 +608,11 @@ fn tracking_stable_claim(
     let sing_t: Vec<f64> = sing.iter().map(|r| r.t).collect();
     let window = 0.05 * T_F;
     let printed_tr = trackers(p, r17, sing, Law::Printed, Gains::uniform(K1, K2), DELTA);
-    let (pa_max, pa_min, p_defect, _) = linearization_scan(&printed_tr, n, &[], 0.0);
+    let (pa_max, pa_min, p_defect, _, _) = linearization_scan(&printed_tr, n, &[], 0.0);
     let mut gain_rows = Vec::new();
     let mut unstable = 0usize;
     let mut ev_gains = Vec::new();
+    let mut trace_max = 0.0_f64;
     for (k1, k2) in GAIN_SET {
         let tr = trackers(
             p,
@@ -615,9 +622,10 @@ fn tracking_stable_claim(
             Gains::uniform(k1, k2),
             DELTA,
         );
-        let (amax, amin, defect, var) = linearization_scan(&tr, n, &sing_t, window);
+        let (amax, amin, defect, var, trace) = linearization_scan(&tr, n, &sing_t, window);
+        trace_max = trace_max.max(trace);
         let ctr = trackers(p, r17, sing, Law::Corrected, Gains::uniform(k1, k2), 0.0);
-        let (cmax, _, cdef, _) = linearization_scan(&ctr, n, &sing_t, window);
+        let (cmax, _, cdef, _, _) = linearization_scan(&ctr, n, &sing_t, window);
         if amin > HURWITZ_MARGIN {
             unstable += 1;
         }
@@ -649,17 +657,20 @@ fn tracking_stable_claim(
             name.into(),
             fmt(n0),
             fmt(run.max_error()),
-            fmt(run.final_error()),
+            final_label(run),
         ]));
-        ev_sims.push(json!({"initial_error": e0.to_vec(), "max_error": num(run.max_error()), "final_error": num(run.final_error())}));
+        ev_sims.push(json!({"initial_error": e0.to_vec(), "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num)}));
     }
     let all_unstable = unstable == GAIN_SET.len();
+    let sims_converge = runs.iter().zip(INITIAL_ERRORS).all(|(r, (_, e0))| {
+        r.escaped_at.is_none() && r.final_error() < 0.1 * (e0[0] * e0[0] + e0[2] * e0[2]).sqrt()
+    });
     c.verdict = if p_defect > DEFECT_TOL || all_unstable {
         Verdict::Fails
-    } else if unstable == 0 {
-        Verdict::Inconclusive
+    } else if unstable < GAIN_SET.len() && sims_converge {
+        Verdict::Holds
     } else {
-        Verdict::Fails
+        Verdict::Inconclusive
     };
     c.method = format!(
         "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s): (a) with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the defect |e'| at e = 0 says whether the reference solves the closed loop; (b) with (12), (14) and the model's own u^r, psi^r, the spectral abscissa of the linearization for {} positive gain pairs (times within {window} s of the singular time T_f/2 skipped); (c) simulation of the printed law from {} initial errors (Dormand-Prince 5(4), {} output times). Hurwitz margin {HURWITZ_MARGIN:.0e}, defect tolerance {DEFECT_TOL:.0e}.",
@@ -674,6 +685,7 @@ fn tracking_stable_claim(
         "printed_law_abscissa_max": num(pa_max),
         "gain_pairs": ev_gains,
         "gain_pairs_unstable": unstable,
+        "printed12_max_abs_trace": num(trace_max),
         "printed_law_simulations": ev_sims,
     });
     if c.verdict == Verdict::Fails {
@@ -700,6 +712,10 @@ fn tracking_stable_claim(
         para(
             "(b) Spectral abscissa (1/s) of the linearized error dynamics, per gain pair (k1, k2):",
         ),
+        para(format!(
+            "The trace of the linearization under (12) is {} at most over all gain pairs and times: the eigenvalues sum to zero, so unless all lie on the imaginary axis one has a positive real part, whatever the gains.",
+            fmt(trace_max)
+        )),
         Block::Table {
             header: vec![
                 "(k1, k2)".into(),
@@ -786,7 +802,13 @@ fn yaw_claim<R: Reference>(
         };
         let r0 = ib.at(0.0);
         let times: Vec<f64> = (0..=200).map(|i| T_F * i as f64 / 200.0).collect();
-        let xs = crate::flat::tracking::simulate::<2>(&rhs, &[r0.psi, r0.psi_dot], &times, H_MAX)?;
+        let xs = crate::flat::tracking::simulate::<2>(
+            &rhs,
+            &[r0.psi, r0.psi_dot],
+            &times,
+            H_MAX,
+            &|_, _| false,
+        )?;
         let psis: Vec<f64> = xs.iter().map(|s| s[0]).collect();
         let refs: Vec<f64> = crate::models::x4_flyer::tracking::unwrap(
             &times.iter().map(|t| ib.at(*t).psi).collect::<Vec<_>>(),
@@ -1077,6 +1099,14 @@ fn best_bump(p: &X4Params, cfg: &RunConfig) -> crate::Result<(f64, Vec<(f64, f64
     Ok((h, table))
 }
 
+/// `|e(T_f)|`, or the escape time for a run stopped when it left the reference.
+fn final_label(run: &Run) -> String {
+    match run.escaped_at {
+        Some(t) => format!("left (|e| > {ESCAPE_ERROR_M} m at t = {} s)", fmt(t)),
+        None => fmt(run.final_error()),
+    }
+}
+
 fn err_series(run: &Run, label: &str, style: SeriesStyle) -> Series {
     Series {
         label: label.into(),
@@ -1182,11 +1212,11 @@ fn corrected_analysis<R: Reference>(
                 name.to_string(),
                 law.into(),
                 fmt(run.max_error()),
-                fmt(run.final_error()),
+                final_label(run),
                 fmt(run.max_dpsi),
                 fmt(run.max_yaw_rate()),
             ]));
-            ev_runs.push(json!({"initial_error": e0.to_vec(), "law": law, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "max_abs_dpsi": num(run.max_dpsi), "max_yaw_rate": num(run.max_yaw_rate())}));
+            ev_runs.push(json!({"initial_error": e0.to_vec(), "law": law, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num), "max_abs_dpsi": num(run.max_dpsi), "max_yaw_rate": num(run.max_yaw_rate())}));
         }
     }
     // Dependence on delta (antisymmetric error, (17)) and on the gains (bump reference).
@@ -1203,10 +1233,10 @@ fn corrected_analysis<R: Reference>(
             fmt(*d),
             fmt(1.0 / (2.0 * d)),
             fmt(run.max_error()),
-            fmt(run.final_error()),
+            final_label(&run),
             fmt(run.max_dpsi),
         ]));
-        ev_delta.push(json!({"delta": d, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "max_abs_dpsi": num(run.max_dpsi)}));
+        ev_delta.push(json!({"delta": d, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num), "max_abs_dpsi": num(run.max_dpsi)}));
     }
     let gain_runs: Vec<crate::Result<(Run, Run)>> = crate::parallel::map(GAIN_SET.len(), |i| {
         let g = Gains::uniform(GAIN_SET[i].0, GAIN_SET[i].1);
@@ -1228,30 +1258,28 @@ fn corrected_analysis<R: Reference>(
         let (a, b) = pair?;
         gain_rows.push(row(vec![
             format!("({k1}, {k2})"),
-            fmt(a.final_error()),
+            final_label(&a),
             fmt(b.max_error()),
-            fmt(b.final_error()),
+            final_label(&b),
         ]));
-        ev_gain.push(json!({"k1": k1, "k2": k2, "bump_final_error": num(a.final_error()), "r17_max_error": num(b.max_error()), "r17_final_error": num(b.final_error())}));
+        ev_gain.push(json!({"k1": k1, "k2": k2, "bump_final_error": num(a.final_error()), "bump_escaped_at": a.escaped_at.map_or(Value::Null, num), "r17_max_error": num(b.max_error()), "r17_final_error": num(b.final_error()), "r17_escaped_at": b.escaped_at.map_or(Value::Null, num)}));
     }
     // Linearization of the corrected law away from the singular time.
     let sing_t: Vec<f64> = sing.iter().map(|r| r.t).collect();
-    let (cmax, cmin, cdef, _) =
+    let (cmax, cmin, cdef, _, _) =
         linearization_scan(&corrected, cfg.pick(200, 50), &sing_t, 0.05 * T_F);
-    let (bmax, _, bdef, _) = linearization_scan(&bump_tr, cfg.pick(200, 50), &[], 0.0);
+    let (bmax, _, bdef, _, _) = linearization_scan(&bump_tr, cfg.pick(200, 50), &[], 0.0);
     let ev_lin = eigenvalues(&corrected.error_linearization(0.3 * T_F).0);
     let min_u_bump = min_thrust(p, bump, cfg.pick(4000, 1000));
 
-    let finals = |runs: &[Run]| {
-        runs.iter()
-            .map(|r| fmt(r.final_error()))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let finals = |runs: &[Run]| runs.iter().map(final_label).collect::<Vec<_>>().join(", ");
     let recovered = |runs: &[Run]| {
         runs.iter()
             .zip(INITIAL_ERRORS)
-            .filter(|(r, (_, e0))| r.final_error() < 0.1 * (e0[0] * e0[0] + e0[2] * e0[2]).sqrt())
+            .filter(|(r, (_, e0))| {
+                r.escaped_at.is_none()
+                    && r.final_error() < 0.1 * (e0[0] * e0[0] + e0[2] * e0[2]).sqrt()
+            })
             .count()
     };
     let max_u17 = (0..=400)

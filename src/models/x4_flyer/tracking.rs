@@ -380,7 +380,15 @@ pub struct Run {
     pub error: Vec<f64>,
     /// Largest `|psi - psi^r|` (wrapped), rad.
     pub max_dpsi: f64,
+    /// Time at which the position error first exceeded [`ESCAPE_ERROR_M`] (the run is then
+    /// stopped there), if it did.
+    pub escaped_at: Option<f64>,
 }
+
+/// Position error (m) beyond which a run counts as having left the reference and is stopped:
+/// 1 m is half the distance p_d = 2 m that the paper's manoeuvre covers, far outside any local
+/// analysis.
+pub const ESCAPE_ERROR_M: f64 = 1.0;
 
 impl Run {
     /// Largest yaw rate `|psi(t_k+1) - psi(t_k)| / (t_k+1 - t_k)` between reported times
@@ -401,6 +409,11 @@ impl Run {
     pub fn final_error(&self) -> f64 {
         self.error.last().copied().unwrap_or(f64::NAN)
     }
+}
+
+fn position_error<R: Reference>(tr: &Tracker<'_, R>, t: f64, s: &[f64]) -> f64 {
+    let r = tr.inputs.at(t);
+    ((s[0] - r.state[0]).powi(2) + (s[2] - r.state[2]).powi(2)).sqrt()
 }
 
 /// Unwrap a sequence of angles (remove 2 pi jumps).
@@ -434,7 +447,8 @@ pub fn simulate_tracker<R: Reference>(
     let r0 = tr.inputs.at(0.0);
     let x0: Vec<f64> = (0..4).map(|i| r0.state[i] + e0[i]).collect();
     let rhs = |t: f64, s: &[f64]| tr.rhs(t, s);
-    let xs = simulate::<4>(&rhs, &x0, &times, h_max)?;
+    let stop = |t: f64, s: &[f64]| position_error(tr, t, s) > ESCAPE_ERROR_M;
+    let xs = simulate::<4>(&rhs, &x0, &times, h_max, &stop)?;
     let mut run = Run {
         label: label.into(),
         times: times.clone(),
@@ -443,6 +457,7 @@ pub fn simulate_tracker<R: Reference>(
         psi_ref: Vec::new(),
         error: Vec::new(),
         max_dpsi: 0.0,
+        escaped_at: None,
     };
     let (mut psi, mut psir) = (Vec::new(), Vec::new());
     for (t, s) in times.iter().zip(&xs) {
@@ -457,6 +472,10 @@ pub fn simulate_tracker<R: Reference>(
     }
     run.psi = unwrap(&psi);
     run.psi_ref = unwrap(&psir);
+    run.times.truncate(run.states.len());
+    if run.error.last().is_some_and(|e| *e > ESCAPE_ERROR_M) {
+        run.escaped_at = run.times.last().copied();
+    }
     Ok(run)
 }
 
@@ -489,7 +508,8 @@ pub fn simulate_yaw_loop<R: Reference>(
         let f = planar(&p, &full, &[u, p.mass_kg * p.gravity, tau]);
         vec![f[0], f[1], f[2], f[3], f[6], f[7]]
     };
-    let xs = simulate::<6>(&rhs, &x0, &times, h_max)?;
+    let stop = |t: f64, s: &[f64]| position_error(tr, t, s) > ESCAPE_ERROR_M;
+    let xs = simulate::<6>(&rhs, &x0, &times, h_max, &stop)?;
     let mut run = Run {
         label: label.into(),
         times: times.clone(),
@@ -498,6 +518,7 @@ pub fn simulate_yaw_loop<R: Reference>(
         psi_ref: Vec::new(),
         error: Vec::new(),
         max_dpsi: 0.0,
+        escaped_at: None,
     };
     let (mut psi, mut psir) = (Vec::new(), Vec::new());
     for (t, s) in times.iter().zip(&xs) {
@@ -511,6 +532,10 @@ pub fn simulate_yaw_loop<R: Reference>(
     }
     run.psi = unwrap(&psi);
     run.psi_ref = unwrap(&psir);
+    run.times.truncate(run.states.len());
+    if run.error.last().is_some_and(|e| *e > ESCAPE_ERROR_M) {
+        run.escaped_at = run.times.last().copied();
+    }
     Ok(run)
 }
 
