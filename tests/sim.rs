@@ -34,7 +34,11 @@ fn harmonic_oscillator_matches_cos_both_methods() {
             x[0] - 20f64.cos()
         );
         assert!((x[1] + 2.0 * 20f64.sin()).abs() < 2.0 * TOL);
-        assert_eq!(sol.t.last().unwrap().to_bits(), 10f64.to_bits(), "lands exactly on t1");
+        assert_eq!(
+            sol.t.last().unwrap().to_bits(),
+            10f64.to_bits(),
+            "lands exactly on t1"
+        );
         assert!(sol.stats.steps > 10 && sol.stats.evals > sol.stats.steps);
         // dense output, 7 points inside every step
         let mut worst = 0.0f64;
@@ -204,4 +208,127 @@ fn zero_length_interval_returns_initial_state() {
     .unwrap();
     assert_eq!(sol.stats.steps, 0);
     assert!((sol.at(2.0).unwrap()[1] - 3.0).abs() < 1e-300);
+}
+
+// ----- Floquet multipliers -----
+
+use nalgebra::SMatrix;
+use nlcheck::sim::floquet::{FloquetOptions, floquet, log_multipliers_of, naive_monodromy};
+
+#[test]
+fn mathieu_without_forcing_has_multipliers_on_the_unit_circle() {
+    // x'' + a x = 0 over the Mathieu period pi: multipliers exp(+-i sqrt(a) pi)
+    let a = 2.0f64;
+    let m = |_t: f64| SMatrix::<f64, 2, 2>::new(0.0, 1.0, -a, 0.0);
+    let rep = floquet(&m, 0.0, std::f64::consts::PI, &FloquetOptions::default()).unwrap();
+    let want = (a.sqrt() * std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI);
+    for &(l, arg) in &rep.log_multipliers {
+        assert!(l.abs() < 1e-9, "{:?}", rep.log_multipliers);
+        let d = (arg.abs() - (2.0 * std::f64::consts::PI - want).min(want)).abs();
+        assert!(d < 1e-8, "arg {arg} want +-{want}");
+    }
+    assert!(rep.liouville_defect.unwrap() < 1e-9);
+}
+
+#[test]
+fn mathieu_first_tongue_is_unstable_and_det_is_one() {
+    // x'' + (a - 2 q cos 2t) x = 0, (a, q) = (1, 0.5) lies in the first instability tongue
+    // (a ~ 1 +- q): a real multiplier > 1; tr A = 0 so mu1 mu2 = 1 (Liouville).
+    let (a, q) = (1.0, 0.5);
+    let m =
+        move |t: f64| SMatrix::<f64, 2, 2>::new(0.0, 1.0, -(a - 2.0 * q * (2.0 * t).cos()), 0.0);
+    let rep = floquet(&m, 0.0, std::f64::consts::PI, &FloquetOptions::default()).unwrap();
+    assert!(rep.spectral_radius() > 1.1, "{:?}", rep.log_multipliers);
+    assert!(rep.log_abs_det.abs() < 1e-8);
+    // the naive monodromy agrees on this mild problem (second method)
+    let naive = naive_monodromy(
+        &m,
+        0.0,
+        std::f64::consts::PI,
+        &FloquetOptions::default().ode,
+    )
+    .unwrap();
+    let ln = log_multipliers_of(&naive);
+    assert!((ln[0].0 - rep.log_multipliers[0].0).abs() < 1e-7);
+    // and in the stable region (a, q) = (2.5, 0.2): |mu| = 1
+    let m2 = |t: f64| SMatrix::<f64, 2, 2>::new(0.0, 1.0, -(2.5 - 0.4 * (2.0 * t).cos()), 0.0);
+    let r2 = floquet(&m2, 0.0, std::f64::consts::PI, &FloquetOptions::default()).unwrap();
+    for &(l, _) in &r2.log_multipliers {
+        assert!(l.abs() < 1e-7, "{:?}", r2.log_multipliers);
+    }
+}
+
+/// A stiff periodic system with known multipliers: S T(t) S^-1 with T upper triangular,
+/// diagonal (-a1 + sin t, -1 + cos t): multipliers exp(-2 pi a1), exp(-2 pi).
+fn stiff(a1: f64) -> impl Fn(f64) -> SMatrix<f64, 2, 2> {
+    let s = SMatrix::<f64, 2, 2>::new(1.0, 2.0, 1.0, 3.0);
+    let si = s.try_inverse().unwrap();
+    move |t: f64| {
+        s * SMatrix::<f64, 2, 2>::new(-a1 + t.sin(), 5.0 * (1.0 + t.cos()), 0.0, -1.0 + t.cos())
+            * si
+    }
+}
+
+#[test]
+fn stiff_example_naive_product_loses_every_digit_robust_keeps_them() {
+    let a1 = 50.0;
+    let p = 2.0 * std::f64::consts::PI;
+    let want = [-p, -p * a1]; // log multipliers
+    let opts = FloquetOptions {
+        intervals: 64,
+        ..Default::default()
+    };
+    let rep = floquet(&stiff(a1), 0.0, p, &opts).unwrap();
+    assert!(
+        (rep.log_multipliers[0].0 - want[0]).abs() < 1e-7,
+        "{:?}",
+        rep.log_multipliers
+    );
+    assert!(
+        (rep.log_multipliers[1].0 - want[1]).abs() < 1e-6 * want[1].abs(),
+        "{:?}",
+        rep.log_multipliers
+    );
+    assert!(rep.liouville_defect.unwrap() < 1e-6, "{rep:?}");
+    // naive: eigenvalues of the one-shot monodromy; the small multiplier exp(-314) is far below
+    // the rounding level of M's entries (~1e-19), so its log is off by hundreds
+    let naive = naive_monodromy(&stiff(a1), 0.0, p, &opts.ode).unwrap();
+    let ln = log_multipliers_of(&naive);
+    assert!(
+        (ln[1].0 - want[1]).abs() > 100.0,
+        "naive unexpectedly accurate: {ln:?}"
+    );
+}
+
+// ----- Poincare maps commute with the dilation of a homogeneous loop -----
+
+use nlcheck::models::x4_flyer::{X4Params, tv_law::TvLaw};
+use nlcheck::sim::poincare::{Dilation, period_map};
+use proptest::prelude::*;
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, failure_persistence: None, ..ProptestConfig::default() })]
+    #[test]
+    fn poincare_map_commutes_with_dilation(
+        p in proptest::array::uniform6(-1.0f64..1.0),
+        lambda in 0.01f64..100.0,
+        eps in 0.05f64..0.5,
+    ) {
+        prop_assume!(p[..4].iter().map(|v| v * v).sum::<f64>() > 1e-3);
+        let law = TvLaw { params: X4Params::default(), k1: 2.0, k2: 3.0, eps };
+        let dil = Dilation { weights: [1.0, 1.0, 1.0, 1.0, 1.0, 0.0] };
+        let o = Options { method: Method::Dop853, rtol: 1e-11, atol: 1e-13, ..Default::default() };
+        let x0 = SVector::<f64, 6>::from_column_slice(&p);
+        let f = |t: f64, x: &SVector<f64, 6>| law.closed_loop(t, x);
+        let (a, _) = period_map(f, 0.0, law.period(), dil.apply(lambda, &x0), &o).unwrap();
+        let (b, _) = period_map(f, 0.0, law.period(), x0, &o).unwrap();
+        let b = dil.apply(lambda, &b);
+        // integration tolerance: relative 1e-11 per step, accumulated over ~30 steps, on a
+        // state of size ~lambda
+        let scale = dil.norm(&b).max(1e-300);
+        for i in 0..6 {
+            let s = if dil.weights[i] > 0.0 { scale } else { 1.0 };
+            prop_assert!((a[i] - b[i]).abs() <= 1e-8 * s, "component {i}: {} vs {}", a[i], b[i]);
+        }
+    }
 }

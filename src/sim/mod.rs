@@ -46,6 +46,8 @@
 //! assert!((x[0].eps - (-(2.0f64).sin())).abs() < 1e-6);
 //! ```
 
+pub mod floquet;
+pub mod poincare;
 pub mod tableau;
 
 use nalgebra::{RealField, SVector};

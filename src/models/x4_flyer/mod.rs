@@ -18,7 +18,10 @@ pub struct X4Params {
 
 impl Default for X4Params {
     fn default() -> Self {
-        X4Params { mass_kg: 2.0, gravity: 9.81 }
+        X4Params {
+            mass_kg: 2.0,
+            gravity: 9.81,
+        }
     }
 }
 
@@ -124,3 +127,4 @@ impl crate::system::Dynamics for Translational {
         translational(&self.0, x, u)
     }
 }
+pub mod tv_law;

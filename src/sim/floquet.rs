@@ -1,0 +1,302 @@
+//! Floquet multipliers of linear periodic systems `x' = A(t) x`, `A(t + T) = A(t)`.
+//!
+//! The monodromy matrix `M = Phi(t0 + T, t0)` is the product `Phi_m ... Phi_1` of the transition
+//! matrices of `m` short sub-intervals, each integrated from the identity (so that each factor
+//! is well conditioned and accurate relative to its own size). Its eigenvalues, the Floquet
+//! multipliers, are then obtained without ever forming the product: a periodic QR
+//! (simultaneous) iteration `Phi_k Q_{k-1} = Q_k R_k` over several sweeps brings the product
+//! to block upper-triangular form `Q_0^T M Q_0 = C R_m ... R_1` with `C = Q_0^T Q_m` block
+//! diagonal (1x1 blocks for real multipliers, 2x2 for complex pairs of equal modulus); the
+//! multipliers are those of the diagonal blocks, kept as `(log |mu|, arg mu)` so that
+//! multipliers like `e^{-1000}` are represented exactly. Liouville's formula `prod mu_i =
+//! exp(int_0^T tr A)` is the independent check ([`FloquetReport::liouville_defect`]).
+//!
+//! The naive method (one integration over the whole period, then eigenvalues of `M`) is
+//! [`naive_monodromy`]; on stiff or strongly contracting systems it loses every digit of the
+//! small multipliers, which the tests show.
+
+use nalgebra::{Complex, DMatrix, SMatrix, SVector};
+
+use super::{Method, Options, SimError, Stats, solve_final};
+
+/// The transition matrix over `[ta, tb]` (columns integrated from the unit vectors).
+///
+/// # Errors
+/// As [`super::solve`].
+pub fn transition<const N: usize>(
+    a: &impl Fn(f64) -> SMatrix<f64, N, N>,
+    ta: f64,
+    tb: f64,
+    opts: &Options,
+) -> Result<(SMatrix<f64, N, N>, Stats), SimError> {
+    let mut phi = SMatrix::<f64, N, N>::zeros();
+    let mut stats = Stats::default();
+    for j in 0..N {
+        let e = SVector::<f64, N>::from_fn(|i, _| if i == j { 1.0 } else { 0.0 });
+        let (x, st) = solve_final(|t, x: &SVector<f64, N>| a(t) * x, ta, e, tb, opts)?;
+        phi.set_column(j, &x);
+        stats += st;
+    }
+    Ok((phi, stats))
+}
+
+/// The monodromy matrix by one integration over the whole period (the naive method).
+///
+/// # Errors
+/// As [`super::solve`].
+pub fn naive_monodromy<const N: usize>(
+    a: &impl Fn(f64) -> SMatrix<f64, N, N>,
+    t0: f64,
+    period: f64,
+    opts: &Options,
+) -> Result<SMatrix<f64, N, N>, SimError> {
+    Ok(transition(a, t0, t0 + period, opts)?.0)
+}
+
+/// The factors `Phi_1, ..., Phi_m` over `m` equal sub-intervals of one period.
+///
+/// # Errors
+/// As [`super::solve`].
+pub fn monodromy_factors<const N: usize>(
+    a: &impl Fn(f64) -> SMatrix<f64, N, N>,
+    t0: f64,
+    period: f64,
+    m: usize,
+    opts: &Options,
+) -> Result<(Vec<SMatrix<f64, N, N>>, Stats), SimError> {
+    let m = m.max(1);
+    let mut stats = Stats::default();
+    let mut out = Vec::with_capacity(m);
+    for k in 0..m {
+        let ta = t0 + period * k as f64 / m as f64;
+        let tb = t0 + period * (k + 1) as f64 / m as f64;
+        let (phi, st) = transition(a, ta, tb, opts)?;
+        stats += st;
+        out.push(phi);
+    }
+    Ok((out, stats))
+}
+
+/// Floquet multipliers as `(log |mu|, arg mu)`, with the checks.
+#[derive(Clone, Debug)]
+pub struct FloquetReport {
+    /// `(log |mu|, arg mu)`, sorted by decreasing modulus.
+    pub log_multipliers: Vec<(f64, f64)>,
+    /// `sum log |mu_i|`.
+    pub log_abs_det: f64,
+    /// `int_0^T tr A(t) dt` (Gauss-Legendre per sub-interval), when supplied.
+    pub trace_integral: Option<f64>,
+    /// `|sum log |mu_i| - int tr A|`: Liouville's check.
+    pub liouville_defect: Option<f64>,
+    /// Largest entry of `C = Q_0^T Q_m` outside its diagonal blocks (the convergence of the
+    /// periodic QR iteration; small means converged).
+    pub off_block: f64,
+    pub sweeps: usize,
+}
+
+impl FloquetReport {
+    /// The multipliers as complex numbers (may underflow to 0 for very small ones).
+    pub fn multipliers(&self) -> Vec<Complex<f64>> {
+        self.log_multipliers
+            .iter()
+            .map(|&(l, a)| Complex::from_polar(l.exp(), a))
+            .collect()
+    }
+    /// Largest modulus (the spectral radius).
+    pub fn spectral_radius(&self) -> f64 {
+        self.log_multipliers.first().map_or(0.0, |m| m.0.exp())
+    }
+}
+
+/// QR with a non-negative diagonal of R (Householder from nalgebra, signs fixed).
+fn qr_pos<const N: usize>(z: SMatrix<f64, N, N>) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
+    let qr = DMatrix::<f64>::from_column_slice(N, N, z.as_slice()).qr();
+    let mut q = SMatrix::<f64, N, N>::from_column_slice(qr.q().as_slice());
+    let mut r = SMatrix::<f64, N, N>::from_column_slice(qr.r().as_slice());
+    for i in 0..N {
+        if r[(i, i)] < 0.0 {
+            for j in 0..N {
+                r[(i, j)] = -r[(i, j)];
+                q[(j, i)] = -q[(j, i)];
+            }
+        }
+    }
+    (q, r)
+}
+
+/// Floquet multipliers from the factors, by `sweeps` sweeps of periodic QR iteration (at least
+/// 1; a few dozen make the blocks converge when the moduli are distinct). `trace_integral` is
+/// `int tr A` for the Liouville check, if known.
+pub fn multipliers_from_factors<const N: usize>(
+    factors: &[SMatrix<f64, N, N>],
+    sweeps: usize,
+    trace_integral: Option<f64>,
+) -> FloquetReport {
+    let sweeps = sweeps.max(1);
+    let mut q = SMatrix::<f64, N, N>::identity();
+    let mut rs: Vec<SMatrix<f64, N, N>> = Vec::with_capacity(factors.len());
+    let mut q_start = q;
+    for s in 0..sweeps {
+        q_start = q;
+        let keep = s + 1 == sweeps;
+        for phi in factors {
+            let (qn, r) = qr_pos(phi * q);
+            q = qn;
+            if keep {
+                rs.push(r);
+            }
+        }
+    }
+    let c = q_start.transpose() * q;
+    // blocks: 2x2 where the subdiagonal of C is not negligible
+    const BLOCK_TOL: f64 = 1e-6; // a rotation angle above this is a genuine 2x2 block
+    let mut blocks = Vec::new();
+    let mut i = 0;
+    while i < N {
+        if i + 1 < N && c[(i + 1, i)].abs() > BLOCK_TOL {
+            blocks.push((i, 2));
+            i += 2;
+        } else {
+            blocks.push((i, 1));
+            i += 1;
+        }
+    }
+    let mut off_block = 0.0f64;
+    for r in 0..N {
+        for col in 0..N {
+            let inside = blocks
+                .iter()
+                .any(|&(s, w)| r >= s && r < s + w && col >= s && col < s + w);
+            if !inside {
+                off_block = off_block.max(c[(r, col)].abs());
+            }
+        }
+    }
+    let mut mults = Vec::new();
+    for &(s, w) in &blocks {
+        if w == 1 {
+            let l: f64 = rs.iter().map(|r| r[(s, s)].ln()).sum();
+            let arg = if c[(s, s)] < 0.0 {
+                std::f64::consts::PI
+            } else {
+                0.0
+            };
+            mults.push((l, arg));
+        } else {
+            // product of the 2x2 diagonal blocks of the R_k, renormalised as we go
+            let mut t = nalgebra::Matrix2::<f64>::identity();
+            let mut log_scale = 0.0;
+            for r in &rs {
+                let b = nalgebra::Matrix2::new(r[(s, s)], r[(s, s + 1)], 0.0, r[(s + 1, s + 1)]);
+                t = b * t;
+                let nrm = t.amax();
+                if nrm > 0.0 {
+                    t /= nrm;
+                    log_scale += nrm.ln();
+                }
+            }
+            let g =
+                nalgebra::Matrix2::new(c[(s, s)], c[(s, s + 1)], c[(s + 1, s)], c[(s + 1, s + 1)]);
+            let bm = g * t;
+            for z in bm.complex_eigenvalues().iter() {
+                mults.push((log_scale + z.norm().ln(), z.im.atan2(z.re)));
+            }
+        }
+    }
+    mults.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let log_abs_det: f64 = mults.iter().map(|m| m.0).sum();
+    FloquetReport {
+        liouville_defect: trace_integral.map(|ti| (log_abs_det - ti).abs()),
+        log_multipliers: mults,
+        log_abs_det,
+        trace_integral,
+        off_block,
+        sweeps,
+    }
+}
+
+/// `int_{t0}^{t0+T} tr A(t) dt` by 5-point Gauss-Legendre on `m` sub-intervals.
+pub fn trace_integral<const N: usize>(
+    a: &impl Fn(f64) -> SMatrix<f64, N, N>,
+    t0: f64,
+    period: f64,
+    m: usize,
+) -> f64 {
+    const X: [f64; 5] = [
+        0.0,
+        -0.538_469_310_105_683,
+        0.538_469_310_105_683,
+        -0.906_179_845_938_664,
+        0.906_179_845_938_664,
+    ];
+    const W: [f64; 5] = [
+        0.568_888_888_888_889,
+        0.478_628_670_499_366,
+        0.478_628_670_499_366,
+        0.236_926_885_056_189,
+        0.236_926_885_056_189,
+    ];
+    let m = m.max(1);
+    let h = period / m as f64;
+    let mut s = 0.0;
+    for k in 0..m {
+        let mid = t0 + (k as f64 + 0.5) * h;
+        for (x, w) in X.iter().zip(W) {
+            s += w * 0.5 * h * a(mid + 0.5 * h * x).trace();
+        }
+    }
+    s
+}
+
+/// Options for [`floquet`].
+#[derive(Clone, Debug)]
+pub struct FloquetOptions {
+    /// Sub-intervals per period.
+    pub intervals: usize,
+    /// Periodic QR sweeps.
+    pub sweeps: usize,
+    pub ode: Options,
+}
+
+impl Default for FloquetOptions {
+    fn default() -> Self {
+        FloquetOptions {
+            intervals: 32,
+            sweeps: 40,
+            ode: Options {
+                method: Method::Dop853,
+                rtol: 1e-12,
+                atol: 1e-14,
+                ..Default::default()
+            },
+        }
+    }
+}
+
+/// Floquet multipliers of `x' = A(t) x` with period `period`: short-interval factors, periodic
+/// QR, Liouville check.
+///
+/// # Errors
+/// As [`super::solve`].
+pub fn floquet<const N: usize>(
+    a: &impl Fn(f64) -> SMatrix<f64, N, N>,
+    t0: f64,
+    period: f64,
+    opts: &FloquetOptions,
+) -> Result<FloquetReport, SimError> {
+    let (factors, _) = monodromy_factors(a, t0, period, opts.intervals, &opts.ode)?;
+    let ti = trace_integral(a, t0, period, opts.intervals * 4);
+    Ok(multipliers_from_factors(&factors, opts.sweeps, Some(ti)))
+}
+
+/// Eigenvalues of a monodromy matrix as `(log |mu|, arg mu)` (for the naive method).
+pub fn log_multipliers_of<const N: usize>(m: &SMatrix<f64, N, N>) -> Vec<(f64, f64)> {
+    let d = DMatrix::<f64>::from_column_slice(N, N, m.as_slice());
+    let mut v: Vec<(f64, f64)> = d
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| (z.norm().ln(), z.im.atan2(z.re)))
+        .collect();
+    v.sort_by(|a, b| b.0.total_cmp(&a.0));
+    v
+}
