@@ -129,3 +129,4 @@ impl crate::system::Dynamics for Translational {
         translational(&self.0, x, u)
     }
 }
+pub mod tv_law;
