@@ -1,1 +1,244 @@
-//! (to be written)
+//! The report as a product: `results.json`, `report.md`, `report.pdf` and `figures/*.{png,svg}`
+//! from one [`RunResults`].
+//!
+//! Everything is rendered in memory first ([`render_outputs`]); [`write_outputs`] then writes
+//! the files into a temporary sibling of the output folder and moves them into place, so a
+//! failed run never leaves a half-written report.
+//!
+//! - Mathematics is written in a LaTeX subset ([`latex`]): the Markdown keeps it as `$...$`,
+//!   the PDF typesets it with Typst ([`latex_to_typst`]).
+//! - Figures are data ([`crate::results::Figure`]) drawn by [`plot`] with plotters and the
+//!   embedded DejaVu Sans, as SVG (vector graphics in the PDF) and PNG.
+//! - Output is deterministic: the same results give the same bytes of every file, the PDF
+//!   included (no date, a fixed document identifier, fonts embedded from the build).
+//! - [`progress`] draws progress bars on stderr for long work.
+
+pub mod doc;
+pub mod evidence;
+pub mod latex;
+pub mod markdown;
+pub mod pdf;
+pub mod plot;
+pub mod progress;
+
+use std::path::{Path, PathBuf};
+
+pub use latex::{LatexError, latex_to_typst};
+pub use plot::{render_figure_png, render_figure_svg};
+
+use crate::results::{Block, Inline, RunResults};
+use crate::{Error, Result};
+
+/// One rendered file: its path relative to the output folder and its bytes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OutputFile {
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+}
+
+/// `results.json`: the serialisable part of the results, pretty-printed, with a final newline.
+///
+/// # Errors
+/// [`Error::Internal`] if serialisation fails (it cannot for finite evidence).
+pub fn results_json(results: &RunResults) -> Result<String> {
+    let mut s = serde_json::to_string_pretty(results)
+        .map_err(|e| Error::Internal(format!("serialising results.json: {e}")))?;
+    s.push('\n');
+    Ok(s)
+}
+
+/// `report.md`.
+pub fn render_markdown(results: &RunResults) -> String {
+    markdown::render(results)
+}
+
+/// The Typst source of `report.pdf` (for inspection; [`render_pdf`] compiles it).
+pub fn typst_source(results: &RunResults) -> String {
+    pdf::source(results, pdf::MathMode::Typeset)
+}
+
+/// `report.pdf`, given the figures' SVGs as `(name, svg)`.
+///
+/// # Errors
+/// [`Error::Internal`] if Typst cannot typeset the report.
+pub fn render_pdf(results: &RunResults, figure_svgs: &[(String, String)]) -> Result<Vec<u8>> {
+    pdf::render(results, figure_svgs)
+}
+
+fn check_figure_name(name: &str) -> Result<()> {
+    let ok = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+        && !name.starts_with('.');
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::Internal(format!(
+            "figure name `{name}` is not a plain file stem (letters, digits, - _ .)"
+        )))
+    }
+}
+
+/// Renders every output file in memory: `results.json`, `report.md`, `figures/NAME.svg` and
+/// `figures/NAME.png` for every figure, and `report.pdf`.
+///
+/// # Errors
+/// [`Error::Internal`] on a rendering failure or a figure name that is not a file stem.
+pub fn render_outputs(results: &RunResults) -> Result<Vec<OutputFile>> {
+    let mut names = std::collections::BTreeSet::new();
+    for f in &results.figures {
+        check_figure_name(&f.name)?;
+        if !names.insert(f.name.as_str()) {
+            return Err(Error::Internal(format!(
+                "two figures are named `{}`",
+                f.name
+            )));
+        }
+    }
+    let mut out = vec![
+        OutputFile {
+            path: "results.json".into(),
+            bytes: results_json(results)?.into_bytes(),
+        },
+        OutputFile {
+            path: "report.md".into(),
+            bytes: render_markdown(results).into_bytes(),
+        },
+    ];
+    let drawn = crate::parallel::map(results.figures.len(), |i| {
+        let f = &results.figures[i];
+        Ok::<_, Error>((render_figure_svg(f)?, render_figure_png(f)?))
+    });
+    let mut svgs = Vec::with_capacity(drawn.len());
+    for (f, d) in results.figures.iter().zip(drawn) {
+        let (svg, png) = d?;
+        out.push(OutputFile {
+            path: Path::new("figures").join(format!("{}.png", f.name)),
+            bytes: png,
+        });
+        out.push(OutputFile {
+            path: Path::new("figures").join(format!("{}.svg", f.name)),
+            bytes: svg.clone().into_bytes(),
+        });
+        svgs.push((f.name.clone(), svg));
+    }
+    out.push(OutputFile {
+        path: "report.pdf".into(),
+        bytes: render_pdf(results, &svgs)?,
+    });
+    Ok(out)
+}
+
+/// Renders everything ([`render_outputs`]) and writes it into `out_dir`: first into a
+/// temporary sibling folder, then moved into place. Existing outputs are replaced (an old
+/// `figures/` folder as a whole, so no stale figure stays); other files in `out_dir` are left
+/// alone. On failure nothing in `out_dir` has changed and no temporary folder is left.
+///
+/// # Errors
+/// [`Error::Internal`] on rendering failures, [`Error::Io`] if the files cannot be written.
+pub fn write_outputs(results: &RunResults, out_dir: &Path) -> Result<()> {
+    let files = render_outputs(results)?;
+    let name = out_dir
+        .file_name()
+        .ok_or_else(|| Error::Input(format!("output folder {} has no name", out_dir.display())))?
+        .to_string_lossy()
+        .into_owned();
+    let parent = match out_dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent)?;
+    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = stage_and_move(&files, &tmp, out_dir);
+    if tmp.exists() {
+        // Best effort: the result below already says whether the run succeeded.
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
+fn stage_and_move(files: &[OutputFile], tmp: &Path, out_dir: &Path) -> Result<()> {
+    if tmp.exists() {
+        std::fs::remove_dir_all(tmp)?;
+    }
+    std::fs::create_dir_all(tmp.join("figures"))?;
+    for f in files {
+        std::fs::write(tmp.join(&f.path), &f.bytes)?;
+    }
+    if !out_dir.exists() {
+        std::fs::rename(tmp, out_dir)?;
+        return Ok(());
+    }
+    // Replace figures/ as a whole, then the top-level files one by one (each rename is atomic).
+    let figures = out_dir.join("figures");
+    let old = tmp.with_extension("old-figures");
+    if figures.exists() {
+        if old.exists() {
+            std::fs::remove_dir_all(&old)?;
+        }
+        std::fs::rename(&figures, &old)?;
+    }
+    std::fs::rename(tmp.join("figures"), &figures)?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old)?;
+    }
+    for f in files
+        .iter()
+        .filter(|f| f.path.parent().is_none_or(|p| p.as_os_str().is_empty()))
+    {
+        std::fs::rename(tmp.join(&f.path), out_dir.join(&f.path))?;
+    }
+    Ok(())
+}
+
+/// Checks the report text of a run strictly: every formula is in the supported LaTeX subset
+/// and every figure reference names a figure of the run. [`write_outputs`] is lenient (an
+/// unsupported formula is shown as LaTeX source); tests should call this on real runs.
+///
+/// # Errors
+/// [`Error::Internal`] listing every offending formula and reference.
+pub fn check_report_text(results: &RunResults) -> Result<()> {
+    let names: std::collections::BTreeSet<&str> =
+        results.figures.iter().map(|f| f.name.as_str()).collect();
+    let mut problems = Vec::new();
+    let mut check_math = |owner: &str, m: &str| {
+        if let Err(e) = latex_to_typst(m) {
+            problems.push(format!("{owner}: {e}"));
+        }
+    };
+    let sections = results
+        .claims
+        .iter()
+        .map(|c| (c.id.as_str(), &c.details))
+        .chain(results.analyses.iter().map(|a| (a.id.as_str(), &a.details)));
+    let mut missing = Vec::new();
+    for (id, blocks) in sections {
+        for b in blocks {
+            let mut inl: Vec<&Inline> = Vec::new();
+            match b {
+                Block::Math(m) => check_math(id, &m.0),
+                Block::Para(xs) => inl.extend(xs),
+                Block::List(items) => inl.extend(items.iter().flatten()),
+                Block::Table { rows, .. } => inl.extend(rows.iter().flatten().flatten()),
+                Block::Figure(n) if !names.contains(n.as_str()) => {
+                    missing.push(format!(
+                        "{id}: figure `{n}` is referenced but not in the run"
+                    ));
+                }
+                _ => {}
+            }
+            for x in inl {
+                if let Inline::Math(m) = x {
+                    check_math(id, &m.0);
+                }
+            }
+        }
+    }
+    problems.extend(missing);
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Internal(problems.join("\n")))
+    }
+}

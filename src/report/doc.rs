@@ -1,0 +1,181 @@
+//! What the report says, independent of the output format: the order of sections, the
+//! summary line of each claim, figure numbering, and the fixed explanatory text.
+
+use std::collections::BTreeMap;
+
+use crate::results::{Block, Claim, Figure, RunResults, Verdict};
+
+/// The one-line reason in the summary table: the first sentence of the method, at most
+/// [`REASON_MAX_CHARS`] characters.
+pub const REASON_MAX_CHARS: usize = 220;
+
+/// Abbreviations after which a period does not end a sentence.
+const ABBREVIATIONS: [&str; 8] = ["e.g", "i.e", "cf", "Sec", "Eq", "Fig", "resp", "vs"];
+
+/// The first sentence of `s`, shortened to [`REASON_MAX_CHARS`] characters at a word boundary.
+pub fn first_sentence(s: &str) -> String {
+    let s = s.trim();
+    let chars: Vec<char> = s.chars().collect();
+    let mut end = chars.len();
+    for i in 0..chars.len() {
+        if matches!(chars[i], '.' | ';' | '!' | '?')
+            && chars.get(i + 1).is_none_or(|c| c.is_whitespace())
+            && chars[i] != ';'
+        {
+            let before: String = chars[..i].iter().collect();
+            if chars[i] == '.' && ABBREVIATIONS.iter().any(|a| before.ends_with(a)) {
+                continue;
+            }
+            end = i + 1;
+            break;
+        }
+    }
+    let mut out: String = chars[..end].iter().collect();
+    if out.chars().count() > REASON_MAX_CHARS {
+        let cut: String = out.chars().take(REASON_MAX_CHARS).collect();
+        let cut = match cut.rfind(' ') {
+            Some(k) if k > REASON_MAX_CHARS / 2 => cut[..k].to_string(),
+            _ => cut,
+        };
+        out = format!("{}…", cut.trim_end_matches([',', ';', ':']));
+    }
+    out
+}
+
+/// The text of "How to read a verdict".
+pub const VERDICT_GUIDE: [(Verdict, &str); 3] = [
+    (
+        Verdict::Holds,
+        "The toolkit established the claim by computation on the model. The method says what was \
+         derived, sampled or solved, how finely, and with which tolerance; every number it relies on \
+         is in the evidence. A sampled check that holds covers the samples and grid stated, not every \
+         point of the space.",
+    ),
+    (
+        Verdict::Fails,
+        "The toolkit refuted the claim: the evidence holds a counterexample, a residual or a number \
+         that contradicts the statement as printed. The section then gives the corrected statement \
+         that the toolkit did check, and the errata at the end collect all corrections.",
+    ),
+    (
+        Verdict::Inconclusive,
+        "Neither could be established with the evidence available (for instance a solver did not \
+         converge, or a test is only sufficient); the method says why. It is not a finding against \
+         the paper.",
+    ),
+];
+
+/// Figures in the order the report shows them: first by reference from claims and analyses,
+/// then the unreferenced ones. The number is the position plus one.
+pub fn figure_order(r: &RunResults) -> Vec<&Figure> {
+    let by_name: BTreeMap<&str, &Figure> = r.figures.iter().map(|f| (f.name.as_str(), f)).collect();
+    let mut seen = std::collections::BTreeSet::new();
+    let mut out = Vec::new();
+    let blocks = r
+        .claims
+        .iter()
+        .flat_map(|c| &c.details)
+        .chain(r.analyses.iter().flat_map(|a| &a.details));
+    for b in blocks {
+        if let Block::Figure(name) = b
+            && let Some(f) = by_name.get(name.as_str())
+            && seen.insert(name.as_str())
+        {
+            out.push(*f);
+        }
+    }
+    for f in &r.figures {
+        if seen.insert(f.name.as_str()) {
+            out.push(f);
+        }
+    }
+    out
+}
+
+/// Figures that no claim or analysis references (shown in a section of their own).
+pub fn unreferenced_figures(r: &RunResults) -> Vec<&Figure> {
+    let referenced: std::collections::BTreeSet<&str> = r
+        .claims
+        .iter()
+        .flat_map(|c| &c.details)
+        .chain(r.analyses.iter().flat_map(|a| &a.details))
+        .filter_map(|b| {
+            if let Block::Figure(n) = b {
+                Some(n.as_str())
+            } else {
+                None
+            }
+        })
+        .collect();
+    r.figures
+        .iter()
+        .filter(|f| !referenced.contains(f.name.as_str()))
+        .collect()
+}
+
+/// A label-safe form of an id (letters, digits, `-`, `.`, `_`).
+pub fn slug(id: &str) -> String {
+    id.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '.' | '_') {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+/// Counts of verdicts, for the title page.
+pub fn verdict_counts(claims: &[Claim]) -> (usize, usize, usize) {
+    let n = |v| claims.iter().filter(|c| c.verdict == v).count();
+    (
+        n(Verdict::Holds),
+        n(Verdict::Fails),
+        n(Verdict::Inconclusive),
+    )
+}
+
+/// One sentence summarizing the verdicts.
+pub fn verdict_sentence(r: &RunResults) -> String {
+    let (h, f, i) = verdict_counts(&r.claims);
+    let plural =
+        |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+    format!(
+        "{}: {} hold, {} fail, {} inconclusive; {}.",
+        plural(r.claims.len(), "claim", "claims"),
+        h,
+        f,
+        i,
+        plural(r.analyses.len(), "analysis", "analyses")
+    )
+}
+
+/// The failed claims, in report order.
+pub fn errata(r: &RunResults) -> Vec<&Claim> {
+    r.claims
+        .iter()
+        .filter(|c| c.verdict == Verdict::Fails)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_sentence_skips_abbreviations_and_numbers() {
+        assert_eq!(
+            first_sentence("Rank by SVD, e.g. at 1e-6. Then more."),
+            "Rank by SVD, e.g. at 1e-6."
+        );
+        assert_eq!(
+            first_sentence("Value 0.5 was found. Rest"),
+            "Value 0.5 was found."
+        );
+        assert_eq!(first_sentence("no period"), "no period");
+        let long = "word ".repeat(100);
+        let s = first_sentence(&long);
+        assert!(s.chars().count() <= REASON_MAX_CHARS + 1 && s.ends_with('…'));
+    }
+}
