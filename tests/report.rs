@@ -473,6 +473,25 @@ fn example_report_is_complete() {
 }
 
 #[test]
+fn unsupported_formulas_fall_back_to_latex_source() {
+    let mut r = example();
+    r.figures.clear();
+    r.claims.truncate(1);
+    r.claims[0].details = vec![
+        display(r"\unknowncommand{x} + \frac{1}{2}"),
+        Block::Para(vec![math(r"\weird")]),
+    ];
+    let dir = tmp_dir("report-fallback");
+    write_outputs(&r, &dir).unwrap();
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("\\unknowncommand{x}"));
+    assert!(
+        report::typst_source(&r)
+            .contains("raw(\"\\\\unknowncommand{x} + \\\\frac{1}{2}\", block: true)")
+    );
+}
+
+#[test]
 fn same_results_give_identical_bytes() {
     let a = render_outputs(&example()).unwrap();
     let b = render_outputs(&example()).unwrap();

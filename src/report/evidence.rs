@@ -11,8 +11,10 @@ const INLINE_ARRAY_MAX: usize = 8;
 const INLINE_MATRIX_MAX: usize = 6;
 /// Arrays of objects with more entries than this are summarized instead of flattened.
 const FLATTEN_OBJECTS_MAX: usize = 12;
-/// Significant digits of a floating-point number in the report (results.json keeps all).
-const SIG_DIGITS: usize = 6;
+/// Significant digits of a floating-point number in the report (results.json keeps all):
+/// enough to show a residual such as 2.0000001 as different from 2, few enough to hide the
+/// round-off of decimal constants (0.30000000000000004 shows as 0.3).
+const SIG_DIGITS: usize = 8;
 
 /// One row of an evidence table.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -206,10 +208,12 @@ mod tests {
     #[test]
     fn numbers_have_sensible_precision() {
         assert_eq!(format_number(6.0), "6");
-        assert_eq!(format_number(0.1234567891), "0.123457");
-        assert_eq!(format_number(123.456789), "123.457");
+        assert_eq!(format_number(0.1234567891), "0.12345679");
+        assert_eq!(format_number(0.1 + 0.2), "0.3");
+        assert_eq!(format_number(2.0000001), "2.0000001");
+        assert_eq!(format_number(123.456789), "123.45679");
         assert_eq!(format_number(1.5e-9), "1.5e-9");
-        assert_eq!(format_number(-0.00123456789), "-0.00123457");
+        assert_eq!(format_number(-0.00123456789), "-0.0012345679");
         assert_eq!(format_number(2.5e7), "25000000");
         assert_eq!(format_number(2.5e7 + 0.5), "2.5e7");
         assert_eq!(format_number(0.0), "0");

@@ -279,7 +279,7 @@ fn symbol(name: &str) -> Option<&'static str> {
         "qquad" => "wide",
         "langle" => "angle.l",
         "rangle" => "angle.r",
-        "lVert" | "rVert" | "Vert" => "||",
+        "lVert" | "rVert" | "Vert" => "‖",
         "lvert" | "rvert" | "vert" => "|",
         "emptyset" | "varnothing" => "emptyset",
         "ell" => "ell",
@@ -637,7 +637,7 @@ impl Parser {
             " " => out.atom("space"),
             "{" => out.atom("\\{"),
             "}" => out.atom("\\}"),
-            "|" => out.atom("||"),
+            "|" => out.atom("‖"),
             "%" | "#" | "$" | "&" | "_" => out.atom(&format!("\\{c}")),
             "displaystyle" | "textstyle" | "limits" | "nolimits" => {}
             _ => return Err(format!("unknown command \\{c}")),

@@ -223,7 +223,7 @@ impl Writer<'_> {
             );
         }
         tb.push_str(")))\n");
-        self.line("#strong[Evidence.]");
+        self.line("#block(sticky: true)[#strong[Evidence.]]");
         self.line(&tb);
     }
 
@@ -265,13 +265,14 @@ const PREAMBLE: &str = r##"
 #show raw: set text(font: "DejaVu Sans Mono", size: 0.85em)
 #set par(justify: true)
 #set heading(numbering: "1.1")
-#show heading.where(level: 1): it => { pagebreak(weak: true); v(0.4em); it; v(0.3em) }
+#show heading.where(level: 1): it => { v(0.6em); it; v(0.3em) }
+#show table: set par(justify: false)
 #show figure: set block(breakable: false)
 #set figure(gap: 0.6em)
 #show figure.caption: set text(size: 9.5pt)
 #let verdict(v) = {
   let c = if v == "holds" { rgb("#1a7f37") } else if v == "fails" { rgb("#cf222e") } else { rgb("#9a6700") }
-  box(fill: c.lighten(85%), stroke: 0.5pt + c, inset: (x: 3pt, y: 1.5pt), outset: (y: 1pt), radius: 2pt, text(fill: c, weight: "bold", v))
+  box(fill: c.lighten(85%), stroke: 0.5pt + c, inset: (x: 3pt, y: 1.5pt), outset: (y: 1pt), radius: 2pt, text(fill: c, weight: "bold", hyphenate: false, v))
 }
 "##;
 
@@ -333,7 +334,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
     w.line("#set page(numbering: \"1\", number-align: center)");
     w.line("#counter(page).update(1)");
     w.line("#outline(depth: 2, indent: auto)");
-    w.line("#pagebreak()");
+    w.line("#v(1em)");
 
     w.line("= How to read a verdict\n");
     for (v, text) in VERDICT_GUIDE {
@@ -343,7 +344,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
 
     w.line("= Summary\n");
     let mut tb = String::from(
-        "#text(size: 9pt, table(columns: (26%, 16%, 13%, 1fr), align: left, inset: 4pt, stroke: 0.4pt + luma(170), table.header([#strong[claim]], [#strong[source]], [#strong[verdict]], [#strong[reason]]),",
+        "#text(size: 9pt, table(columns: (25%, 15%, auto, 1fr), align: left, inset: 4pt, stroke: 0.4pt + luma(170), table.header([#strong[claim]], [#strong[source]], [#strong[verdict]], [#strong[reason]]),",
     );
     for c in &r.claims {
         let _ = write!(
@@ -376,7 +377,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
     }
 
     if !r.claims.is_empty() {
-        w.line("= Claims\n");
+        w.line("#pagebreak(weak: true)\n= Claims\n");
         for c in &r.claims {
             w.claim(c);
         }
@@ -397,7 +398,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
             w.figure(f);
         }
     }
-    w.line("= Errata\n");
+    w.line("#pagebreak(weak: true)\n= Errata\n");
     let errata = doc::errata(r);
     if errata.is_empty() {
         w.line("No claim failed.");
@@ -407,7 +408,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
         for c in errata {
             let _ = writeln!(
                 w.out,
-                "+ #link(<claim-{}>)[{}] ({}, p. #context locate(<claim-{}>).page()).\\ #emph[Printed:] {}\\ #emph[Corrected:] {}\n",
+                "+ #link(<claim-{}>)[{}] ({}, p. #context counter(page).at(<claim-{}>).first()).\\ #emph[Printed:] {}\\ #emph[Corrected:] {}\n",
                 doc::slug(&c.id),
                 raw(&c.id),
                 t(&c.source),

@@ -324,9 +324,10 @@ fn y_label<DB: DrawingBackend>(
         plotters::style::text_anchor::HPos::Left,
         plotters::style::text_anchor::VPos::Bottom,
     ));
-    let x = (xr.start - (40.0 * s) as i32).max(area.get_base_pixel().0 + 4);
-    area.use_screen_coord()
-        .draw_text(label, &st, (x, yr.start - (8.0 * s) as i32))
+    // `draw_text` takes coordinates relative to the area; the plot's pixel range is absolute.
+    let (bx, by) = area.get_base_pixel();
+    let x = (xr.start - (40.0 * s) as i32 - bx).max(4);
+    area.draw_text(label, &st, (x, yr.start - (8.0 * s) as i32 - by))
         .map_err(ierr)
 }
 
@@ -759,9 +760,13 @@ fn draw_heatmap<DB: DrawingBackend>(
         plotters::style::text_anchor::VPos::Bottom,
     ));
     let (bx, by) = cb.plotting_area().get_pixel_range();
-    bar.use_screen_coord()
-        .draw_text(&h.z_label, &st, (bx.start, by.start - (8.0 * s) as i32))
-        .map_err(ierr)
+    let (ox, oy) = root.get_base_pixel();
+    root.draw_text(
+        &h.z_label,
+        &st,
+        (bx.start - ox, by.start - (8.0 * s) as i32 - oy),
+    )
+    .map_err(ierr)
 }
 
 fn region_color(k: RegionKind) -> (RGBColor, &'static str) {
