@@ -97,7 +97,10 @@ pub fn example() -> RunResults {
         "Sec. 3, proof",
         Verdict::Fails,
         "Brackets derived symbolically from (4) and compared with the printed vectors at 1000 sampled states (tolerance 1e-12). The printed [f2,[[f1,f0],f0]] has the wrong sign in its third entry.",
-        json!({ "samples": 1000, "max_residual": { "f1_f0": 0.0, "f2_f1_f0": 1.2e-17, "f1_f0_f0": 0.0, "f2_f1_f0_f0": 1.0 }, "witness_state": [0.1, -0.2, 0.3, 0.0, 1.5, 0.7] }),
+        json!({ "samples": 1000, "brackets": [
+            { "bracket": "[f1,f0]", "agrees": true, "max_abs_diff": 0.0 },
+            { "bracket": "[f2,[[f1,f0],f0]]", "agrees": false, "max_abs_diff": 1.0 },
+        ], "max_residual": { "f1_f0": 0.0, "f2_f1_f0": 1.2e-17, "f1_f0_f0": 0.0, "f2_f1_f0_f0": 1.0 }, "witness_state": [0.1, -0.2, 0.3, 0.0, 1.5, 0.7] }),
     );
     c.correction = Some("[f2,[[f1,f0],f0]] = (cos(beta)/m, 0, -sin(beta)/m, 0, 0, 0)^t with the sign of the third entry reversed.".into());
     c.details = vec![
@@ -462,6 +465,11 @@ fn example_report_is_complete() {
     assert_eq!(errata.matches("*Corrected:*").count(), 3);
     assert!(md.contains("![Figure 1: ") && md.contains("(figures/tv-states.png)"));
     assert!(md.contains("$$\n\\begin{aligned} \\alpha_d"));
+    // Arrays of records are tables of their own.
+    assert!(
+        md.contains("`brackets`:\n\n| `bracket` | `agrees` | `max_abs_diff` |"),
+        "{md}"
+    );
     // The summary reason is the first sentence of the method.
     assert!(md.contains("| Brackets derived symbolically from (4) and compared with the printed vectors at 1000 sampled states (tolerance 1e-12). |"));
 
@@ -470,6 +478,21 @@ fn example_report_is_complete() {
     assert_eq!(json["claims"].as_array().unwrap().len(), r.claims.len());
     assert_eq!(json["claims"][0]["verdict"], "fails");
     assert!(json["claims"][0].get("details").is_none());
+}
+
+#[test]
+fn example_typesets_without_the_verbatim_fallback() {
+    let r = example();
+    let svgs: Vec<(String, String)> = r
+        .figures
+        .iter()
+        .map(|f| (f.name.clone(), report::render_figure_svg(f).unwrap()))
+        .collect();
+    let src = report::pdf::source(&r, report::pdf::MathMode::Typeset);
+    let pdf = report::pdf::compile(&src, &svgs).unwrap_or_else(|e| panic!("{e}"));
+    assert!(pdf.starts_with(b"%PDF-"));
+    // The PDF carries the figures as vector graphics, not as images.
+    assert!(!pdf.windows(15).any(|w| w == b"/Subtype /Image"));
 }
 
 #[test]

@@ -25,19 +25,99 @@ pub struct EvidenceRow {
     pub value: String,
 }
 
+/// Arrays of at most this many objects with plain values become a table of their own (one
+/// row per entry): forty rows still fit a page.
+const TABLE_ROWS_MAX: usize = 40;
+
+/// An array of records (objects with the same plain fields) shown as a table.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EvidenceTable {
+    /// Dotted path of the array.
+    pub key: String,
+    /// Field names: text fields first (they name the row), then the others in key order.
+    pub columns: Vec<String>,
+    /// Formatted values, one row per entry (empty where an entry lacks the field).
+    pub rows: Vec<Vec<String>>,
+}
+
+/// The evidence as the report shows it: a key/value table plus record tables.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct EvidenceView {
+    pub rows: Vec<EvidenceRow>,
+    pub tables: Vec<EvidenceTable>,
+}
+
 /// Flattens an evidence object into rows, in the object's key order (serde_json keeps keys
-/// sorted, so the order is deterministic).
+/// sorted, so the order is deterministic). Arrays of records stay flattened here (`a[0].b`);
+/// [`evidence_view`] turns them into tables.
 pub fn evidence_rows(evidence: &Value) -> Vec<EvidenceRow> {
-    let mut rows = Vec::new();
+    view_of(evidence, false).rows
+}
+
+/// The evidence split into a key/value table and one table per array of records.
+pub fn evidence_view(evidence: &Value) -> EvidenceView {
+    view_of(evidence, true)
+}
+
+fn view_of(evidence: &Value, tables: bool) -> EvidenceView {
+    let mut view = EvidenceView::default();
     match evidence {
-        Value::Object(_) => flatten("", evidence, &mut rows),
+        Value::Object(_) => flatten("", evidence, &mut view, tables),
         Value::Null => {}
-        other => rows.push(EvidenceRow {
+        other => view.rows.push(EvidenceRow {
             key: "value".into(),
             value: format_value(other),
         }),
     }
-    rows
+    view
+}
+
+fn is_plain(v: &Value) -> bool {
+    match v {
+        Value::Object(_) => false,
+        Value::Array(a) => {
+            a.iter().all(|x| !x.is_object() && !x.is_array()) && a.len() <= INLINE_ARRAY_MAX
+        }
+        _ => true,
+    }
+}
+
+fn record_table(key: &str, items: &[Value]) -> Option<EvidenceTable> {
+    if items.is_empty() || items.len() > TABLE_ROWS_MAX {
+        return None;
+    }
+    let mut columns: Vec<String> = Vec::new();
+    for it in items {
+        let obj = it.as_object()?;
+        for (k, v) in obj {
+            if !is_plain(v) {
+                return None;
+            }
+            if !columns.contains(k) {
+                columns.push(k.clone());
+            }
+        }
+    }
+    let texty = |c: &String| {
+        items
+            .iter()
+            .all(|it| it.get(c).is_none_or(Value::is_string))
+    };
+    let (mut cols, rest): (Vec<String>, Vec<String>) = columns.into_iter().partition(texty);
+    cols.extend(rest);
+    let rows = items
+        .iter()
+        .map(|it| {
+            cols.iter()
+                .map(|c| it.get(c).map(format_value).unwrap_or_default())
+                .collect()
+        })
+        .collect();
+    Some(EvidenceTable {
+        key: key.to_string(),
+        columns: cols,
+        rows,
+    })
 }
 
 fn join(prefix: &str, key: &str) -> String {
@@ -48,17 +128,23 @@ fn join(prefix: &str, key: &str) -> String {
     }
 }
 
-fn flatten(prefix: &str, v: &Value, rows: &mut Vec<EvidenceRow>) {
+fn flatten(prefix: &str, v: &Value, view: &mut EvidenceView, tables: bool) {
     match v {
         Value::Object(map) => {
             if map.is_empty() {
-                rows.push(EvidenceRow {
+                view.rows.push(EvidenceRow {
                     key: prefix.to_string(),
                     value: "{}".into(),
                 });
             }
             for (k, x) in map {
-                flatten(&join(prefix, k), x, rows);
+                flatten(&join(prefix, k), x, view, tables);
+            }
+        }
+        Value::Array(items) if tables && items.iter().all(Value::is_object) => {
+            match record_table(prefix, items) {
+                Some(t) => view.tables.push(t),
+                None => flatten(prefix, v, view, false),
             }
         }
         Value::Array(items)
@@ -67,10 +153,10 @@ fn flatten(prefix: &str, v: &Value, rows: &mut Vec<EvidenceRow>) {
                 && items.iter().all(|x| x.is_object()) =>
         {
             for (i, x) in items.iter().enumerate() {
-                flatten(&format!("{prefix}[{i}]"), x, rows);
+                flatten(&format!("{prefix}[{i}]"), x, view, tables);
             }
         }
-        other => rows.push(EvidenceRow {
+        other => view.rows.push(EvidenceRow {
             key: prefix.to_string(),
             value: format_value(other),
         }),
@@ -242,5 +328,29 @@ mod tests {
         assert_eq!(get("runs[1].eps").as_deref(), Some("0.2"));
         assert_eq!(get("A").as_deref(), Some("[[0, 1], [-2, -2]]"));
         assert_eq!(get("none").as_deref(), Some("null"));
+    }
+
+    #[test]
+    fn arrays_of_records_become_tables() {
+        let ev = json!({
+            "samples": 3,
+            "brackets": [
+                { "bracket": "[f1,f0]", "residual": 0.0, "agrees": true },
+                { "bracket": "[f2,[f1,f0]]", "residual": 1.5, "agrees": false },
+            ],
+        });
+        let v = evidence_view(&ev);
+        assert_eq!(
+            v.rows,
+            vec![EvidenceRow {
+                key: "samples".into(),
+                value: "3".into()
+            }]
+        );
+        assert_eq!(v.tables.len(), 1);
+        let t = &v.tables[0];
+        assert_eq!(t.key, "brackets");
+        assert_eq!(t.columns, vec!["bracket", "agrees", "residual"]);
+        assert_eq!(t.rows[1], vec!["[f2,[f1,f0]]", "false", "1.5"]);
     }
 }

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 
 use super::doc::{self, VERDICT_GUIDE};
-use super::evidence::evidence_rows;
+use super::evidence::evidence_view;
 use crate::results::{Block, Claim, Figure, Inline, RunResults, Verdict};
 
 fn verdict_badge(v: Verdict) -> &'static str {
@@ -138,15 +138,33 @@ fn blocks(out: &mut String, bs: &[Block], ctx: &mut Ctx<'_>) {
 }
 
 fn evidence(out: &mut String, ev: &serde_json::Value) {
-    let rows = evidence_rows(ev);
-    if rows.is_empty() {
+    let view = evidence_view(ev);
+    if view.rows.is_empty() && view.tables.is_empty() {
         return;
     }
-    out.push_str("**Evidence.**\n\n| key | value |\n|---|---|\n");
-    for r in rows {
-        let _ = writeln!(out, "| {} | {} |", code(&r.key), cell(&r.value));
+    out.push_str("**Evidence.**\n\n");
+    if !view.rows.is_empty() {
+        out.push_str("| key | value |\n|---|---|\n");
+        for r in &view.rows {
+            let _ = writeln!(out, "| {} | {} |", code(&r.key), cell(&r.value));
+        }
+        out.push('\n');
     }
-    out.push('\n');
+    for t in &view.tables {
+        let _ = writeln!(out, "{}:\n", code(&t.key));
+        let head: Vec<String> = t.columns.iter().map(|c| code(c)).collect();
+        let _ = writeln!(
+            out,
+            "| {} |\n|{}",
+            head.join(" | "),
+            "---|".repeat(t.columns.len())
+        );
+        for r in &t.rows {
+            let cells: Vec<String> = r.iter().map(|c| cell(c)).collect();
+            let _ = writeln!(out, "| {} |", cells.join(" | "));
+        }
+        out.push('\n');
+    }
 }
 
 fn claim(out: &mut String, number: &str, c: &Claim, ctx: &mut Ctx<'_>) {

@@ -19,7 +19,7 @@ use typst::{Library, LibraryExt, World, WorldExt};
 use typst_kit::fonts::FontStore;
 
 use super::doc::{self, VERDICT_GUIDE};
-use super::evidence::evidence_rows;
+use super::evidence::evidence_view;
 use super::latex::latex_to_typst;
 use super::plot::figure_size;
 use crate::results::{Block, Claim, Figure, Inline, RunResults};
@@ -207,24 +207,44 @@ impl Writer<'_> {
     }
 
     fn evidence(&mut self, ev: &serde_json::Value) {
-        let rows = evidence_rows(ev);
-        if rows.is_empty() {
+        let view = evidence_view(ev);
+        if view.rows.is_empty() && view.tables.is_empty() {
             return;
         }
-        let mut tb = String::from(
-            "#block(breakable: true, text(size: 9pt, table(columns: (auto, 1fr), align: left, inset: 4pt, stroke: 0.4pt + luma(170), table.header([#strong[key]], [#strong[value]]),",
-        );
-        for r in rows {
-            let _ = write!(
-                tb,
-                "[{}], [{}],",
-                raw(&breakable(&r.key)),
-                t(&breakable(&r.value))
-            );
-        }
-        tb.push_str(")))\n");
         self.line("#block(sticky: true)[#strong[Evidence.]]");
-        self.line(&tb);
+        if !view.rows.is_empty() {
+            let mut tb = String::from(
+                "#block(breakable: true, text(size: 9pt, table(columns: (auto, 1fr), align: left, inset: 4pt, stroke: 0.4pt + luma(170), table.header([#strong[key]], [#strong[value]]),",
+            );
+            for r in &view.rows {
+                let _ = write!(
+                    tb,
+                    "[{}], [{}],",
+                    raw(&breakable(&r.key)),
+                    t(&breakable(&r.value))
+                );
+            }
+            tb.push_str(")))\n");
+            self.line(&tb);
+        }
+        for table in &view.tables {
+            let _ = writeln!(self.out, "#block(sticky: true)[{}:]", raw(&table.key));
+            let n = table.columns.len().max(1);
+            let mut tb = format!(
+                "#block(breakable: true, text(size: 8.5pt, table(columns: {n}, align: left, inset: 3.5pt, stroke: 0.4pt + luma(170), table.header("
+            );
+            for c in &table.columns {
+                let _ = write!(tb, "[#text(size: 8pt)[{}]],", raw(&breakable(c)));
+            }
+            tb.push_str("),");
+            for r in &table.rows {
+                for c in r {
+                    let _ = write!(tb, "[{}],", t(&breakable(c)));
+                }
+            }
+            tb.push_str(")))\n");
+            self.line(&tb);
+        }
     }
 
     fn claim(&mut self, c: &Claim) {
