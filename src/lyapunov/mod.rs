@@ -1,1 +1,7 @@
-//! (to be written)
+//! Lyapunov certificates by semidefinite programming, validated independently of the solver.
+//!
+//! - [`svec`]: Clarabel's packing of symmetric matrices (upper triangle by columns, off-diagonal
+//!   entries times sqrt 2).
+//! - [`sdp`]: LMIs in symmetric matrix variables, solved with Clarabel.
+pub mod sdp;
+pub mod svec;
