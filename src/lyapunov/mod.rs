@@ -3,5 +3,7 @@
 //! - [`svec`]: Clarabel's packing of symmetric matrices (upper triangle by columns, off-diagonal
 //!   entries times sqrt 2).
 //! - [`sdp`]: LMIs in symmetric matrix variables, solved with Clarabel.
+pub mod exact;
+pub mod linear;
 pub mod sdp;
 pub mod svec;

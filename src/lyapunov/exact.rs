@@ -1,0 +1,243 @@
+//! Exact rational arithmetic for validating certificates: rounding floating-point solver
+//! output to short rationals, and deciding positive (semi)definiteness exactly by symmetric
+//! Gaussian elimination (an LDL^T factorization in `BigRational`).
+//!
+//! Every `f64` is a dyadic rational, so a system matrix given in `f64` converts exactly
+//! ([`exact`]); a solver's answer is rounded to a grid `2^-bits` ([`round_dyadic`]) so that the
+//! exact arithmetic stays small.
+
+use nalgebra::DMatrix;
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+
+/// Exact rational numbers.
+pub type Q = BigRational;
+
+/// A dense square matrix of rationals, row-major `m[i][j]`.
+pub type QMat = Vec<Vec<Q>>;
+
+/// The exact value of a finite `f64` (`None` for NaN or infinity).
+pub fn exact(x: f64) -> Option<Q> {
+    BigRational::from_float(x)
+}
+
+/// `x` rounded to the nearest multiple of `2^-bits` (`None` for NaN or infinity).
+pub fn round_dyadic(x: f64, bits: u32) -> Option<Q> {
+    if !x.is_finite() {
+        return None;
+    }
+    let scale = 2f64.powi(bits as i32);
+    let n = exact((x * scale).round())?;
+    Some(n / Q::from_integer(BigInt::one() << bits))
+}
+
+/// Exact conversion of a matrix (`None` if an entry is not finite).
+pub fn exact_matrix(m: &DMatrix<f64>) -> Option<QMat> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| exact(m[(i, j)])).collect())
+        .collect()
+}
+
+/// A symmetric matrix rounded to `2^-bits` (the upper triangle is read and mirrored).
+pub fn round_symmetric(m: &DMatrix<f64>, bits: u32) -> Option<QMat> {
+    let n = m.nrows();
+    let mut out = vec![vec![Q::zero(); n]; n];
+    for i in 0..n {
+        for j in i..n {
+            let v = round_dyadic(m[(i.min(j), i.max(j))], bits)?;
+            out[i][j] = v.clone();
+            out[j][i] = v;
+        }
+    }
+    Some(out)
+}
+
+/// `a * b` for square rational matrices.
+pub fn mul(a: &QMat, b: &QMat) -> QMat {
+    let n = a.len();
+    let k = b.len();
+    let m = if k == 0 { 0 } else { b[0].len() };
+    let mut c = vec![vec![Q::zero(); m]; n];
+    for i in 0..n {
+        for l in 0..k {
+            if a[i][l].is_zero() {
+                continue;
+            }
+            for j in 0..m {
+                c[i][j] += &a[i][l] * &b[l][j];
+            }
+        }
+    }
+    c
+}
+
+/// The transpose.
+pub fn transpose(a: &QMat) -> QMat {
+    let n = a.len();
+    let m = if n == 0 { 0 } else { a[0].len() };
+    (0..m)
+        .map(|j| (0..n).map(|i| a[i][j].clone()).collect())
+        .collect()
+}
+
+/// `A^T P + P A`, exactly.
+pub fn lyapunov(a: &QMat, p: &QMat) -> QMat {
+    let l = mul(&transpose(a), p);
+    let r = mul(p, a);
+    l.iter()
+        .zip(&r)
+        .map(|(x, y)| x.iter().zip(y).map(|(u, v)| u + v).collect())
+        .collect()
+}
+
+/// `sa a + sb b` entrywise.
+pub fn lincomb(sa: &Q, a: &QMat, sb: &Q, b: &QMat) -> QMat {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.iter().zip(y).map(|(u, v)| sa * u + sb * v).collect())
+        .collect()
+}
+
+/// The outcome of an exact definiteness test.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Definiteness {
+    /// Every pivot of the elimination was positive (the matrix is positive definite).
+    pub positive_definite: bool,
+    /// The matrix is positive semidefinite.
+    pub positive_semidefinite: bool,
+    /// The smallest pivot met (as `f64`, for the report); for a PD matrix this is
+    /// `min_k det(M_k) / det(M_{k-1})` over the pivot order used.
+    pub min_pivot: f64,
+}
+
+/// Exact test of positive (semi)definiteness of a symmetric rational matrix, by symmetric
+/// elimination: pick a remaining index with positive diagonal as pivot and take the Schur
+/// complement (congruence keeps the inertia). A negative diagonal means not PSD; a zero diagonal
+/// with a nonzero entry in its row means not PSD; a zero row is dropped (PSD, not PD). The
+/// matrix is only read through its entries `m[i][j]`; it must be symmetric.
+pub fn definiteness(m: &QMat) -> Definiteness {
+    let n = m.len();
+    let mut a: QMat = m.clone();
+    let mut alive: Vec<usize> = (0..n).collect();
+    let mut pd = true;
+    let mut min_pivot = f64::INFINITY;
+    let not_psd = |min_pivot: f64| Definiteness {
+        positive_definite: false,
+        positive_semidefinite: false,
+        min_pivot: min_pivot.min(0.0),
+    };
+    while !alive.is_empty() {
+        // A negative diagonal entry: not PSD.
+        if alive.iter().any(|&i| a[i][i].is_negative()) {
+            return not_psd(min_pivot);
+        }
+        // Zero diagonal: its row must vanish; then drop it.
+        let mut dropped = false;
+        for pos in (0..alive.len()).rev() {
+            let i = alive[pos];
+            if a[i][i].is_zero() {
+                if alive.iter().any(|&j| !a[i][j].is_zero()) {
+                    return not_psd(min_pivot);
+                }
+                alive.remove(pos);
+                pd = false;
+                min_pivot = min_pivot.min(0.0);
+                dropped = true;
+            }
+        }
+        if dropped {
+            continue;
+        }
+        // Pivot on the largest diagonal (any positive one would do; the largest keeps the
+        // numbers tame).
+        let (pos, &k) = alive
+            .iter()
+            .enumerate()
+            .max_by(|x, y| a[*x.1][*x.1].cmp(&a[*y.1][*y.1]))
+            .expect("alive is non-empty");
+        alive.remove(pos);
+        let piv = a[k][k].clone();
+        min_pivot = min_pivot.min(piv.to_f64().unwrap_or(0.0));
+        let row: Vec<Q> = alive.iter().map(|&j| a[k][j].clone()).collect();
+        for (ii, &i) in alive.iter().enumerate() {
+            if row[ii].is_zero() {
+                continue;
+            }
+            let f = &row[ii] / &piv;
+            for (jj, &j) in alive.iter().enumerate() {
+                if !row[jj].is_zero() {
+                    let d = &f * &row[jj];
+                    a[i][j] -= d;
+                }
+            }
+        }
+    }
+    Definiteness {
+        positive_definite: pd,
+        positive_semidefinite: true,
+        min_pivot: if min_pivot.is_finite() {
+            min_pivot
+        } else {
+            0.0
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(v: i64) -> Q {
+        Q::from_integer(BigInt::from(v))
+    }
+
+    fn qm(rows: &[&[i64]]) -> QMat {
+        rows.iter()
+            .map(|r| r.iter().map(|&v| q(v)).collect())
+            .collect()
+    }
+
+    #[test]
+    fn definiteness_of_textbook_matrices() {
+        // Sylvester: leading minors 2, 3, 4 > 0.
+        let pd = qm(&[&[2, -1, 0], &[-1, 2, -1], &[0, -1, 2]]);
+        assert!(definiteness(&pd).positive_definite);
+        // Rank one: PSD, not PD.
+        let psd = qm(&[&[1, 2], &[2, 4]]);
+        let d = definiteness(&psd);
+        assert!(d.positive_semidefinite && !d.positive_definite);
+        // Indefinite: det < 0.
+        let ind = qm(&[&[1, 2], &[2, 1]]);
+        assert!(!definiteness(&ind).positive_semidefinite);
+        // Zero diagonal with a nonzero off-diagonal: indefinite.
+        let z = qm(&[&[0, 1], &[1, 5]]);
+        assert!(!definiteness(&z).positive_semidefinite);
+        // A zero row is fine for PSD.
+        let zr = qm(&[&[0, 0], &[0, 5]]);
+        let d = definiteness(&zr);
+        assert!(d.positive_semidefinite && !d.positive_definite);
+    }
+
+    #[test]
+    fn tiny_margins_are_decided_exactly() {
+        // [[1, 1], [1, 1 + 2^-60]]: PD with determinant 2^-60, invisible to f64 eigenvalues of
+        // nearby matrices; and [[1, 1], [1, 1 - 2^-60]] is indefinite.
+        let eps = Q::new(BigInt::one(), BigInt::one() << 60);
+        let a = vec![vec![q(1), q(1)], vec![q(1), q(1) + &eps]];
+        assert!(definiteness(&a).positive_definite);
+        let b = vec![vec![q(1), q(1)], vec![q(1), q(1) - &eps]];
+        assert!(!definiteness(&b).positive_semidefinite);
+    }
+
+    #[test]
+    fn rounding_is_to_the_grid() {
+        let r = round_dyadic(0.1, 10).unwrap();
+        assert_eq!(r, Q::new(BigInt::from(102), BigInt::from(1024)));
+        assert!(round_dyadic(f64::NAN, 10).is_none());
+        assert_eq!(
+            exact(0.5).unwrap(),
+            Q::new(BigInt::from(1), BigInt::from(2))
+        );
+    }
+}
