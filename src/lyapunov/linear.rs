@@ -80,23 +80,41 @@ pub fn validate_common(mats: &[QMat], p: &QMat, alpha: &Q) -> Result<(f64, f64),
 }
 
 /// Find and validate a common quadratic certificate for every matrix of `mats` with decay
-/// rate `alpha >= 0` (one matrix: an ordinary Lyapunov certificate).
+/// rate `alpha >= 0` (one matrix: an ordinary Lyapunov certificate). The matrices are taken
+/// exactly as the `f64` values given.
 ///
 /// # Errors
 /// Only if Clarabel refuses to set up the problem (an internal failure) or a matrix has a
 /// non-finite entry.
 pub fn certify_common(mats: &[DMatrix<f64>], alpha: f64) -> crate::Result<LinearOutcome> {
-    let n = mats.first().map(|a| a.nrows()).unwrap_or(0);
-    if n == 0 || mats.iter().any(|a| a.nrows() != n || a.ncols() != n) {
-        return Err(crate::Error::Input(
-            "certify: matrices must be square, same size".into(),
-        ));
-    }
     let exact_mats: Vec<QMat> = mats
         .iter()
         .map(exact::exact_matrix)
         .collect::<Option<_>>()
         .ok_or_else(|| crate::Error::Input("certify: non-finite matrix entry".into()))?;
+    certify_exact(mats, &exact_mats, alpha)
+}
+
+/// As [`certify_common`], but validating against the exact matrices `exact_mats` (for
+/// matrices that are rational expressions, such as a parameter family at a box vertex); the
+/// `f64` matrices `mats` only feed the solver.
+///
+/// # Errors
+/// As [`certify_common`].
+pub fn certify_exact(
+    mats: &[DMatrix<f64>],
+    exact_mats: &[QMat],
+    alpha: f64,
+) -> crate::Result<LinearOutcome> {
+    let n = mats.first().map(|a| a.nrows()).unwrap_or(0);
+    if n == 0
+        || mats.len() != exact_mats.len()
+        || mats.iter().any(|a| a.nrows() != n || a.ncols() != n)
+    {
+        return Err(crate::Error::Input(
+            "certify: matrices must be square, same size".into(),
+        ));
+    }
     let alpha_q = exact::exact(alpha)
         .ok_or_else(|| crate::Error::Input("certify: alpha not finite".into()))?;
     let mut sdp = Sdp::new();
@@ -126,7 +144,7 @@ pub fn certify_common(mats: &[DMatrix<f64>], alpha: f64) -> crate::Result<Linear
             "solver returned a non-finite P".into(),
         ));
     };
-    let checked = validate_common(&exact_mats, &pq, &alpha_q);
+    let checked = validate_common(exact_mats, &pq, &alpha_q);
     let validate_time = t0.elapsed().as_secs_f64();
     match checked {
         Err(why) => Ok(LinearOutcome::Inconclusive(format!(

@@ -4,6 +4,7 @@
 //!   entries times sqrt 2).
 //! - [`sdp`]: LMIs in symmetric matrix variables, solved with Clarabel.
 pub mod exact;
+pub mod gain;
 pub mod linear;
 pub mod sdp;
 pub mod svec;
