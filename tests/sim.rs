@@ -332,3 +332,107 @@ proptest! {
         }
     }
 }
+
+// ----- Law (5) and its closed loops -----
+
+fn law_nominal() -> TvLaw {
+    TvLaw {
+        params: X4Params::default(),
+        k1: 2.0,
+        k2: 3.0,
+        eps: 0.1,
+    }
+}
+
+#[test]
+fn law_at_rho_zero_follows_the_documented_convention() {
+    let l = law_nominal();
+    // at the origin: the equilibrium
+    let f = l.closed_loop(0.3, &SVector::<f64, 6>::zeros());
+    assert!(f.iter().all(|v| v.abs() < 1e-300), "{f:?}");
+    // rho = 0 with alpha, beta != 0: finite, beta_d = 0 and d/dt beta_d = 0 by convention
+    let x: [f64; 6] = [0.0, 0.0, 0.0, 0.0, 0.5, 0.2];
+    let d = l.desired_with_rates(0.3, &x);
+    assert!(d.iter().all(|v| v.is_finite()));
+    assert!(d[1].abs() < 1e-300 && d[3].abs() < 1e-300);
+    let [u, psi] = l.control(0.3, &x);
+    // alpha_d = -2 m (y + y1) there, so d/dt alpha_d = -2 m (y1 + y1') = -2 alpha cos(beta)
+    let want_u = -2.0 * 0.5 - 2.0 * 0.5 * 0.2f64.cos();
+    assert!((u - want_u).abs() < 1e-12, "{u} vs {want_u}");
+    assert!((psi - (-3.0 * 0.2)).abs() < 1e-12);
+}
+
+#[test]
+fn tracking_errors_decay_exactly_as_exp_minus_k_t() {
+    // e_alpha = alpha - alpha_d obeys e' = -k1 e exactly iff d/dt alpha_d is the exact total
+    // derivative along the flow: a sharp check of the AD rates
+    let l = law_nominal();
+    let x0 = SVector::<f64, 6>::new(0.4, -0.3, 0.2, 0.5, 1.0, -0.7);
+    let o = Options {
+        method: Method::Dop853,
+        rtol: 1e-12,
+        atol: 1e-14,
+        ..Default::default()
+    };
+    let sol = solve(
+        |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
+        0.0,
+        x0,
+        2.0,
+        &o,
+    )
+    .unwrap();
+    let err = |t: f64| {
+        let x: [f64; 6] = sol.at(t).unwrap().into();
+        let d = l.desired_with_rates(t, &x);
+        (x[4] - d[0], x[5] - d[1])
+    };
+    let (ea0, eb0) = err(0.0);
+    for t in [0.25, 0.7, 1.3, 2.0] {
+        let (ea, eb) = err(t);
+        assert!(
+            (ea - ea0 * (-2.0 * t).exp()).abs() < 1e-8,
+            "t {t}: {ea} vs {}",
+            ea0 * (-2.0 * t).exp()
+        );
+        assert!(
+            (eb - eb0 * (-3.0 * t).exp()).abs() < 1e-8,
+            "t {t}: {eb} vs {}",
+            eb0 * (-3.0 * t).exp()
+        );
+    }
+}
+
+#[test]
+fn position_rates_of_model_do_not_depend_on_inputs() {
+    // (no algebraic loop in the total derivatives) d(x', x1', y', y1')/d(u, psi) = 0 by AD
+    let p = X4Params::default();
+    for j in 0..2 {
+        let x: Vec<Dual64> = [0.3, -0.1, 0.2, 0.4, 1.5, 0.3]
+            .iter()
+            .map(|&v| Dual64::from(v))
+            .collect();
+        let u: Vec<Dual64> = (0..2)
+            .map(|i| Dual64::new(0.7, if i == j { 1.0 } else { 0.0 }))
+            .collect();
+        let f = nlcheck::models::x4_flyer::augmented(&p, &x, &u);
+        assert!(f[..4].iter().all(|v| v.eps.abs() < 1e-300));
+    }
+}
+
+#[test]
+fn reduced_loops_match_hand_derivation() {
+    // small-angle (7) by hand: y1' = alpha_d / m = 2 rho sin(t/eps) - 2 (y + y1)
+    let l = law_nominal();
+    let x = SVector::<f64, 4>::new(0.3, -0.4, 1.2, 0.0);
+    let t = 0.05;
+    let s = (t / 0.1f64).sin();
+    let rho = 0.5f64.hypot(1.2);
+    let h = l.reduced_small_angle(t, &x);
+    assert!((h[3] - (2.0 * rho * s - 2.0 * 1.2)).abs() < 1e-12);
+    let bd = -2.0 * s * (0.3 - 0.4) / rho;
+    assert!((h[1] - (2.0 * rho * s - 2.0 * 1.2) * bd).abs() < 1e-12);
+    let ht = l.reduced_true(t, &x);
+    assert!((ht[1] - (2.0 * rho * s - 2.0 * 1.2) * bd.sin()).abs() < 1e-12);
+    assert!((ht[3] - (2.0 * rho * s - 2.0 * 1.2) * bd.cos()).abs() < 1e-12);
+}

@@ -1,9 +1,1319 @@
-//! (to be written)
+//! Sec. 4 of the paper: the time-varying law (5), its reduced loop (7), the decomposition (8),
+//! the averaged system (9), and the conclusion that (5) stabilizes (3). Also the claim that (6)
+//! is the linearization of (3).
+//!
+//! Every check derives from the model ([`crate::models::x4_flyer::augmented`] and the law of
+//! [`crate::models::x4_flyer::tv_law`]); what the paper prints is transcribed in [`printed`]
+//! and only compared.
+//!
+//! Numbers the paper leaves open, chosen here (and varied by the `gain-region.tv` analysis):
+//! gains `k1 = k2 = 2`, `eps = 0.1` for the figures, `m = 2 kg`.
 
+use nalgebra::{DMatrix, SMatrix, SVector};
+use num_dual::Dual64;
+use serde_json::{Value, json};
+
+use crate::averaging::{
+    self, check_decomposition, find_weights, homogeneity_degree, hurwitz_report,
+};
 use crate::config::RunConfig;
-use crate::results::Part;
+use crate::models::x4_flyer::tv_law::TvLaw;
+use crate::models::x4_flyer::{X4Params, augmented};
+use crate::results::{
+    Analysis, Block, Claim, Figure, Heatmap, Inline, LinePlot, Part, Plot, Series, SeriesStyle,
+    Verdict, display, math, para, text,
+};
+use crate::rng::Rng;
+use crate::sim::poincare::{Dilation, contraction, sphere_points};
+use crate::sim::{Method, Options, solve};
 
-/// The claims of this area of the paper.
-pub fn part(_cfg: &RunConfig) -> crate::Result<Part> {
-    Ok(Part::default())
+/// What the paper prints in Sec. 4, transcribed as hypotheses (never used as an oracle).
+pub mod printed {
+    use nalgebra::SVector;
+
+    /// Eq. (6) as printed: `x1' = alpha beta / m`, `y1' = alpha / m` (a field of `(X, U)`).
+    pub fn eq6(m: f64, x: &[f64; 6], u: &[f64; 2]) -> [f64; 6] {
+        [x[1], x[4] * x[5] / m, x[3], x[4] / m, u[0], u[1]]
+    }
+    fn rho(x: &SVector<f64, 4>) -> f64 {
+        x.norm()
+    }
+    /// `h0` of (8).
+    pub fn h0(x: &SVector<f64, 4>) -> SVector<f64, 4> {
+        SVector::<f64, 4>::new(x[1], -2.0 * (x[0] + x[1]), x[3], -2.0 * (x[2] + x[3]))
+    }
+    /// `h1` of (8), with its fourth component `2 / rho(X)` as printed.
+    pub fn h1(x: &SVector<f64, 4>) -> SVector<f64, 4> {
+        SVector::<f64, 4>::new(
+            0.0,
+            4.0 / rho(x) * (x[0] + x[1]) * (x[2] + x[3]),
+            0.0,
+            2.0 / rho(x),
+        )
+    }
+    /// `h2` of (8).
+    pub fn h2(x: &SVector<f64, 4>) -> SVector<f64, 4> {
+        SVector::<f64, 4>::new(0.0, -4.0 * (x[0] + x[1]), 0.0, 0.0)
+    }
+    /// `g1(t) = sin t`.
+    pub fn g1(t: f64) -> f64 {
+        t.sin()
+    }
+    /// `g2(t) = sin^2 t - 1/2`.
+    pub fn g2(t: f64) -> f64 {
+        t.sin().powi(2) - 0.5
+    }
+    /// The averaged system (9): `x' = x1, x1' = -2(x + x1), y' = y1, y1' = -2(y + y1)`.
+    pub fn eq9(x: &SVector<f64, 4>) -> SVector<f64, 4> {
+        h0(x)
+    }
+}
+
+const POS: [&str; 4] = ["x", "x1", "y", "y1"];
+const FULL: [&str; 6] = ["x", "x1", "y", "y1", "alpha", "beta"];
+
+/// Gains and period used where the paper gives none.
+const K1: f64 = 2.0;
+const K2: f64 = 2.0;
+const EPS: f64 = 0.1;
+/// Tolerances of the figures' and contraction integrations (those of the issue's benchmark).
+const RTOL: f64 = 1e-9;
+const ATOL: f64 = 1e-12;
+/// Agreement of two evaluations of the same formula in floating point (a few ulps of O(10)
+/// values).
+const FORMULA_TOL: f64 = 1e-10;
+/// Homogeneity residual accepted (relative): rounding only, the identity is exact.
+const HOMOG_TOL: f64 = 1e-9;
+/// A mean of a zero-mean trigonometric polynomial by a 64-node trapezoid is exact up to rounding.
+const MEAN_TOL: f64 = 1e-13;
+/// Hurwitz margin: eigenvalue real parts `< -1e-9` etc.
+const HURWITZ_MARGIN: f64 = 1e-9;
+/// Time covered by the `N` periods of a contraction estimate (the error dynamics of rate
+/// `min(k1, k2)` decay by `e^{-k T_H}`; `T_H = 10 s` covers the slowest sampled gain 0.25 by a
+/// factor 12), and at least 4 periods.
+const HORIZON_S: f64 = 10.0;
+/// Box of the weight-0 component `beta` on the sphere: `|beta_d| <= 2 sqrt 2 < 3` so every
+/// state after one period has `beta` in this box up to the decaying error.
+const BETA_BOX: f64 = 3.0;
+/// A component counts as converged when its largest value over the last period is below this
+/// fraction of the initial size (the other components contracted by far more).
+const CONVERGED_FRACTION: f64 = 1e-2;
+
+fn fin(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}
+fn fins(v: &[f64]) -> Value {
+    Value::Array(v.iter().map(|&a| fin(a)).collect())
+}
+
+fn law(k1: f64, k2: f64, eps: f64) -> TvLaw {
+    TvLaw {
+        params: X4Params::default(),
+        k1,
+        k2,
+        eps,
+    }
+}
+
+fn opts() -> Options {
+    Options {
+        method: Method::Dop853,
+        rtol: RTOL,
+        atol: ATOL,
+        ..Default::default()
+    }
+}
+
+/// Periods `N` of a contraction estimate: they cover `max(HORIZON_S, 10 / min(k1, k2))` seconds,
+/// so that the tracking errors (rate `min(k1, k2)`) have decayed by `e^{-10}` over the horizon
+/// and the measured factor reflects the asymptotic contraction, not the transient.
+fn periods_for(eps: f64, k_min: f64) -> usize {
+    let horizon = HORIZON_S.max(10.0 / k_min);
+    ((horizon / (2.0 * std::f64::consts::PI * eps)).ceil() as usize).max(4)
+}
+
+fn random_pos(rng: &mut Rng, n: usize) -> Vec<SVector<f64, 4>> {
+    (0..n)
+        .map(|_| SVector::<f64, 4>::from_fn(|_, _| rng.range(-2.0, 2.0)))
+        .collect()
+}
+
+fn claim(
+    id: &str,
+    source: &str,
+    statement: &str,
+    verdict: Verdict,
+    method: String,
+    evidence: Value,
+) -> Claim {
+    Claim {
+        id: id.into(),
+        source: source.into(),
+        statement: statement.into(),
+        verdict,
+        method,
+        evidence,
+        correction: None,
+        details: vec![],
+    }
+}
+
+/// The claims and analyses of Sec. 4.
+pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
+    let mut p = Part::default();
+    p.claims.push(linearization());
+    p.claims.push(continuous(cfg));
+    p.claims.push(decomposition(cfg));
+    p.claims.push(homogeneous(cfg));
+    p.claims.push(zero_mean());
+    p.claims.push(averaged(cfg)?);
+    p.claims.push(averaged_hurwitz(cfg)?);
+    let (c, figs) = stabilizes(cfg)?;
+    p.claims.push(c);
+    p.figures.extend(figs);
+    let (a, figs) = gain_region(cfg)?;
+    p.analyses.push(a);
+    p.figures.extend(figs);
+    p.figures.extend(figures_3_4()?);
+    Ok(p)
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// Jacobian of (3) at the origin with respect to `(X, U)` by forward AD.
+fn jacobian_at_origin(par: &X4Params) -> (SMatrix<f64, 6, 6>, SMatrix<f64, 6, 2>) {
+    let mut a = SMatrix::<f64, 6, 6>::zeros();
+    let mut b = SMatrix::<f64, 6, 2>::zeros();
+    for j in 0..8 {
+        let z: Vec<Dual64> = (0..8)
+            .map(|i| Dual64::new(0.0, if i == j { 1.0 } else { 0.0 }))
+            .collect();
+        let f = augmented(par, &z[..6], &z[6..]);
+        for i in 0..6 {
+            if j < 6 {
+                a[(i, j)] = f[i].eps;
+            } else {
+                b[(i, j - 6)] = f[i].eps;
+            }
+        }
+    }
+    (a, b)
+}
+
+fn linearization() -> Claim {
+    let par = X4Params::default();
+    let m = par.mass_kg;
+    let (a, b) = jacobian_at_origin(&par);
+    // Jacobian of the printed (6) at the origin, also by AD-free exact evaluation: (6) is
+    // polynomial, so compare fields at sampled (X, U) instead.
+    let mut rng = Rng::new(0, 61);
+    let mut max_diff = [0.0f64; 6];
+    let mut jac6_max = [0.0f64; 6]; // max |(6) - (3)| relative, to show (6) is a Taylor model
+    for _ in 0..200 {
+        let x: [f64; 6] = std::array::from_fn(|_| rng.range(-1.0, 1.0));
+        let u: [f64; 2] = std::array::from_fn(|_| rng.range(-1.0, 1.0));
+        let lin = a * SVector::<f64, 6>::from_column_slice(&x)
+            + b * SVector::<f64, 2>::from_column_slice(&u);
+        let p6 = printed::eq6(m, &x, &u);
+        let f3 = augmented(&par, &x, &u);
+        for i in 0..6 {
+            max_diff[i] = max_diff[i].max((p6[i] - lin[i]).abs());
+            jac6_max[i] = jac6_max[i].max((p6[i] - f3[i]).abs());
+        }
+    }
+    let differing: Vec<&str> = (0..6)
+        .filter(|&i| max_diff[i] > FORMULA_TOL)
+        .map(|i| FULL[i])
+        .collect();
+    // controllability of the true linearization
+    let ad = DMatrix::<f64>::from_column_slice(6, 6, a.as_slice());
+    let bd = DMatrix::<f64>::from_column_slice(6, 2, b.as_slice());
+    let mut kal = DMatrix::<f64>::zeros(6, 12);
+    let mut blk = bd.clone();
+    for k in 0..6 {
+        kal.view_mut((0, 2 * k), (6, 2)).copy_from(&blk);
+        blk = &ad * &blk;
+    }
+    let rank = kal.rank(1e-9);
+    let verdict = if differing.is_empty() {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
+    let rows_a: Vec<Value> = (0..6)
+        .map(|i| json!((0..6).map(|j| a[(i, j)]).collect::<Vec<_>>()))
+        .collect();
+    let rows_b: Vec<Value> = (0..6)
+        .map(|i| json!((0..2).map(|j| b[(i, j)]).collect::<Vec<_>>()))
+        .collect();
+    let mut c = claim(
+        "tv.linearization",
+        "Sec. 4, (6)",
+        "(6) is the linearized model of (3) at the origin.",
+        verdict,
+        "Jacobian of (3) at X = 0, U = 0 by forward AD (dual numbers); the printed (6) compared with the linear \
+         field A X + B U at 200 sampled (X, U) in [-1, 1]^8, component by component; Kalman rank of (A, B)."
+            .into(),
+        json!({
+            "A": rows_a, "B": rows_b,
+            "max_abs_diff_printed_vs_linear": fins(&max_diff),
+            "differing_components": differing,
+            "max_abs_diff_printed_vs_nonlinear": fins(&jac6_max),
+            "kalman_rank": rank,
+            "samples": 200,
+        }),
+    );
+    if verdict == Verdict::Fails {
+        c.correction = Some(format!(
+            "The Jacobian linearization of (3) at the origin is x' = x1, x1' = 0, y' = y1, y1' = alpha/m, alpha' = u, \
+             beta' = psi (Kalman rank {rank} < 6: x and x1 are not reachable). The printed (6) differs in the \
+             component(s) {differing:?}: it keeps the bilinear term alpha beta / m, so (6) is the small-angle \
+             approximation sin beta ~ beta, cos beta ~ 1 of (3), not its linearization."
+        ));
+    }
+    c.details = vec![
+        para("The Jacobian of (3) at the origin, by forward AD, gives the linear system"),
+        display(
+            r"\dot x = x_1,\quad \dot x_1 = 0,\quad \dot y = y_1,\quad \dot y_1 = \frac{1}{m}\alpha,\quad \dot\alpha = u,\quad \dot\beta = \psi",
+        ),
+        Block::Para(vec![
+            text("The printed (6) has "),
+            math(r"\dot x_1 = \frac{1}{m}\alpha\beta"),
+            text(format!(
+                ", which is not linear; the components that differ from the linearization: {differing:?}. Kalman rank of (A, B): {rank}."
+            )),
+        ]),
+    ];
+    c
+}
+
+// ---------------------------------------------------------------------------------------------
+
+fn continuous(cfg: &RunConfig) -> Claim {
+    let l = law(K1, K2, EPS);
+    let mut rng = Rng::new(cfg.seed, 62);
+    let n_dir = cfg.pick(24, 8);
+    let radii = [1e-2, 1e-4, 1e-6, 1e-8];
+    // times: s = sin(t/eps) = 1 (beta_d term) and s = 0 (only d/dt beta_d term)
+    let times = [EPS * std::f64::consts::FRAC_PI_2, 0.0];
+    let mut limits_beta_d = vec![];
+    let mut limits_psi = vec![];
+    let mut limits_u = vec![];
+    let mut max_alpha_d_over_r = 0.0f64;
+    let mut settle = 0.0f64;
+    for &t in &times {
+        let (mut bmin, mut bmax, mut pmin, mut pmax, mut umax) =
+            (f64::MAX, f64::MIN, f64::MAX, f64::MIN, 0.0f64);
+        for _ in 0..n_dir {
+            let e: Vec<f64> = rng.unit_vector(6);
+            let at = |r: f64| {
+                let x: [f64; 6] = std::array::from_fn(|i| r * e[i]);
+                let d = l.desired_with_rates(t, &x);
+                let c = l.control(t, &x);
+                (d[0], d[1], c[0], c[1])
+            };
+            let vals: Vec<_> = radii.iter().map(|&r| at(r)).collect();
+            for (k, v) in vals.iter().enumerate() {
+                max_alpha_d_over_r = max_alpha_d_over_r.max(v.0.abs() / radii[k]);
+            }
+            let (a, b) = (vals[2], vals[3]);
+            settle = settle.max((a.1 - b.1).abs()).max((a.3 - b.3).abs());
+            bmin = bmin.min(b.1);
+            bmax = bmax.max(b.1);
+            pmin = pmin.min(b.3);
+            pmax = pmax.max(b.3);
+            umax = umax.max(b.2.abs());
+        }
+        limits_beta_d.push((bmin, bmax));
+        limits_psi.push((pmin, pmax));
+        limits_u.push(umax);
+    }
+    // unboundedness of psi along the curve X = (r^3, 0, 0, 0, r, r) (alpha >> rho)
+    let curve: Vec<(f64, f64)> = [1e-1, 1e-2, 1e-3, 1e-4]
+        .iter()
+        .map(|&r| {
+            let x = [r * r * r, 0.0, 0.0, 0.0, r, r];
+            (r, l.control(times[0], &x)[1])
+        })
+        .collect();
+    // The law is continuous at the origin iff all directions give the same limit (the value at 0).
+    const SPREAD_TOL: f64 = 1e-6; // limits settled to 1e-6 between r = 1e-6 and 1e-8
+    let beta_spread = limits_beta_d.iter().map(|p| p.1 - p.0).fold(0.0, f64::max);
+    let psi_spread = limits_psi.iter().map(|p| p.1 - p.0).fold(0.0, f64::max);
+    let settled = settle < SPREAD_TOL * 10.0;
+    let verdict = if !settled {
+        Verdict::Inconclusive
+    } else if beta_spread > SPREAD_TOL || psi_spread > SPREAD_TOL {
+        Verdict::Fails
+    } else {
+        Verdict::Holds
+    };
+    let mut c = claim(
+        "tv.continuous",
+        "Sec. 4, Prop. 2",
+        "(5) is a continuous time-varying feedback law.",
+        verdict,
+        format!(
+            "The law (alpha_d, beta_d, u, psi) evaluated along X = r e for {n_dir} random unit directions e of R^6 \
+             (seeded), r = 1e-2 ... 1e-8, at t = eps pi/2 (sin = 1) and t = 0 (sin = 0), eps = {EPS}, k1 = {K1}, \
+             k2 = {K2}; the limits are read at r = 1e-8 (settled to {settle:.1e}). Continuity at the origin needs one \
+             common limit; the spread of the limits over directions is reported."
+        ),
+        json!({
+            "directions": n_dir,
+            "radii": radii,
+            "times": times,
+            "beta_d_limit_range": limits_beta_d.iter().map(|p| json!([fin(p.0), fin(p.1)])).collect::<Vec<_>>(),
+            "psi_limit_range": limits_psi.iter().map(|p| json!([fin(p.0), fin(p.1)])).collect::<Vec<_>>(),
+            "u_limit_max_abs": fins(&limits_u),
+            "max_abs_alpha_d_over_r": fin(max_alpha_d_over_r),
+            "psi_along_r3_r_r": curve.iter().map(|p| json!([p.0, fin(p.1)])).collect::<Vec<_>>(),
+            "settle": fin(settle),
+            "convention_at_rho_0": "beta_d = 0, d/dt beta_d = 0, rho = 0 (the limit along x + x1 = 0)",
+        }),
+    );
+    if verdict == Verdict::Fails {
+        c.correction = Some(format!(
+            "alpha_d and u are continuous (|alpha_d| <= {max_alpha_d_over_r:.2} |X| near 0), but beta_d = -2 sin(t/eps)(x+x1)/rho \
+             has direction-dependent limits at rho = 0 (range {:.3} .. {:.3} at sin = 1, bounded by 2 sqrt 2), and psi has \
+             direction-dependent limits at every t (range {:.3} .. {:.3} at t = 0) and is unbounded near the origin \
+             (along (r^3,0,0,0,r,r): |psi| = {:.3e} at r = 1e-4). (5) is continuous on rho > 0 only; no value at rho = 0 \
+             makes it continuous.",
+            limits_beta_d[0].0,
+            limits_beta_d[0].1,
+            limits_psi[1].0,
+            limits_psi[1].1,
+            curve[3].1.abs()
+        ));
+    }
+    c.details = vec![
+        Block::Para(vec![
+            text("Along the ray "),
+            math(r"X = r e"),
+            text(" the quotient "),
+            math(r"\frac{x + x_1}{\rho}"),
+            text(" is constant, so "),
+            math(r"\beta_d"),
+            text(" keeps the direction-dependent value "),
+            math(r"-2\sin(t/\varepsilon)\frac{e_x + e_{x_1}}{|e_{pos}|}"),
+            text(
+                " as r tends to 0. The law defines beta_d = 0 at rho = 0 (documented convention).",
+            ),
+        ]),
+        para(format!(
+            "Limits of beta_d over directions at sin = 1: [{:.4}, {:.4}]; of psi at t = 0: [{:.4}, {:.4}].",
+            limits_beta_d[0].0, limits_beta_d[0].1, limits_psi[1].0, limits_psi[1].1
+        )),
+    ];
+    c
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// The coefficients `(A, B, C)` of the reduced loop `h = A + s B + s^2 C`, `s = sin(t/eps)`,
+/// read off the field at `s = 0, 1, -1`.
+fn field_coefficients(l: &TvLaw, x: &SVector<f64, 4>) -> [SVector<f64, 4>; 3] {
+    let q = l.eps * std::f64::consts::FRAC_PI_2;
+    let a = l.reduced_small_angle(0.0, x);
+    let hp = l.reduced_small_angle(q, x);
+    let hm = l.reduced_small_angle(3.0 * q, x);
+    let b = (hp - hm) * 0.5;
+    let c = (hp + hm) * 0.5 - a;
+    [a, b, c]
+}
+
+fn decomposition(cfg: &RunConfig) -> Claim {
+    let l = law(K1, K2, EPS);
+    let mut rng = Rng::new(cfg.seed, 63);
+    let states = random_pos(&mut rng, cfg.pick(500, 50));
+    let times: Vec<f64> = (0..cfg.pick(40, 10))
+        .map(|_| rng.range(0.0, l.period()))
+        .collect();
+    let field = |x: &SVector<f64, 4>, t: f64| l.reduced_small_angle(t, x);
+    let claimed = |x: &SVector<f64, 4>, t: f64| {
+        let tau = t / l.eps;
+        printed::h0(x) + printed::h1(x) * printed::g1(tau) + printed::h2(x) * printed::g2(tau)
+    };
+    let whole = check_decomposition(field, claimed, &states, &times);
+    // derived parts: h0 = A + C/2, h1 = B, h2 = C (with g1 = sin, g2 = sin^2 - 1/2)
+    let mut part_diff = [[0.0f64; 4]; 3];
+    let mut structure_residual = 0.0f64;
+    for x in &states {
+        let [a, b, cc] = field_coefficients(&l, x);
+        let derived = [a + cc * 0.5, b, cc];
+        let pr = [printed::h0(x), printed::h1(x), printed::h2(x)];
+        for k in 0..3 {
+            for i in 0..4 {
+                part_diff[k][i] = part_diff[k][i].max((derived[k][i] - pr[k][i]).abs());
+            }
+        }
+        for &t in &times {
+            let s = (t / l.eps).sin();
+            let recon = derived[0]
+                + derived[1] * printed::g1(t / l.eps)
+                + derived[2] * printed::g2(t / l.eps);
+            let _ = s;
+            structure_residual = structure_residual.max((recon - field(x, t)).amax());
+        }
+    }
+    // the corrected h1: fourth component 2 rho
+    let corrected_h1 = |x: &SVector<f64, 4>| {
+        let mut v = printed::h1(x);
+        v[3] = 2.0 * x.norm();
+        v
+    };
+    let mut corrected_diff = 0.0f64;
+    for x in &states {
+        corrected_diff =
+            corrected_diff.max((corrected_h1(x) - field_coefficients(&l, x)[1]).amax());
+    }
+    let names = ["h0", "h1", "h2"];
+    let mut differing = vec![];
+    for k in 0..3 {
+        for i in 0..4 {
+            if part_diff[k][i] > FORMULA_TOL * 10.0 {
+                differing.push(format!("{}[{}] ({})", names[k], i + 1, POS[i]));
+            }
+        }
+    }
+    let structure_ok = structure_residual < FORMULA_TOL * 10.0;
+    let whole_ok = whole.max_abs_diff.iter().all(|&d| d < FORMULA_TOL * 10.0);
+    let verdict = if !structure_ok {
+        Verdict::Inconclusive
+    } else if whole_ok && differing.is_empty() {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
+    let mut c = claim(
+        "tv.decomposition",
+        "Sec. 4, (7)-(8)",
+        "With alpha = alpha_d, beta = beta_d the closed loop (7) equals h0(X) + g1(t/eps) h1(X) + g2(t/eps) h2(X), \
+         with h0, h1, h2, g1, g2 exactly as printed in (8).",
+        verdict,
+        format!(
+            "The field of (7) (model (3) with alpha = alpha_d, beta = beta_d of (5), small-angle form) is quadratic in \
+             s = sin(t/eps); its coefficients are read off at s = 0, 1, -1, giving h0 = A + C/2, h1 = B, h2 = C \
+             (reconstruction residual {structure_residual:.1e} at {} states x {} times). The printed sum and each printed \
+             part are compared with the field component by component at {} states in [-2, 2]^4 and {} times.",
+            states.len(),
+            times.len(),
+            states.len(),
+            times.len()
+        ),
+        json!({
+            "states": states.len(), "times": times.len(), "eps": EPS,
+            "max_abs_diff_sum": fins(&whole.max_abs_diff),
+            "max_abs_diff_h0": fins(&part_diff[0]), "max_abs_diff_h1": fins(&part_diff[1]), "max_abs_diff_h2": fins(&part_diff[2]),
+            "differing_components": differing,
+            "structure_residual": fin(structure_residual),
+            "corrected_h1_residual": fin(corrected_diff),
+        }),
+    );
+    if verdict == Verdict::Fails {
+        c.correction = Some(format!(
+            "The decomposition holds with g1 = sin, g2 = sin^2 - 1/2, h0 and h2 as printed, but h1 = (0, 4(x+x1)(y+y1)/rho, 0, 2 rho): \
+             the fourth component is 2 rho(X), not 2/rho(X) (checked: residual {corrected_diff:.1e}). Differing: {differing:?}. \
+             The decomposition is that of the small-angle loop (7); with the true sin, cos of (3) the field is not a finite sum of this form."
+        ));
+    }
+    c.details = vec![
+        para("The reduced field of (7) derived from (5):"),
+        display(
+            r"\dot x_1 = -4\sin^2(t/\varepsilon)(x + x_1) + \frac{4}{\rho}\sin(t/\varepsilon)(x + x_1)(y + y_1),\quad \dot y_1 = 2\rho\sin(t/\varepsilon) - 2(y + y_1)",
+        ),
+        Block::Para(vec![
+            text("so "),
+            math(
+                r"h_1 = \begin{pmatrix} 0 \\ \frac{4}{\rho}(x + x_1)(y + y_1) \\ 0 \\ 2\rho \end{pmatrix}",
+            ),
+            text(format!(
+                " against the printed 2/rho in the fourth component. Differing components: {differing:?}."
+            )),
+        ]),
+    ];
+    c
+}
+
+// ---------------------------------------------------------------------------------------------
+
+fn homogeneous(cfg: &RunConfig) -> Claim {
+    let l = law(K1, K2, EPS);
+    let mut rng = Rng::new(cfg.seed, 64);
+    let states = random_pos(&mut rng, cfg.pick(200, 30));
+    let lambdas = [1e-3, 0.1, 0.5, 2.0, 10.0, 1e3];
+    let times: Vec<f64> = (0..cfg.pick(8, 3))
+        .map(|_| rng.range(0.0, l.period()))
+        .collect();
+    let w4 = [1.0; 4];
+    const FLOOR: f64 = 1e-12; // components below this (exact zeros) do not enter the estimate
+    let mut worst = 0.0f64;
+    let mut degrees = vec![];
+    for &t in &times {
+        let r = homogeneity_degree(
+            |x| l.reduced_small_angle(t, x),
+            &w4,
+            &states,
+            &lambdas,
+            FLOOR,
+        );
+        if let Ok(r) = r {
+            worst = worst.max(r.max_residual);
+            degrees.push(r.degree);
+        }
+    }
+    // the true-sin reduced loop and the full loop: weights found by search
+    let mut rng6 = Rng::new(cfg.seed, 65);
+    let full_states: Vec<SVector<f64, 6>> = (0..cfg.pick(24, 8))
+        .map(|_| {
+            SVector::<f64, 6>::from_fn(|i, _| {
+                rng6.range(-1.0, 1.0) * if i == 5 { 3.0 } else { 1.0 }
+            })
+        })
+        .collect();
+    let t_full = 0.37 * l.period();
+    let found6 = find_weights(
+        |x| l.closed_loop(t_full, x),
+        &[0.0, 1.0, 2.0],
+        1.0,
+        0.0,
+        &full_states,
+        &[0.1, 3.0],
+        FLOOR,
+        HOMOG_TOL,
+    );
+    let found_true = find_weights(
+        |x| l.reduced_true(t_full, x),
+        &[0.0, 1.0, 2.0],
+        1.0,
+        0.0,
+        &states[..states.len().min(24)],
+        &[0.1, 3.0],
+        FLOOR,
+        HOMOG_TOL,
+    );
+    // the printed decomposition field (with 2/rho) is not homogeneous of degree 0
+    let printed_field = |x: &SVector<f64, 4>| {
+        let tau = t_full / l.eps;
+        printed::h0(x) + printed::h1(x) * printed::g1(tau) + printed::h2(x) * printed::g2(tau)
+    };
+    let pr = homogeneity_degree(printed_field, &w4, &states, &lambdas, FLOOR).ok();
+    let ok = !degrees.is_empty() && worst < HOMOG_TOL && degrees.iter().all(|d| d.abs() < 1e-9);
+    let verdict = if degrees.is_empty() {
+        Verdict::Inconclusive
+    } else if ok {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
+    let mut c = claim(
+        "tv.homogeneous",
+        "Sec. 4",
+        "The closed-loop field h of (7) is homogeneous of degree zero with respect to the dilation \
+         delta_lambda(X,t) = (lambda x, lambda x1, lambda y, lambda y1, t).",
+        verdict,
+        format!(
+            "h_i(delta_lambda X, t) compared with lambda^(0 + 1) h_i(X, t) at {} states in [-2,2]^4, {} times and lambda in {:?}; \
+             the degree is estimated from log ratios (median) and the residual checked at it (tolerance {HOMOG_TOL:e}). \
+             Weights of the full 6-state loop and of the exact (true sin/cos) reduced loop are found by searching \
+             {{0,1,2}}^n with the x weight 1.",
+            states.len(),
+            times.len(),
+            lambdas
+        ),
+        json!({
+            "states": states.len(), "times": times.len(), "lambdas": lambdas,
+            "degrees_found": fins(&degrees), "max_residual": fin(worst),
+            "full_loop_weights_found": found6.iter().map(|w| json!(w.to_vec())).collect::<Vec<_>>(),
+            "true_reduced_weights_found": found_true.iter().map(|w| json!(w.to_vec())).collect::<Vec<_>>(),
+            "printed_field_degree": pr.as_ref().map(|r| fin(r.degree)).unwrap_or(Value::Null),
+            "printed_field_spread": pr.as_ref().map(|r| fin(r.spread)).unwrap_or(Value::Null),
+            "printed_field_residual": pr.as_ref().map(|r| fin(r.max_residual)).unwrap_or(Value::Null),
+        }),
+    );
+    c.details = vec![para(format!(
+        "Degree found for (7): {:?} (residual {worst:.1e}). Full loop (x, x1, y, y1, alpha, beta): weights found {:?} \
+         (beta has weight 0: it is not scaled, and beta_d is of degree 0). The printed decomposition with 2/rho in h1 gives \
+         degree estimates spreading over {:.3}: it is not homogeneous.",
+        degrees.first(),
+        found6,
+        pr.as_ref().map_or(f64::NAN, |r| r.spread)
+    ))];
+    c
+}
+
+// ---------------------------------------------------------------------------------------------
+
+fn zero_mean() -> Claim {
+    let p = 2.0 * std::f64::consts::PI;
+    let n = 64;
+    let m1 = averaging::mean(printed::g1, p, n).unwrap_or(f64::NAN);
+    let m2 = averaging::mean(printed::g2, p, n).unwrap_or(f64::NAN);
+    let m1b = averaging::mean(printed::g1, p, 2 * n).unwrap_or(f64::NAN);
+    let m2b = averaging::mean(printed::g2, p, 2 * n).unwrap_or(f64::NAN);
+    let per1 = averaging::periodicity_defect(printed::g1, p, 100);
+    let per2 = averaging::periodicity_defect(printed::g2, p, 100);
+    // continuity: largest jump between neighbours on a fine grid vs the Lipschitz bound 1 * h
+    let h = p / 10_000.0;
+    let jump = (0..10_000)
+        .map(|k| {
+            let t = k as f64 * h;
+            (printed::g1(t + h) - printed::g1(t))
+                .abs()
+                .max((printed::g2(t + h) - printed::g2(t)).abs())
+        })
+        .fold(0.0, f64::max);
+    let ok = [m1, m2, m1b, m2b, per1, per2]
+        .iter()
+        .all(|v| v.abs() < MEAN_TOL)
+        && jump <= 1.01 * h;
+    let mut c = claim(
+        "tv.zero-mean",
+        "Sec. 4",
+        "g1 and g2 are continuous, 2*pi-periodic, with zero mean over a period.",
+        if ok { Verdict::Holds } else { Verdict::Fails },
+        "Means by the trapezoidal rule with 64 and 128 nodes (exact for trigonometric polynomials of degree < 64), \
+         periodicity g(t + 2 pi) - g(t) at 100 times, and the largest jump on a grid of 10,000 steps against the \
+         Lipschitz bound (|g'| <= 1)."
+            .into(),
+        json!({"mean_g1": fin(m1), "mean_g2": fin(m2), "mean_g1_128": fin(m1b), "mean_g2_128": fin(m2b),
+               "periodicity_defect_g1": fin(per1), "periodicity_defect_g2": fin(per2), "max_jump": fin(jump), "grid_step": h}),
+    );
+    c.details = vec![para(format!("Means: g1 {m1:.1e}, g2 {m2:.1e}."))];
+    c
+}
+
+// ---------------------------------------------------------------------------------------------
+
+fn averaged(cfg: &RunConfig) -> crate::Result<Claim> {
+    let l = law(K1, K2, EPS);
+    let mut rng = Rng::new(cfg.seed, 66);
+    let states = random_pos(&mut rng, cfg.pick(300, 40));
+    let n = 64;
+    let mut diff = [0.0f64; 4];
+    let mut diff_true = [0.0f64; 4];
+    for x in &states {
+        let avg = averaging::average(|t| l.reduced_small_angle(t, x), l.period(), n)?;
+        let avg_true = averaging::average(|t| l.reduced_true(t, x), l.period(), n)?;
+        let p9 = printed::eq9(x);
+        for i in 0..4 {
+            diff[i] = diff[i].max((avg[i] - p9[i]).abs());
+            diff_true[i] = diff_true[i].max((avg_true[i] - p9[i]).abs());
+        }
+    }
+    // quadrature convergence at one state: spectral for the smooth periodic integrand
+    let x0 = states[0];
+    let conv = averaging::average_convergence(
+        |t| l.reduced_true(t, &x0),
+        l.period(),
+        &[4, 8, 16, 32, 64],
+        512,
+    )?;
+    let ok = diff.iter().all(|&d| d < FORMULA_TOL * 10.0);
+    let mut c = claim(
+        "tv.averaged",
+        "Sec. 4, (9)",
+        "The averaged system of (7)-(8) is (9).",
+        if ok { Verdict::Holds } else { Verdict::Fails },
+        format!(
+            "The average (1/T) int_0^T h(X, t) dt of the field of (7) (derived from (5), not from the printed (8)) by the \
+             trapezoidal rule with {n} nodes (exact: the integrand is a trigonometric polynomial of degree 2 in t/eps) at {} \
+             states in [-2,2]^4, compared with (9). Also the average of the exact loop (true sin, cos).",
+            states.len()
+        ),
+        json!({
+            "states": states.len(), "nodes": n,
+            "max_abs_diff": fins(&diff),
+            "max_abs_diff_true_sin_loop": fins(&diff_true),
+            "quadrature_convergence_true_loop": conv.iter().map(|p| json!([p.0, fin(p.1)])).collect::<Vec<_>>(),
+        }),
+    );
+    c.details = vec![para(format!(
+        "Largest difference from (9): {:?}. The exact reduced loop with the true sin(beta_d), cos(beta_d) averages to a \
+         different, nonlinear (Bessel-function) field: differences up to {:?}. Trapezoid convergence on it (nodes, error): {:?}.",
+        diff, diff_true, conv
+    ))];
+    Ok(c)
+}
+
+fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
+    let l = law(K1, K2, EPS);
+    // Jacobian of the *computed* average by AD, at two states (the average is linear iff equal)
+    let avg_jac = |x: &SVector<f64, 4>| -> crate::Result<DMatrix<f64>> {
+        let mut j = DMatrix::<f64>::zeros(4, 4);
+        for c in 0..4 {
+            let xd = SVector::<Dual64, 4>::from_fn(|i, _| {
+                Dual64::new(x[i], if i == c { 1.0 } else { 0.0 })
+            });
+            let n = 64;
+            let mut s = SVector::<Dual64, 4>::zeros();
+            for k in 0..n {
+                s += l.reduced_small_angle(l.period() * k as f64 / n as f64, &xd);
+            }
+            for r in 0..4 {
+                j[(r, c)] = s[r].eps / n as f64;
+            }
+        }
+        Ok(j)
+    };
+    let mut rng = Rng::new(cfg.seed, 67);
+    let xs = random_pos(&mut rng, 2);
+    let a1 = avg_jac(&xs[0])?;
+    let a2 = avg_jac(&xs[1])?;
+    let lin_defect = (&a1 - &a2).amax();
+    let rep = hurwitz_report(&a1, HURWITZ_MARGIN);
+    let a9 = DMatrix::from_fn(4, 4, |i, j| {
+        let e = SVector::<f64, 4>::from_fn(|k, _| if k == j { 1.0 } else { 0.0 });
+        printed::eq9(&e)[i]
+    });
+    let vs9 = (&a1 - &a9).amax();
+    let verdict = if !rep.consistent() || lin_defect > 1e-9 {
+        Verdict::Inconclusive
+    } else if rep.hurwitz() {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
+    let lyap = rep.lyapunov.as_ref();
+    let mut c = claim(
+        "tv.averaged-hurwitz",
+        "Sec. 4",
+        "The origin of the averaged system (9) is exponentially stable.",
+        verdict,
+        "The matrix of the computed average of (7) by AD (checked linear: equal Jacobians at two states), then three \
+         independent tests: eigenvalues (Schur), Routh-Hurwitz minors of the characteristic polynomial (Faddeev-LeVerrier), \
+         and the Lyapunov equation A^T P + P A = -I (Kronecker LU) with its residual and lambda_min(P)."
+            .into(),
+        json!({
+            "A": (0..4).map(|i| json!((0..4).map(|j| a1[(i, j)]).collect::<Vec<_>>())).collect::<Vec<_>>(),
+            "linearity_defect": fin(lin_defect),
+            "max_abs_diff_vs_eq9": fin(vs9),
+            "eigenvalues": rep.eigenvalues.iter().map(|z| json!([fin(z.0), fin(z.1)])).collect::<Vec<_>>(),
+            "max_real_part": fin(rep.max_real_part),
+            "char_poly": fins(&rep.char_poly),
+            "hurwitz_minors": fins(&rep.hurwitz_minors),
+            "lyapunov_residual": lyap.map(|l| fin(l.residual)).unwrap_or(Value::Null),
+            "lyapunov_min_eig_p": lyap.map(|l| fin(l.min_eig_p)).unwrap_or(Value::Null),
+            "by_eigenvalues": rep.by_eigenvalues, "by_routh_hurwitz": rep.by_routh_hurwitz, "by_lyapunov": rep.by_lyapunov,
+        }),
+    );
+    c.details = vec![
+        para(format!(
+            "Eigenvalues {:?}; characteristic polynomial {:?}; Hurwitz minors {:?}; Lyapunov residual {:.1e}.",
+            rep.eigenvalues,
+            rep.char_poly,
+            rep.hurwitz_minors,
+            lyap.map_or(f64::NAN, |l| l.residual)
+        )),
+        para(
+            "This is the averaged system of the small-angle loop (7). Exponential stability of the average implies that of \
+             the time-varying loop only for eps small enough; tv.stabilizes measures that on the real loop.",
+        ),
+    ];
+    Ok(c)
+}
+
+// ---------------------------------------------------------------------------------------------
+
+const W_FULL: [f64; 6] = [1.0, 1.0, 1.0, 1.0, 1.0, 0.0];
+
+fn full_sphere(cfg: &RunConfig, n: usize, stream: u64) -> Vec<SVector<f64, 6>> {
+    let mut rng = Rng::new(cfg.seed, stream);
+    let shift: Vec<f64> = (0..6).map(|_| rng.uniform()).collect();
+    sphere_points(
+        &Dilation { weights: W_FULL },
+        n,
+        &[0.0, 0.0, 0.0, 0.0, 0.0, BETA_BOX],
+        &shift,
+    )
+}
+
+/// Worst contraction factor per period of the full loop for one law (None if an integration failed).
+fn full_factor(
+    l: &TvLaw,
+    pts: &[SVector<f64, 6>],
+) -> Option<crate::sim::poincare::ContractionReport> {
+    let dil = Dilation { weights: W_FULL };
+    contraction(
+        || |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
+        0.0,
+        l.period(),
+        periods_for(l.eps, l.k1.min(l.k2)),
+        &dil,
+        pts,
+        &opts(),
+    )
+    .ok()
+}
+
+fn reduced_factor(l: &TvLaw, pts: &[SVector<f64, 4>], small_angle: bool) -> Option<f64> {
+    let dil = Dilation { weights: [1.0; 4] };
+    let n = periods_for(l.eps, l.k1.min(l.k2));
+    let r = if small_angle {
+        contraction(
+            || |t, x: &SVector<f64, 4>| l.reduced_small_angle(t, x),
+            0.0,
+            l.period(),
+            n,
+            &dil,
+            pts,
+            &opts(),
+        )
+    } else {
+        contraction(
+            || |t, x: &SVector<f64, 4>| l.reduced_true(t, x),
+            0.0,
+            l.period(),
+            n,
+            &dil,
+            pts,
+            &opts(),
+        )
+    };
+    r.ok().map(|r| r.factor_per_period)
+}
+
+/// Largest |component| over the last period, from a small initial state, and the size of
+/// the initial state: the per-component convergence check.
+fn last_period_amplitudes(
+    l: &TvLaw,
+    x0: SVector<f64, 6>,
+    periods: usize,
+) -> crate::Result<Vec<f64>> {
+    let t1 = l.period() * periods as f64;
+    let sol = solve(
+        |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
+        0.0,
+        x0,
+        t1,
+        &opts(),
+    )?;
+    let mut amp = vec![0.0f64; 6];
+    for k in 0..=200 {
+        let t = t1 - l.period() + l.period() * k as f64 / 200.0;
+        let x = sol.at(t.min(t1))?;
+        for i in 0..6 {
+            amp[i] = amp[i].max(x[i].abs());
+        }
+    }
+    Ok(amp)
+}
+
+fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
+    let n_pts = cfg.pick(96, 16);
+    let pts = full_sphere(cfg, n_pts, 68);
+    let mut rng = Rng::new(cfg.seed, 69);
+    let shift4: Vec<f64> = (0..4).map(|_| rng.uniform()).collect();
+    let pts4 = sphere_points(&Dilation { weights: [1.0; 4] }, n_pts, &[0.0; 4], &shift4);
+    // contraction against eps at the nominal gains
+    let eps_grid: Vec<f64> = if cfg.quick {
+        vec![0.05, 0.1, 0.2, 0.4, 0.8]
+    } else {
+        vec![
+            0.05, 0.075, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0,
+        ]
+    };
+    let mut full = vec![];
+    let mut red_true = vec![];
+    let mut red_small = vec![];
+    for &e in &eps_grid {
+        let l = law(K1, K2, e);
+        full.push(full_factor(&l, &pts).map(|r| r.factor_per_period));
+        red_true.push(reduced_factor(&l, &pts4, false));
+        red_small.push(reduced_factor(&l, &pts4, true));
+    }
+    // eps0 by bisection on the full loop
+    let contracts = |e: f64| -> Result<bool, crate::Error> {
+        Ok(full_factor(&law(K1, K2, e), &pts).is_some_and(|r| r.worst_ratio < 1.0))
+    };
+    let (lo, hi) = (0.02, 2.0);
+    let bis = averaging::bisect_threshold(lo, hi, cfg.pick(12, 6), contracts)?;
+    let nominal = full_factor(&law(K1, K2, EPS), &pts);
+    // per-component check from a small initial state at the nominal eps
+    let l = law(K1, K2, EPS);
+    let x0 = SVector::<f64, 6>::new(1e-3, 0.0, -1e-3, 0.0, 0.0, 0.0);
+    let periods = periods_for(EPS, K1.min(K2)) * 2;
+    let amp = last_period_amplitudes(&l, x0, periods)?;
+    // the same from a 1000 times smaller initial state: beta (weight 0) keeps its amplitude
+    let amp_small = last_period_amplitudes(&l, x0 * 1e-3, periods)?;
+    // the gains' role: factor per period at eps nominal for k1 = k2 = k
+    let gain_scan: Vec<(f64, Option<f64>)> = [0.1, 0.25, 1.0, 4.0, 16.0]
+        .iter()
+        .map(|&k| {
+            (
+                k,
+                full_factor(&law(k, k, EPS), &pts).map(|r| r.factor_per_period),
+            )
+        })
+        .collect();
+    let all_gains_contract = gain_scan.iter().all(|g| g.1.is_some_and(|f| f < 1.0));
+    let size0 = Dilation { weights: W_FULL }.norm(&x0);
+    let converged: Vec<bool> = (0..6)
+        .map(|i| {
+            if W_FULL[i] > 0.0 {
+                amp[i] < CONVERGED_FRACTION * size0
+            } else {
+                amp[i] < CONVERGED_FRACTION
+            }
+        })
+        .collect();
+    let not_converging: Vec<&str> = (0..6).filter(|&i| !converged[i]).map(|i| FULL[i]).collect();
+    let eps0 = bis.as_ref().ok().map(|p| p.0);
+    let pos_contracts = nominal.as_ref().is_some_and(|r| r.worst_ratio < 1.0);
+    let verdict = match (eps0, pos_contracts, not_converging.is_empty()) {
+        (None, _, _) => Verdict::Inconclusive,
+        (Some(_), true, true) => Verdict::Holds,
+        (Some(_), _, _) => Verdict::Fails,
+    };
+    let nominal_factor = nominal.as_ref().map(|r| r.factor_per_period);
+    let mut c = claim(
+        "tv.stabilizes",
+        "Sec. 4, Prop. 2",
+        "For suitable k1, k2 > 0 there is eps0 such that for every eps in (0, eps0) and large enough k1, k2, feedback (5) \
+         locally exponentially stabilizes system (3).",
+        verdict,
+        format!(
+            "The full closed loop (3)+(5) is homogeneous of degree 0 for the weights (1,1,1,1,1,0) (tv.homogeneous), so its \
+             period map P commutes with the dilation and the worst ratio |P^N X| / |X| over the unit sphere of \
+             (x, x1, y, y1, alpha) decides exponential stability of those components. {n_pts} Halton points on the sphere \
+             (beta uniform in [-{BETA_BOX}, {BETA_BOX}]), N periods covering {HORIZON_S} s (at least 4), DOP853 rtol {RTOL:e} \
+             atol {ATOL:e}; k1 = {K1}, k2 = {K2}; eps0 by bisection in [{lo}, {hi}]. Every component is then checked over the \
+             whole last of {periods} periods from X0 = (1e-3, 0, -1e-3, 0, 0, 0) at eps = {EPS}, not only at the \
+             stroboscopic times."
+        ),
+        json!({
+            "eps0_estimate": eps0.map(fin).unwrap_or(Value::Null),
+            "eps0_bracket": bis.as_ref().ok().map(|p| fin(p.1)).unwrap_or(Value::Null),
+            "k1": K1, "k2": K2, "eps_nominal": EPS,
+            "sphere_points": n_pts, "beta_box": BETA_BOX, "horizon_s": HORIZON_S,
+            "factor_per_period_nominal": nominal_factor.map(fin).unwrap_or(Value::Null),
+            "worst_point_nominal": nominal.as_ref().map(|r| fins(&r.worst_point)).unwrap_or(Value::Null),
+            "periods_nominal": periods_for(EPS, K1.min(K2)),
+            "eps_grid": eps_grid,
+            "factor_full": full.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
+            "factor_reduced_true": red_true.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
+            "factor_reduced_small_angle": red_small.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
+            "last_period_max_abs": fins(&amp),
+            "last_period_max_abs_scaled_1e-3": fins(&amp_small),
+            "gain_scan_k": gain_scan.iter().map(|g| g.0).collect::<Vec<_>>(),
+            "gain_scan_factor": gain_scan.iter().map(|g| g.1.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
+            "all_sampled_gains_contract": all_gains_contract,
+            "initial_size": size0,
+            "components_not_converging": not_converging,
+            "bisection_error": bis.as_ref().err().cloned().unwrap_or_default(),
+        }),
+    );
+    if verdict == Verdict::Fails {
+        c.correction = Some(format!(
+            "With k1 = k2 = {K1}: for eps below about {:.3} (bisection) the components (x, x1, y, y1, alpha) converge to 0 \
+             exponentially (worst factor {:.3} per period at eps = {EPS}), but {not_converging:?} do(es) not converge: beta \
+             tracks beta_d = -2 sin(t/eps)(x + x1)/rho, of degree 0, which keeps an amplitude of order 1 however small the \
+             state (largest |beta| over the last period {:.3} from an initial state of size {size0:.1e}); beta vanishes only at the \
+             stroboscopic times t = k 2 pi eps (from a 1000 times smaller state: {:.3}). So (5) does not stabilize the origin of (3); \
+             it stabilizes the position-velocity part and alpha. The gains enter only through e' = -k e of the tracking errors \
+             (alpha - alpha_d, beta - beta_d); at eps = {EPS} {} (k1 = k2 in {:?}), so large gains are {}needed there; see gain-region.tv.",
+            eps0.unwrap_or(f64::NAN),
+            nominal_factor.unwrap_or(f64::NAN),
+            amp[5],
+            amp_small[5],
+            if all_gains_contract {
+                "every sampled gain contracts"
+            } else {
+                "some sampled gains do not contract"
+            },
+            gain_scan.iter().map(|g| g.0).collect::<Vec<_>>(),
+            if all_gains_contract { "not " } else { "" }
+        ));
+    }
+    let series = |label: &str, v: &[Option<f64>], style| Series {
+        label: label.into(),
+        points: eps_grid
+            .iter()
+            .zip(v)
+            .filter_map(|(&e, f)| f.map(|f| (e, f)))
+            .collect(),
+        style,
+    };
+    let fig = Figure {
+        name: "tv-contraction-vs-eps".into(),
+        caption: format!(
+            "Worst contraction factor per period over the unit sphere against eps (k1 = k2 = {K1}): the full loop (3)+(5), \
+             the exact reduced loop and the small-angle reduced loop (7). Below 1: exponential contraction."
+        ),
+        plot: Plot::Lines(LinePlot {
+            title: "Contraction factor per period".into(),
+            x_label: "eps [s]".into(),
+            y_label: "factor per period [-]".into(),
+            series: vec![
+                series("full loop (3)+(5)", &full, SeriesStyle::Line),
+                series("reduced, true sin/cos", &red_true, SeriesStyle::Dashed),
+                series("reduced (7), small angle", &red_small, SeriesStyle::Points),
+                Series {
+                    label: "1".into(),
+                    points: vec![(eps_grid[0], 1.0), (*eps_grid.last().unwrap_or(&1.0), 1.0)],
+                    style: SeriesStyle::Dashed,
+                },
+            ],
+            vlines: eps0
+                .map(|e| vec![(e, "eps0".to_string())])
+                .unwrap_or_default(),
+            log_y: true,
+            equal_aspect: false,
+        }),
+    };
+    c.details = vec![
+        para(format!(
+            "eps0 estimate {:?}; worst factor per period at eps = {EPS}: {:?}, worst sphere point {:?}.",
+            eps0,
+            nominal_factor,
+            nominal.as_ref().map(|r| r.worst_point.clone())
+        )),
+        Block::Para(vec![
+            text("Per-component check over the last period: largest |x_i| "),
+            Inline::Code(
+                amp.iter()
+                    .map(|a| format!("{a:.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ),
+            text(format!(
+                " from an initial state of size {size0:.1e}; not converging: {not_converging:?}."
+            )),
+        ]),
+        Block::Figure(fig.name.clone()),
+    ];
+    Ok((c, vec![fig]))
+}
+
+// ---------------------------------------------------------------------------------------------
+
+fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
+    let n_pts = cfg.pick(48, 6);
+    let pts = full_sphere(cfg, n_pts, 70);
+    let ks: Vec<f64> = if cfg.quick {
+        vec![0.25, 1.0, 4.0]
+    } else {
+        vec![0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0]
+    };
+    let eps_grid: Vec<f64> = if cfg.quick {
+        vec![0.1, 0.4, 0.8]
+    } else {
+        vec![
+            0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.8, 1.0,
+        ]
+    };
+    let eps_fixed = 0.4;
+    // jobs: (k1, k2, eps, point) for both planes, flattened for the parallel map
+    let mut cells: Vec<(f64, f64, f64)> = vec![];
+    for &e in &eps_grid {
+        for &k in &ks {
+            cells.push((k, k, e));
+        }
+    }
+    let n_plane1 = cells.len();
+    for &k2 in &ks {
+        for &k1 in &ks {
+            cells.push((k1, k2, eps_fixed));
+        }
+    }
+    let dil = Dilation { weights: W_FULL };
+    let o = opts();
+    let ratios = crate::parallel::map(cells.len() * pts.len(), |j| {
+        let (k1, k2, e) = cells[j / pts.len()];
+        let l = law(k1, k2, e);
+        let x0 = pts[j % pts.len()];
+        let n = periods_for(e, k1.min(k2));
+        crate::sim::poincare::iterate_map(
+            |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
+            0.0,
+            l.period(),
+            n,
+            x0,
+            &o,
+        )
+        .map(|(x, _)| dil.norm(&x) / dil.norm(&x0))
+        .unwrap_or(f64::INFINITY)
+    });
+    let factors: Vec<f64> = cells
+        .iter()
+        .enumerate()
+        .map(|(c, &(k1, k2, e))| {
+            let worst = ratios[c * pts.len()..(c + 1) * pts.len()]
+                .iter()
+                .copied()
+                .fold(0.0, f64::max);
+            worst.powf(1.0 / periods_for(e, k1.min(k2)) as f64)
+        })
+        .collect();
+    const CAP: f64 = 3.0; // colour range of the heatmaps
+    let z1: Vec<Vec<f64>> = (0..eps_grid.len())
+        .map(|ie| {
+            (0..ks.len())
+                .map(|ik| factors[ie * ks.len() + ik].min(CAP))
+                .collect()
+        })
+        .collect();
+    let z2: Vec<Vec<f64>> = (0..ks.len())
+        .map(|i2| {
+            (0..ks.len())
+                .map(|i1| factors[n_plane1 + i2 * ks.len() + i1].min(CAP))
+                .collect()
+        })
+        .collect();
+    let stable1 = factors[..n_plane1].iter().filter(|&&f| f < 1.0).count();
+    let stable2 = factors[n_plane1..].iter().filter(|&&f| f < 1.0).count();
+    // per k the largest stable eps of the grid
+    let eps_max_by_k: Vec<Value> = (0..ks.len())
+        .map(|ik| {
+            let m = (0..eps_grid.len())
+                .filter(|&ie| factors[ie * ks.len() + ik] < 1.0)
+                .map(|ie| eps_grid[ie])
+                .fold(f64::NAN, f64::max);
+            fin(m)
+        })
+        .collect();
+    let figs = vec![
+        Figure {
+            name: "gain-region-tv-k-eps".into(),
+            caption: format!(
+                "Worst contraction factor per period of the full loop (3)+(5) over the (k1 = k2 = k, eps) grid ({n_pts} sphere \
+                 points per cell, capped at {CAP}); the level 1 is the stability boundary."
+            ),
+            plot: Plot::Heatmap(Heatmap {
+                title: "gain-region.tv: k1 = k2 = k".into(),
+                x_label: "k [1/s]".into(),
+                y_label: "eps [s]".into(),
+                z_label: "factor per period [-]".into(),
+                x: ks.clone(),
+                y: eps_grid.clone(),
+                z: z1.clone(),
+                level: Some(1.0),
+            }),
+        },
+        Figure {
+            name: "gain-region-tv-k1-k2".into(),
+            caption: format!(
+                "Worst contraction factor per period of the full loop over the (k1, k2) grid at eps = {eps_fixed} ({n_pts} sphere \
+                 points per cell); level 1 is the stability boundary."
+            ),
+            plot: Plot::Heatmap(Heatmap {
+                title: format!("gain-region.tv: eps = {eps_fixed}"),
+                x_label: "k1 [1/s]".into(),
+                y_label: "k2 [1/s]".into(),
+                z_label: "factor per period [-]".into(),
+                x: ks.clone(),
+                y: ks.clone(),
+                z: z2.clone(),
+                level: Some(1.0),
+            }),
+        },
+    ];
+    let a = Analysis {
+        id: "gain-region.tv".into(),
+        summary: format!(
+            "Contraction of the one-period map of the full loop (3)+(5) over gains and eps: {stable1} of {n_plane1} (k, eps) cells \
+             and {stable2} of {} (k1, k2) cells at eps = {eps_fixed} contract; largest contracting eps per k: {:?}.",
+            ks.len() * ks.len(),
+            eps_max_by_k
+        ),
+        evidence: json!({
+            "k_grid": ks, "eps_grid": eps_grid, "eps_fixed": eps_fixed,
+            "sphere_points": n_pts, "sphere": "Halton points on the unit sphere of (x, x1, y, y1, alpha), beta uniform in [-3, 3]",
+            "periods_rule": "N covers max(10 s, 10 / min(k1, k2)) and at least 4 periods",
+            "factor_k_eps": z1.iter().map(|r| fins(r)).collect::<Vec<_>>(),
+            "factor_k1_k2": z2.iter().map(|r| fins(r)).collect::<Vec<_>>(),
+            "cap": CAP,
+            "largest_contracting_eps_by_k": eps_max_by_k,
+        }),
+        details: vec![
+            para(
+                "Each cell: the worst ratio |P^N X| / |X| over the sphere points, as a factor per period (capped for the colour scale).",
+            ),
+            Block::Figure("gain-region-tv-k-eps".into()),
+            Block::Figure("gain-region-tv-k1-k2".into()),
+        ],
+    };
+    Ok((a, figs))
+}
+
+// ---------------------------------------------------------------------------------------------
+
+fn figures_3_4() -> crate::Result<Vec<Figure>> {
+    let l = law(K1, K2, EPS);
+    let x0 = SVector::<f64, 6>::new(1.0, 0.0, 1.0, 0.0, 0.0, 0.0);
+    let t1 = 15.0;
+    let sol = solve(
+        |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
+        0.0,
+        x0,
+        t1,
+        &opts(),
+    )?;
+    let samples = sol.sample(3001)?;
+    let comp = |i: usize| -> Vec<(f64, f64)> { samples.iter().map(|(t, x)| (*t, x[i])).collect() };
+    let inputs: Vec<(f64, [f64; 2])> = samples
+        .iter()
+        .map(|(t, x)| {
+            let xa: [f64; 6] = (*x).into();
+            (*t, l.control(*t, &xa))
+        })
+        .collect();
+    let line = |label: &str, pts: Vec<(f64, f64)>| Series {
+        label: label.into(),
+        points: pts,
+        style: SeriesStyle::Line,
+    };
+    let panel = |title: &str, y: &str, series: Vec<Series>| LinePlot {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y.into(),
+        series,
+        ..Default::default()
+    };
+    let cap = format!(
+        "from X0 = (x, x1, y, y1, alpha, beta) = (1 m, 0, 1 m, 0, 0, 0), k1 = k2 = {K1}, eps = {EPS}, m = 2 kg, DOP853 rtol {RTOL:e}"
+    );
+    Ok(vec![
+        Figure {
+            name: "fig3-tv-states".into(),
+            caption: format!(
+                "Toolkit's Fig. 3: states of the full loop (3)+(5) against time {cap}."
+            ),
+            plot: Plot::Panels(vec![
+                panel(
+                    "positions",
+                    "position [m]",
+                    vec![line("x", comp(0)), line("y", comp(2))],
+                ),
+                panel(
+                    "velocities",
+                    "velocity [m/s]",
+                    vec![line("x1", comp(1)), line("y1", comp(3))],
+                ),
+                panel("alpha", "alpha [N]", vec![line("alpha", comp(4))]),
+                panel("beta", "beta [rad]", vec![line("beta", comp(5))]),
+            ]),
+        },
+        Figure {
+            name: "fig4-tv-inputs".into(),
+            caption: format!(
+                "Toolkit's Fig. 4: the inputs u and psi of (5) along the trajectory of Fig. 3, {cap}."
+            ),
+            plot: Plot::Panels(vec![
+                panel(
+                    "u",
+                    "u [N/s]",
+                    vec![line("u", inputs.iter().map(|(t, u)| (*t, u[0])).collect())],
+                ),
+                panel(
+                    "psi",
+                    "psi [rad/s]",
+                    vec![line(
+                        "psi",
+                        inputs.iter().map(|(t, u)| (*t, u[1])).collect(),
+                    )],
+                ),
+            ]),
+        },
+    ])
 }
