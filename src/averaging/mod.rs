@@ -237,7 +237,10 @@ pub fn homogeneity_degree<const N: usize>(
 /// Searches the weight vectors of `candidates` (each component's weight from the list, the
 /// first component's weight fixed to `first`) for which `f` is homogeneous of degree
 /// `degree` up to `tol` at the samples: the weights are *found*, not assumed.
-#[expect(clippy::too_many_arguments, reason = "a search over plain inputs; a struct would only rename them")]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "a search over plain inputs; a struct would only rename them"
+)]
 pub fn find_weights<const N: usize>(
     f: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
     candidates: &[f64],
