@@ -7,6 +7,7 @@ pub mod exact;
 pub mod gain;
 pub mod linear;
 pub mod poly;
+pub mod roa;
 pub mod sdp;
 pub mod sos;
 pub mod svec;

@@ -1,0 +1,324 @@
+//! Lyapunov certificates: linear systems (property tests), gain boxes, and regions of
+//! attraction on problems from the literature with independently known levels.
+
+use nalgebra::DMatrix;
+use nlcheck::config::RunConfig;
+use nlcheck::lyapunov::exact::Q;
+use nlcheck::lyapunov::linear::{self, LinearOutcome};
+use nlcheck::lyapunov::poly::Poly;
+use nlcheck::lyapunov::roa::{self, LevelOutcome, RoaSpec};
+use nlcheck::results::Verdict;
+use num_traits::{One, ToPrimitive};
+use proptest::prelude::*;
+
+fn q(v: i64) -> Q {
+    Q::from_integer(v.into())
+}
+
+/// `sum c x^e` from small integer data.
+fn poly(n: usize, terms: &[(&[u32], i64)]) -> Poly {
+    let mut p = Poly::zero(n);
+    for (e, c) in terms {
+        p.add_term(e.to_vec(), q(*c));
+    }
+    p
+}
+
+fn level_of(out: &LevelOutcome) -> &roa::LevelCertificate {
+    match out {
+        LevelOutcome::Validated(c) => c,
+        LevelOutcome::Inconclusive(why) => panic!("no validated level: {why}"),
+    }
+}
+
+/// Reversed Van der Pol: x1' = -x2, x2' = x1 + (x1^2 - 1) x2.
+fn vdp_reversed() -> Vec<Poly> {
+    vec![
+        poly(2, &[(&[0, 1], -1)]),
+        poly(2, &[(&[1, 0], 1), (&[0, 1], -1), (&[2, 1], 1)]),
+    ]
+}
+
+/// V of the linearization: A^T P + P A = -I with A = [[0, -1], [1, -1]] gives
+/// P = [[3/2, -1/2], [-1/2, 1]] (solved by hand), V = 3/2 x1^2 - x1 x2 + x2^2.
+fn vdp_v() -> Poly {
+    let mut v = poly(2, &[(&[1, 1], -1), (&[0, 2], 1)]);
+    v.add_term(vec![2, 0], Q::new(3.into(), 2.into()));
+    v
+}
+
+/// The exact optimal level of a quadratic V for a field `A x + g(x)`, g cubic homogeneous, in
+/// the plane, by a second method: on the ray `x = r u(theta)`, `V' = -r^2 |u|^2... ` vanishes at
+/// `r^2 = -q(theta)/c(theta)` where `c > 0`, and the level is the minimum of `V` over those
+/// points. Dense grid plus golden-section refinement of the best cell.
+fn ray_level(f: &[Poly], v: &Poly) -> f64 {
+    let vd = v.lie(f);
+    let q2 = vd.homogeneous_part(2);
+    let c4 = vd.homogeneous_part(4);
+    assert!(
+        (&(&q2 + &c4) - &vd).is_zero(),
+        "V' must be quadratic + quartic"
+    );
+    let level = |th: f64| {
+        let u = [th.cos(), th.sin()];
+        let (qv, cv) = (q2.eval(&u), c4.eval(&u));
+        if cv <= 0.0 {
+            f64::INFINITY
+        } else {
+            -qv / cv * v.eval(&u)
+        }
+    };
+    let n = 200_000;
+    let (mut best, mut arg) = (f64::INFINITY, 0.0);
+    for k in 0..n {
+        let th = std::f64::consts::PI * k as f64 / n as f64;
+        let l = level(th);
+        if l < best {
+            best = l;
+            arg = th;
+        }
+    }
+    let h = std::f64::consts::PI / n as f64;
+    let (mut a, mut b) = (arg - h, arg + h);
+    for _ in 0..100 {
+        let m1 = a + (b - a) * 0.381_966;
+        let m2 = a + (b - a) * 0.618_034;
+        if level(m1) < level(m2) {
+            b = m2
+        } else {
+            a = m1
+        }
+    }
+    best.min(level(0.5 * (a + b)))
+}
+
+/// Falsification of a level: sampled states with V < level must have V' < 0.
+fn assert_decreasing_below(f: &[Poly], v: &Poly, level: f64, seed: u64) {
+    let vd = v.lie(f);
+    let mut rng = nlcheck::rng::Rng::new(seed, 7);
+    let n = f.len();
+    let mut checked = 0;
+    for _ in 0..20_000 {
+        let x: Vec<f64> = (0..n).map(|_| rng.range(-3.0, 3.0)).collect();
+        let vx = v.eval(&x);
+        if vx < level && x.iter().any(|c| c.abs() > 1e-3) {
+            checked += 1;
+            assert!(
+                vd.eval(&x) < 0.0,
+                "V' >= 0 at {x:?} with V = {vx} < level {level}"
+            );
+        }
+    }
+    assert!(
+        checked > 100,
+        "too few samples inside the level set ({checked})"
+    );
+}
+
+#[test]
+fn scalar_cubic_level_is_exactly_sound_and_close() {
+    // x' = -x + x^3, V = x^2: V' = -2x^2 (1 - x^2) < 0 iff 0 < |x| < 1, so the true level is 1.
+    // Falsifier: the solver's optimum sits at 1 within its tolerance, possibly above it; the
+    // reported level must be <= 1 in exact arithmetic.
+    let f = vec![poly(1, &[(&[1], -1), (&[3], 1)])];
+    let v = poly(1, &[(&[2], 1)]);
+    let out = roa::max_level(&f, &v, 2).unwrap();
+    let c = level_of(&out);
+    eprintln!(
+        "scalar cubic: solver {} reported {}",
+        c.solver_level, c.level_f64
+    );
+    assert!(
+        c.level <= Q::one(),
+        "level {} above the true limit 1",
+        c.level
+    );
+    assert!(c.level_f64 > 0.999, "level {} not close to 1", c.level_f64);
+}
+
+#[test]
+fn decoupled_cubic_pair_with_known_region() {
+    // x_i' = -x_i + x_i^3: the exact region of attraction is the open square (-1, 1)^2; the
+    // largest disc {x1^2 + x2^2 < rho} inside it, and the level of V = |x|^2, is rho = 1.
+    let f = vec![
+        poly(2, &[(&[1, 0], -1), (&[3, 0], 1)]),
+        poly(2, &[(&[0, 1], -1), (&[0, 3], 1)]),
+    ];
+    let v = poly(2, &[(&[2, 0], 1), (&[0, 2], 1)]);
+    let out = roa::max_level(&f, &v, 2).unwrap();
+    let c = level_of(&out);
+    eprintln!(
+        "decoupled: solver {} reported {}",
+        c.solver_level, c.level_f64
+    );
+    assert!(c.level <= Q::one());
+    assert!(c.level_f64 > 0.99, "{}", c.level_f64);
+    assert!((ray_level(&f, &v) - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn reversed_van_der_pol_quadratic_v() {
+    let f = vdp_reversed();
+    let v = vdp_v();
+    // The linearization's P is what the hand solution says.
+    let a = roa::linear_part(&f);
+    let p = DMatrix::from_row_slice(2, 2, &[1.5, -0.5, -0.5, 1.0]);
+    assert!((a.transpose() * &p + &p * &a + DMatrix::identity(2, 2)).amax() < 1e-15);
+    let truth = ray_level(&f, &v);
+    let out = roa::max_level(&f, &v, 4).unwrap();
+    let c = level_of(&out);
+    eprintln!(
+        "vdp: true {truth} solver {} reported {} (m {}, grams {:?}, solve {:.4}s, validate {:.4}s)",
+        c.solver_level, c.level_f64, c.m, c.gram_sizes, c.timing.solve, c.timing.validate
+    );
+    assert!(
+        c.level_f64 <= truth,
+        "level {} above the true limit {truth}",
+        c.level_f64
+    );
+    assert!(
+        c.level_f64 > 0.97 * truth,
+        "level {} far below {truth}",
+        c.level_f64
+    );
+    assert_decreasing_below(&f, &v, c.level_f64, 1);
+}
+
+#[test]
+fn searched_v_for_van_der_pol_is_validated_and_sound() {
+    let f = vdp_reversed();
+    let spec = RoaSpec {
+        lyapunov: None,
+        lyapunov_degree: 2,
+        multiplier_degree: 4,
+        equilibrium: vec![],
+    };
+    let rep = roa::roa(
+        &f,
+        &spec,
+        &RunConfig {
+            quick: true,
+            ..RunConfig::default()
+        },
+    )
+    .unwrap();
+    let c = level_of(&rep.outcome);
+    eprintln!(
+        "search: levels {:?} final {} V {:?}",
+        rep.search_levels, c.level_f64, rep.v
+    );
+    assert!(rep.positivity.is_ok());
+    assert_decreasing_below(&f, &rep.v, c.level_f64, 2);
+}
+
+#[test]
+fn roa_claim_carries_the_evidence_keys() {
+    let f = vdp_reversed();
+    let spec = RoaSpec {
+        lyapunov: Some(vdp_v()),
+        lyapunov_degree: 2,
+        multiplier_degree: 4,
+        equilibrium: vec![],
+    };
+    let names = vec!["x1".to_string(), "x2".to_string()];
+    let claim = roa::roa_claim(&f, &names, &spec, &RunConfig::default()).unwrap();
+    assert_eq!(claim.id, "lyapunov.roa");
+    assert_eq!(claim.verdict, Verdict::Holds);
+    for key in ["V", "level", "validation"] {
+        assert!(!claim.evidence[key].is_null(), "missing {key}");
+    }
+    eprintln!("{}", claim.evidence);
+}
+
+#[test]
+fn shifted_equilibrium_gives_the_same_level() {
+    // x' = -(x - 1) + (x - 1)^3 about x_e = 1 is the scalar cubic.
+    let x = Poly::var(1, 0);
+    let d = &x - &Poly::constant(1, q(1));
+    let f = vec![&d.pow(3) - &d];
+    let spec = RoaSpec {
+        lyapunov: Some(d.mul(&d)),
+        lyapunov_degree: 2,
+        multiplier_degree: 2,
+        equilibrium: vec![1.0],
+    };
+    let rep = roa::roa(&f, &spec, &RunConfig::default()).unwrap();
+    let c = level_of(&rep.outcome);
+    assert!(c.level <= Q::one() && c.level_f64 > 0.999);
+}
+
+#[test]
+fn unstable_origin_gets_no_level() {
+    // x' = x + x^3 with V = x^2: V' > 0 everywhere except 0; nothing may be certified.
+    let f = vec![poly(1, &[(&[1], 1), (&[3], 1)])];
+    let v = poly(1, &[(&[2], 1)]);
+    assert!(matches!(
+        roa::max_level(&f, &v, 2).unwrap(),
+        LevelOutcome::Inconclusive(_)
+    ));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Linear systems: property tests.
+// ---------------------------------------------------------------------------------------------
+
+fn spectral_abscissa(a: &DMatrix<f64>) -> f64 {
+    a.complex_eigenvalues()
+        .iter()
+        .map(|z| z.re)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn matrix(n: usize, vals: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_fn(n, n, |i, j| vals[i * n + j])
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A random matrix shifted to spectral abscissa -0.05 (numerically; the true abscissa of
+    /// the f64 matrix is within ~1e-13 of it) is certified, and the certificate is validated.
+    #[test]
+    fn hurwitz_matrices_are_certified(n in 2usize..6, vals in prop::collection::vec(-2.0f64..2.0, 25)) {
+        let m = matrix(n, &vals);
+        let a = &m - DMatrix::identity(n, n) * (spectral_abscissa(&m) + 0.05);
+        let out = linear::certify(&a, 0.0).unwrap();
+        let c = out.certificate();
+        prop_assert!(c.is_some(), "not certified: {:?}", out);
+        prop_assert!(c.unwrap().min_pivot_lyap > 0.0);
+    }
+
+    /// Matrices with an eigenvalue of real part >= 0 are never certified: shifted to abscissa
+    /// +1e-9 (well above the ~1e-13 error of the shift), or exactly 0 / +1e-9 on the diagonal
+    /// of a triangular matrix conjugated by a permutation (exact in f64).
+    #[test]
+    fn unstable_matrices_are_never_certified(n in 2usize..6, vals in prop::collection::vec(-2.0f64..2.0, 25), perm in 0usize..120, zero in any::<bool>()) {
+        let m = matrix(n, &vals);
+        let a = &m - DMatrix::identity(n, n) * (spectral_abscissa(&m) - 1e-9);
+        prop_assert!(linear::certify(&a, 0.0).unwrap().certificate().is_none());
+        // Triangular with diagonal (-1, -1, ..., 0 or 1e-9), then P^T T P.
+        let mut t = DMatrix::from_fn(n, n, |i, j| if i < j { vals[i * n + j] } else if i == j { -1.0 } else { 0.0 });
+        t[(n - 1, n - 1)] = if zero { 0.0 } else { 1e-9 };
+        let mut idx: Vec<usize> = (0..n).collect();
+        let mut k = perm;
+        for i in (1..n).rev() { idx.swap(i, k % (i + 1)); k /= i + 1; }
+        let b = DMatrix::from_fn(n, n, |i, j| t[(idx[i], idx[j])]);
+        let out = linear::certify(&b, 0.0).unwrap();
+        prop_assert!(matches!(out, LinearOutcome::Inconclusive(_)));
+    }
+}
+
+#[test]
+fn validated_p_is_exact_rational() {
+    let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -2.0, -2.0]);
+    let out = linear::certify(&a, 0.0).unwrap();
+    let c = out.certificate().unwrap();
+    // Each entry of P is a multiple of 2^-30.
+    for row in &c.p_exact {
+        for e in row {
+            let scaled = e * Q::from_integer(num_bigint::BigInt::one() << 30);
+            assert!(scaled.is_integer());
+            assert!(scaled.to_f64().is_some());
+        }
+    }
+}
