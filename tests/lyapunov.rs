@@ -322,3 +322,61 @@ fn validated_p_is_exact_rational() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Model files with a [roa] section.
+// ---------------------------------------------------------------------------------------------
+
+fn model_path(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(name)
+}
+
+#[test]
+fn vdp_model_file_gives_the_validated_level() {
+    let model = nlcheck::model_file::load(&model_path("vdp-reversed.toml")).unwrap();
+    let t = std::time::Instant::now();
+    let claim = nlcheck::lyapunov::model::roa_claim_for_model(&model, &RunConfig::default())
+        .unwrap()
+        .expect("[roa] section");
+    eprintln!("vdp model: {:?}", t.elapsed());
+    assert_eq!(claim.verdict, Verdict::Holds);
+    let level = claim.evidence["level"].as_f64().unwrap();
+    assert!(level <= 2.304_477_565 && level > 2.30, "{level}");
+}
+
+#[test]
+fn model_files_with_roa_sections_verify() {
+    for (name, truth) in [
+        ("cubic-pair.toml", Some(1.0)),
+        ("vdp-reversed-search.toml", None),
+    ] {
+        let model = nlcheck::model_file::load(&model_path(name)).unwrap();
+        let cfg = RunConfig {
+            quick: true,
+            ..RunConfig::default()
+        };
+        let claim = nlcheck::lyapunov::model::roa_claim_for_model(&model, &cfg)
+            .unwrap()
+            .unwrap();
+        assert_eq!(claim.verdict, Verdict::Holds, "{name}: {}", claim.method);
+        if let Some(t) = truth {
+            let level = claim.evidence["level"].as_f64().unwrap();
+            assert!(level <= t && level > 0.99 * t, "{name}: {level}");
+        }
+    }
+}
+
+#[test]
+fn non_polynomial_dynamics_are_refused() {
+    use nlcheck::expr::Expr;
+    use nlcheck::scalar::Scalar;
+    // sin(x0) is not a polynomial: the conversion refuses it (the model-file parser refuses
+    // such a [roa] section with exit status 2 before this).
+    let e = Expr::var(0).sin();
+    assert!(nlcheck::lyapunov::model::poly_from_expr(&e, 1, &[]).is_err());
+    let src = "name = \"p\"\nstates = [\"x\"]\ninputs = []\ndynamics = [\"-sin(x)\"]\n[roa]\nmultiplier_degree = 2\n";
+    let err = nlcheck::model_file::parse(src, "p.toml").unwrap_err();
+    assert_eq!(err.exit_code(), 2);
+}

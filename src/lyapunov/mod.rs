@@ -6,6 +6,7 @@
 pub mod exact;
 pub mod gain;
 pub mod linear;
+pub mod model;
 pub mod poly;
 pub mod roa;
 pub mod sdp;
