@@ -16,12 +16,21 @@ pub const SUBJECT: &str = "x4-bidirectional-flyer";
 
 /// Verify every claim and analysis of the paper.
 pub fn verify(cfg: &RunConfig) -> crate::Result<RunResults> {
+    type Area = fn(&RunConfig) -> crate::Result<Part>;
+    // Sec. 3 brackets and rank; STLC and Brockett; Sec. 4 time-varying stabilization;
+    // Lyapunov certificates and gain regions; Secs. 5-6 flatness and tracking
+    let areas: [Area; 5] = [lie::part, stlc::part, tv::part, lyap::part, flat::part];
+    let progress = crate::report::progress::Progress::new(
+        "verifying the paper",
+        areas.len() as u64,
+        cfg.progress,
+    );
     let mut all = Part::default();
-    all.extend(lie::part(cfg)?);
-    all.extend(stlc::part(cfg)?);
-    all.extend(tv::part(cfg)?);
-    all.extend(lyap::part(cfg)?);
-    all.extend(flat::part(cfg)?);
+    for area in areas {
+        all.extend(area(cfg)?);
+        progress.inc(1);
+    }
+    progress.finish();
     Ok(RunResults {
         schema: 1,
         tool: Tool::default(),
