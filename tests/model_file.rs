@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use nlcheck::expr::{Expr, Func};
 use nlcheck::model_file::{
-    self, FUNCS, MAX_DEPTH, Scope, Tree, is_polynomial, load, parse, parse_expression, parse_tree,
-    polynomial_degree, to_source, tree_to_source,
+    self, FUNCS, MAX_DEPTH, MAX_NESTING, Scope, Tree, is_polynomial, load, parse, parse_expression,
+    parse_tree, polynomial_degree, to_source, tree_to_source,
 };
 use proptest::prelude::*;
 
@@ -680,15 +680,38 @@ fn pathological_nesting_is_an_error_not_a_stack_overflow() {
         format!("{}x{}", "sin(".repeat(100_000), ")".repeat(100_000)),
     ] {
         let e = parse_expression(&src, &n).unwrap_err();
-        assert!(e.message.contains("nested too deeply"), "{}", e.message);
+        assert!(e.message.contains("too deep"), "{}", e.message);
     }
     // Just below the limit parses.
     let ok = format!(
         "{}x{}",
-        "(".repeat(MAX_DEPTH - 2),
-        ")".repeat(MAX_DEPTH - 2)
+        "(".repeat(MAX_NESTING - 2),
+        ")".repeat(MAX_NESTING - 2)
     );
     assert!(parse_expression(&ok, &n).is_ok());
+    // A long sum just below the depth limit goes through the whole pipeline (tape, affine
+    // split, derivatives) on a test thread's stack.
+    let terms: Vec<String> = (0..MAX_DEPTH - 10)
+        .map(|k| format!("{}*x*u", k % 7))
+        .collect();
+    let src = format!(
+        "name = \"long\"\nstates = [\"x\"]\ninputs = [\"u\"]\ndynamics = [\"{}\"]\n",
+        terms.join(" + ")
+    );
+    let mf = parse(&src, "long.toml").unwrap();
+    let ca = mf.system.control_affine().unwrap();
+    let want: f64 = (0..MAX_DEPTH - 10).map(|k| (k % 7) as f64 * 0.5).sum();
+    assert!((ca.fields[0][0].eval::<f64>(&[0.5]) - want).abs() < 1e-9 * want);
+    let too_long = src.replace(" + u", " + ").replace(
+        "dynamics = [\"",
+        &format!("dynamics = [\"{}", "x + ".repeat(20)),
+    );
+    assert!(
+        parse(&too_long, "long.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("too deep")
+    );
     // Deeply nested TOML.
     let deep = format!("name = {}1{}\n", "[".repeat(100_000), "]".repeat(100_000));
     assert_eq!(parse(&deep, "d.toml").unwrap_err().exit_code(), 2);
@@ -857,4 +880,35 @@ proptest! {
             }
         }
     }
+}
+
+#[test]
+fn shipped_models_have_their_known_affine_structure() {
+    // sin-input: not affine in u (the bracket checks must not run on it).
+    let s = load(&model("sin-input")).unwrap().system;
+    let e = s.control_affine().unwrap_err();
+    assert_eq!(e.input, "u");
+    // Brockett's integrator: drift 0, g1 = (1, 0, -x2), g2 = (0, 1, x1).
+    let s = load(&model("brockett-integrator")).unwrap().system;
+    let ca = s.control_affine().unwrap();
+    let x = [0.3, -0.7, 1.1];
+    let at = |v: &[Expr]| v.iter().map(|e| e.eval::<f64>(&x)).collect::<Vec<_>>();
+    assert_eq!(at(&ca.drift), vec![0.0; 3]);
+    assert_eq!(at(&ca.fields[0]), vec![1.0, 0.0, 0.7]);
+    assert_eq!(at(&ca.fields[1]), vec![0.0, 1.0, 0.3]);
+    // Every shipped model's equilibrium has a zero residual.
+    for m in ALL_MODELS {
+        let s = load(&model(m)).unwrap().system;
+        assert!(
+            s.equilibrium_residual().iter().all(|r| r.abs() < 1e-15),
+            "{m}"
+        );
+    }
+    // drift-not-stlc: f0 = (0, x1^2), g = (1, 0).
+    let s = load(&model("drift-not-stlc")).unwrap().system;
+    let ca = s.control_affine().unwrap();
+    let x = [1.5, 2.0];
+    let at = |v: &[Expr]| v.iter().map(|e| e.eval::<f64>(&x)).collect::<Vec<_>>();
+    assert_eq!(at(&ca.drift), vec![0.0, 2.25]);
+    assert_eq!(at(&ca.fields[0]), vec![1.0, 0.0]);
 }

@@ -36,7 +36,9 @@ use toml::de::{DeTable, DeValue};
 use crate::expr::Expr;
 use crate::system::System;
 use crate::{Error, Result};
-pub use parser::{ExprError, MAX_DEPTH, Scope, is_identifier, is_reserved, parse_tree};
+pub use parser::{
+    ExprError, MAX_DEPTH, MAX_NESTING, Scope, is_identifier, is_reserved, parse_tree,
+};
 pub use print::tree_to_source;
 pub use tree::{
     FUNCS, Tree, func_from_name, is_polynomial, non_polynomial_part, polynomial_degree,

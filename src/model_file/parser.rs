@@ -17,10 +17,16 @@ use std::ops::Range;
 use super::lexer::{Tok, Token, lex};
 use super::tree::{FUNCS, Tree, func_from_name};
 
-/// The deepest expression tree the parser builds. Real model equations are a few dozen levels
-/// deep at most; the bound keeps every recursive walk of the tree (evaluation, printing,
-/// differentiation downstream) far from the stack limit, whatever the input.
-pub const MAX_DEPTH: usize = 200;
+/// The deepest expression tree the parser builds. A sum or product of `k` terms is `k` levels
+/// deep, so this admits equations of several hundred terms; the bound keeps every recursive
+/// walk of the tree (evaluation, printing, conversion, differentiation downstream) far from the
+/// stack limit of a 2 MiB thread, whatever the input.
+pub const MAX_DEPTH: usize = 1000;
+
+/// The deepest nesting of parentheses, function calls, unary minus and powers, bounded before
+/// the recursive descent recurses (each level costs several stack frames of the parser).
+/// Hand-written equations nest a few levels; generated ones rarely beyond a few dozen.
+pub const MAX_NESTING: usize = 200;
 
 /// A syntax or name error inside one expression.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -171,7 +177,7 @@ struct Parser<'a> {
     tokens: Vec<Token>,
     pos: usize,
     scope: &'a Scope,
-    /// Current recursion depth of the descent, bounded by [`MAX_DEPTH`] before recursing.
+    /// Current recursion depth of the descent, bounded by [`MAX_NESTING`] before recursing.
     nesting: usize,
 }
 
@@ -199,19 +205,19 @@ impl Parser<'_> {
         if depth > MAX_DEPTH {
             return Err(self.err(
                 span,
-                format!("the expression is nested too deeply (more than {MAX_DEPTH} levels)"),
+                format!("the expression is too deep (its tree has more than {MAX_DEPTH} levels; split long sums or products with parentheses)"),
             ));
         }
         Ok((t, depth))
     }
 
-    /// Recurse into `f` one level deeper, refusing beyond [`MAX_DEPTH`] (before the stack
+    /// Recurse into `f` one level deeper, refusing beyond [`MAX_NESTING`] (before the stack
     /// grows, so that `((((...` of any length is an error, not a stack overflow).
     fn deeper(&mut self, span: Range<usize>, f: impl FnOnce(&mut Self) -> Parsed) -> Parsed {
-        if self.nesting >= MAX_DEPTH {
+        if self.nesting >= MAX_NESTING {
             return Err(self.err(
                 span,
-                format!("the expression is nested too deeply (more than {MAX_DEPTH} levels)"),
+                format!("the expression is nested too deeply (more than {MAX_NESTING} levels of parentheses, calls, signs or powers)"),
             ));
         }
         self.nesting += 1;
