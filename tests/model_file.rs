@@ -912,3 +912,57 @@ fn shipped_models_have_their_known_affine_structure() {
     assert_eq!(at(&ca.drift), vec![0.0, 2.25]);
     assert_eq!(at(&ca.fields[0]), vec![1.0, 0.0]);
 }
+
+/// The example of `spec/model-format.md`, verbatim.
+const SPEC_EXAMPLE: &str = r#"
+name = "unicycle"                       # required; used in reports
+description = "kinematic unicycle"      # optional
+states = ["x", "y", "theta"]            # required, identifiers, at least one
+inputs = ["v", "omega"]                 # required (may be empty: an autonomous system)
+parameters = { }                        # optional: name = number
+dynamics = [                            # required: one expression per state, in order
+  "v*cos(theta)",
+  "v*sin(theta)",
+  "omega",
+]
+
+[equilibrium]                           # optional; default: all zero
+state = [0.0, 0.0, 0.0]
+input = [0.0, 0.0]
+
+[sampling]                              # optional; box for sampled checks; default [-1, 1] per state
+low  = [-1.0, -1.0, -3.14159]
+high = [ 1.0,  1.0,  3.14159]
+
+[roa]                                   # optional: region-of-attraction analysis (polynomial dynamics only)
+lyapunov = "x^2 + y^2"                  # optional fixed candidate, in the state names; without it, V is searched
+lyapunov_degree = 2                     # degree of the searched V
+multiplier_degree = 2
+"#;
+
+#[test]
+fn the_spec_example_is_accepted_except_roa_on_a_non_polynomial_system() {
+    // The unicycle is not polynomial, so the example's [roa] section is refused ...
+    let e = parse(SPEC_EXAMPLE, "spec.toml").unwrap_err().to_string();
+    assert!(
+        e.starts_with("spec.toml:21:1: roa:") && e.contains("'cos(theta)'"),
+        "{e}"
+    );
+    // ... and without it the example loads as written.
+    let cut = &SPEC_EXAMPLE[..SPEC_EXAMPLE.find("[roa]").unwrap()];
+    let mf = parse(cut, "spec.toml").unwrap();
+    assert_eq!(mf.system.name, "unicycle");
+    assert_eq!(mf.system.description, "kinematic unicycle");
+    assert_eq!(mf.system.sample_high, vec![1.0, 1.0, 3.14159]);
+    assert!(mf.roa.is_none());
+    assert_eq!(mf.path, "spec.toml");
+    // With polynomial dynamics the same [roa] section is accepted.
+    let poly = SPEC_EXAMPLE
+        .replace("v*cos(theta)", "-x + v")
+        .replace("v*sin(theta)", "-y + x*omega")
+        .replace("  \"omega\",", "  \"-theta^3\",");
+    let roa = parse(&poly, "spec.toml").unwrap().roa.unwrap();
+    assert_eq!((roa.lyapunov_degree, roa.multiplier_degree), (2, 2));
+    let v = roa.lyapunov.unwrap();
+    assert!((v.eval::<f64>(&[3.0, 4.0, 9.0]) - 25.0).abs() < 1e-12);
+}

@@ -8,8 +8,31 @@
 //! ```
 //!
 //! [`load`] / [`parse`] read such a file into a [`ModelFile`]: a [`System`] whose dynamics are
-//! expression trees (`Var(i)` is state `i` for `i < n`, `Var(n + j)` is input `j`; parameters,
-//! `pi` and `e` are substituted as constants), and an optional [`RoaSpec`].
+//! symbolic [`Expr`]s (`Var(i)` is state `i` for `i < n`, `Var(n + j)` is input `j`;
+//! parameters, `pi` and `e` are substituted as constants), and an optional [`RoaSpec`].
+//! The expression language (grammar in [`parser`]) is parsed into a [`Tree`] that keeps exactly
+//! what was written (for messages and [`tree_to_source`]); [`Tree::to_expr`] makes the `Expr`.
+//!
+//! ```
+//! use nlcheck::model_file::parse;
+//! let src = r#"
+//! name = "pendulum"
+//! states = ["theta", "omega"]
+//! inputs = ["u"]
+//! parameters = { g = 9.81, l = 1.0 }
+//! dynamics = ["omega", "-(g/l)*sin(theta) + u"]
+//! "#;
+//! let model = parse(src, "pendulum.toml")?;
+//! assert_eq!(model.system.states, ["theta", "omega"]);
+//! let f1 = model.system.f[1].eval::<f64>(&[std::f64::consts::FRAC_PI_2, 0.0, 1.0]);
+//! assert!((f1 - (1.0 - 9.81)).abs() < 1e-12);
+//!
+//! let typo = src.replace("sin(theta)", "sin(tehta)");
+//! let err = parse(&typo, "pendulum.toml").unwrap_err().to_string();
+//! assert!(err.starts_with("pendulum.toml:6:34: dynamics[1]"));
+//! assert!(err.contains("unknown name 'tehta'; did you mean 'theta'?"));
+//! # Ok::<(), nlcheck::Error>(())
+//! ```
 //!
 //! Every problem with a file is a [`crate::Error::Input`] (exit status 2) whose message is one
 //! paragraph starting `FILE:LINE:COLUMN:` (the position in the TOML file) and naming the key
