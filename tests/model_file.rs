@@ -953,7 +953,7 @@ fn the_spec_example_is_accepted_except_roa_on_a_non_polynomial_system() {
     let mf = parse(cut, "spec.toml").unwrap();
     assert_eq!(mf.system.name, "unicycle");
     assert_eq!(mf.system.description, "kinematic unicycle");
-    assert_eq!(mf.system.sample_high, vec![1.0, 1.0, 3.14159]);
+    assert_eq!(mf.system.sample_high, vec![1.0, 1.0, "3.14159".parse::<f64>().unwrap()]);
     assert!(mf.roa.is_none());
     assert_eq!(mf.path, "spec.toml");
     // With polynomial dynamics the same [roa] section is accepted.
