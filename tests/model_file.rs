@@ -712,6 +712,12 @@ fn pathological_nesting_is_an_error_not_a_stack_overflow() {
             .to_string()
             .contains("too deep")
     );
+    // Nested integer powers whose exponents multiply beyond the engine's i32 arithmetic.
+    let e = parse_expression("((x^50000)^50000)^2", &n).unwrap_err();
+    assert!(e.message.contains("exponents multiply"), "{}", e.message);
+    assert!(parse_expression("pow(x^1001, 1000)", &n).is_err());
+    let ok = parse_expression("(x^1000)^1000", &n).unwrap();
+    assert!((ok.eval::<f64>(&[1.0]) - 1.0).abs() < 1e-15);
     // Deeply nested TOML.
     let deep = format!("name = {}1{}\n", "[".repeat(100_000), "]".repeat(100_000));
     assert_eq!(parse(&deep, "d.toml").unwrap_err().exit_code(), 2);
@@ -853,6 +859,26 @@ proptest! {
     }
 
     #[test]
+    fn files_with_random_dynamics_load_or_fail_cleanly(a in source_strategy(), b in source_strategy(), roa in any::<bool>(), x0 in -2.0f64..2.0) {
+        let src = format!(
+            "name = \"r\"\nstates = [\"x\", \"y\"]\ninputs = [\"z\"]\ndynamics = [\"{a}\", \"{b}\"]\n[equilibrium]\nstate = [{x0}, 0]\n{}",
+            if roa { "[roa]\n" } else { "" }
+        );
+        match parse(&src, "r.toml") {
+            Ok(mf) => {
+                prop_assert_eq!(mf.system.f.len(), 2);
+                prop_assert!(mf.system.equilibrium_residual().iter().all(|r| r.is_finite()));
+                let _ = mf.system.control_affine();
+            }
+            Err(e) => {
+                prop_assert_eq!(e.exit_code(), 2);
+                let msg = e.to_string();
+                prop_assert!(msg.contains("not an equilibrium") || msg.contains("polynomial"), "{}", msg);
+            }
+        }
+    }
+
+    #[test]
     fn garbage_files_never_panic(s in "\\PC{0,300}") {
         if let Err(e) = parse(&s, "g.toml") {
             prop_assert_eq!(e.exit_code(), 2);
@@ -953,7 +979,10 @@ fn the_spec_example_is_accepted_except_roa_on_a_non_polynomial_system() {
     let mf = parse(cut, "spec.toml").unwrap();
     assert_eq!(mf.system.name, "unicycle");
     assert_eq!(mf.system.description, "kinematic unicycle");
-    assert_eq!(mf.system.sample_high, vec![1.0, 1.0, "3.14159".parse::<f64>().unwrap()]);
+    assert_eq!(
+        mf.system.sample_high,
+        vec![1.0, 1.0, "3.14159".parse::<f64>().unwrap()]
+    );
     assert!(mf.roa.is_none());
     assert_eq!(mf.path, "spec.toml");
     // With polynomial dynamics the same [roa] section is accepted.

@@ -60,7 +60,8 @@ use crate::expr::Expr;
 use crate::system::System;
 use crate::{Error, Result};
 pub use parser::{
-    ExprError, MAX_DEPTH, MAX_NESTING, Scope, is_identifier, is_reserved, parse_tree,
+    ExprError, MAX_COMBINED_EXPONENT, MAX_DEPTH, MAX_NESTING, Scope, is_identifier, is_reserved,
+    parse_tree,
 };
 pub use print::tree_to_source;
 pub use tree::{

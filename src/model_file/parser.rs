@@ -52,6 +52,30 @@ impl ExprError {
     }
 }
 
+/// Largest product of the integer exponents along nested powers (`(x^a)^b` is `x^(a b)`).
+/// The symbolic engine merges nested integer powers by multiplying their `i32` exponents; this
+/// bound keeps that product far from overflow, and is far beyond any model's degree.
+pub const MAX_COMBINED_EXPONENT: f64 = 1e6;
+
+/// The largest product of `|integer exponent|` along a root-to-leaf path (in `f64`, so it
+/// cannot overflow). `pow(a, n)` with an integer constant `n` counts too: the engine folds it
+/// into an integer power.
+fn combined_exponent(t: &Tree) -> f64 {
+    let inner = t
+        .children()
+        .into_iter()
+        .map(combined_exponent)
+        .fold(1.0, f64::max);
+    let own = match t {
+        Tree::Powi(_, n) => f64::from(n.unsigned_abs()).max(1.0),
+        Tree::Pow(_, b) => {
+            integer_constant(b).map_or(1.0, |n| f64::from(n.unsigned_abs()).max(1.0))
+        }
+        _ => 1.0,
+    };
+    own * inner
+}
+
 /// Names an expression may use: variables (index = position) and constant parameters.
 #[derive(Clone, Debug, Default)]
 pub struct Scope {
@@ -134,7 +158,18 @@ pub fn parse_tree(src: &str, scope: &Scope) -> Result<Tree, ExprError> {
     let (tree, _) = p.sum()?;
     let t = p.peek().clone();
     match t.tok {
-        Tok::End => Ok(tree),
+        Tok::End => {
+            let e = combined_exponent(&tree);
+            if e > MAX_COMBINED_EXPONENT {
+                return Err(p.err(
+                    0..src.len(),
+                    format!(
+                        "integer exponents multiply to {e:e} along nested powers, above the limit {MAX_COMBINED_EXPONENT:e}"
+                    ),
+                ));
+            }
+            Ok(tree)
+        }
         Tok::RParen => Err(p.err(t.span, "unbalanced parentheses: this ')' closes nothing".into())),
         other => Err(p.err(
             t.span,
@@ -396,15 +431,17 @@ impl Parser<'_> {
                     None => String::new(),
                 };
                 let what = if self.scope.lookup(name).is_some() {
-                    " ('{name}' is a value, not a function; there is no implicit multiplication)"
+                    format!(
+                        " ('{name}' is a value, not a function; there is no implicit multiplication)"
+                    )
                 } else {
-                    ""
+                    String::new()
                 };
                 return Err(self.err(
                     name_span,
                     format!(
                         "unknown function '{name}'{}{hint} (functions: {})",
-                        what.replace("{name}", name),
+                        what,
                         funcs.join(", ")
                     ),
                 ));
