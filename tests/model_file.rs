@@ -809,6 +809,39 @@ fn normal(t: &Tree) -> Tree {
 
 const XYZ: [&str; 3] = ["x", "y", "z"];
 
+/// Pieces of model files, valid and not, for assembling random files.
+const FRAGMENTS: &[&str] = &[
+    "name = \"m\"\n",
+    "states = [\"x\", \"y\"]\n",
+    "states = [\"x\"]\n",
+    "inputs = [\"u\"]\n",
+    "inputs = []\n",
+    "parameters = { k = 2.0, c = -1 }\n",
+    "parameters = { k = nan }\n",
+    "dynamics = [\"y\", \"-k*x + u\"]\n",
+    "dynamics = [\"-x^3\"]\n",
+    "dynamics = [\"sin(x\", \"y)\"]\n",
+    "dynamics = [\"\"\"\n-x\"\"\", 'u*y']\n",
+    "[equilibrium]\n",
+    "state = [0.0, 0.0]\n",
+    "state = [1e308, -0]\n",
+    "input = [0]\n",
+    "[sampling]\n",
+    "low = [-1, -2]\n",
+    "high = [1, inf]\n",
+    "[roa]\n",
+    "lyapunov = \"x^2 + y^2\"\n",
+    "lyapunov_degree = 4\n",
+    "multiplier_degree = -2\n",
+    "[[roa]]\n",
+    "x = [[[[1]]]]\n",
+    "= \"\n",
+    "\"\n",
+    "[\n",
+    "# comment\n",
+    "\n",
+];
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -875,6 +908,15 @@ proptest! {
                 let msg = e.to_string();
                 prop_assert!(msg.contains("not an equilibrium") || msg.contains("polynomial"), "{}", msg);
             }
+        }
+    }
+
+    #[test]
+    fn files_assembled_from_random_fragments_never_panic(parts in proptest::collection::vec(0usize..FRAGMENTS.len(), 0..24)) {
+        let text: String = parts.iter().map(|&i| FRAGMENTS[i]).collect();
+        if let Err(e) = parse(&text, "frag.toml") {
+            prop_assert_eq!(e.exit_code(), 2);
+            prop_assert!(!e.to_string().contains('\n'), "{}", e);
         }
     }
 
