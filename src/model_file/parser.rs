@@ -17,10 +17,16 @@ use std::ops::Range;
 use super::lexer::{Tok, Token, lex};
 use super::tree::{FUNCS, Tree, func_from_name};
 
-/// The deepest expression tree the parser builds. Real model equations are a few dozen levels
-/// deep at most; the bound keeps every recursive walk of the tree (evaluation, printing,
-/// differentiation downstream) far from the stack limit, whatever the input.
-pub const MAX_DEPTH: usize = 200;
+/// The deepest expression tree the parser builds. A sum or product of `k` terms is `k` levels
+/// deep, so this admits equations of several hundred terms; the bound keeps every recursive
+/// walk of the tree (evaluation, printing, conversion, differentiation downstream) far from the
+/// stack limit of a 2 MiB thread, whatever the input.
+pub const MAX_DEPTH: usize = 1000;
+
+/// The deepest nesting of parentheses, function calls, unary minus and powers, bounded before
+/// the recursive descent recurses (each level costs several stack frames of the parser).
+/// Hand-written equations nest a few levels; generated ones rarely beyond a few dozen.
+pub const MAX_NESTING: usize = 200;
 
 /// A syntax or name error inside one expression.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -44,6 +50,30 @@ impl ExprError {
             column,
         }
     }
+}
+
+/// Largest product of the integer exponents along nested powers (`(x^a)^b` is `x^(a b)`).
+/// The symbolic engine merges nested integer powers by multiplying their `i32` exponents; this
+/// bound keeps that product far from overflow, and is far beyond any model's degree.
+pub const MAX_COMBINED_EXPONENT: f64 = 1e6;
+
+/// The largest product of `|integer exponent|` along a root-to-leaf path (in `f64`, so it
+/// cannot overflow). `pow(a, n)` with an integer constant `n` counts too: the engine folds it
+/// into an integer power.
+fn combined_exponent(t: &Tree) -> f64 {
+    let inner = t
+        .children()
+        .into_iter()
+        .map(combined_exponent)
+        .fold(1.0, f64::max);
+    let own = match t {
+        Tree::Powi(_, n) => f64::from(n.unsigned_abs()).max(1.0),
+        Tree::Pow(_, b) => {
+            integer_constant(b).map_or(1.0, |n| f64::from(n.unsigned_abs()).max(1.0))
+        }
+        _ => 1.0,
+    };
+    own * inner
 }
 
 /// Names an expression may use: variables (index = position) and constant parameters.
@@ -128,7 +158,18 @@ pub fn parse_tree(src: &str, scope: &Scope) -> Result<Tree, ExprError> {
     let (tree, _) = p.sum()?;
     let t = p.peek().clone();
     match t.tok {
-        Tok::End => Ok(tree),
+        Tok::End => {
+            let e = combined_exponent(&tree);
+            if e > MAX_COMBINED_EXPONENT {
+                return Err(p.err(
+                    0..src.len(),
+                    format!(
+                        "integer exponents multiply to {e:e} along nested powers, above the limit {MAX_COMBINED_EXPONENT:e}"
+                    ),
+                ));
+            }
+            Ok(tree)
+        }
         Tok::RParen => Err(p.err(t.span, "unbalanced parentheses: this ')' closes nothing".into())),
         other => Err(p.err(
             t.span,
@@ -171,7 +212,7 @@ struct Parser<'a> {
     tokens: Vec<Token>,
     pos: usize,
     scope: &'a Scope,
-    /// Current recursion depth of the descent, bounded by [`MAX_DEPTH`] before recursing.
+    /// Current recursion depth of the descent, bounded by [`MAX_NESTING`] before recursing.
     nesting: usize,
 }
 
@@ -199,19 +240,19 @@ impl Parser<'_> {
         if depth > MAX_DEPTH {
             return Err(self.err(
                 span,
-                format!("the expression is nested too deeply (more than {MAX_DEPTH} levels)"),
+                format!("the expression is too deep (its tree has more than {MAX_DEPTH} levels; split long sums or products with parentheses)"),
             ));
         }
         Ok((t, depth))
     }
 
-    /// Recurse into `f` one level deeper, refusing beyond [`MAX_DEPTH`] (before the stack
+    /// Recurse into `f` one level deeper, refusing beyond [`MAX_NESTING`] (before the stack
     /// grows, so that `((((...` of any length is an error, not a stack overflow).
     fn deeper(&mut self, span: Range<usize>, f: impl FnOnce(&mut Self) -> Parsed) -> Parsed {
-        if self.nesting >= MAX_DEPTH {
+        if self.nesting >= MAX_NESTING {
             return Err(self.err(
                 span,
-                format!("the expression is nested too deeply (more than {MAX_DEPTH} levels)"),
+                format!("the expression is nested too deeply (more than {MAX_NESTING} levels of parentheses, calls, signs or powers)"),
             ));
         }
         self.nesting += 1;
@@ -390,15 +431,17 @@ impl Parser<'_> {
                     None => String::new(),
                 };
                 let what = if self.scope.lookup(name).is_some() {
-                    " ('{name}' is a value, not a function; there is no implicit multiplication)"
+                    format!(
+                        " ('{name}' is a value, not a function; there is no implicit multiplication)"
+                    )
                 } else {
-                    ""
+                    String::new()
                 };
                 return Err(self.err(
                     name_span,
                     format!(
                         "unknown function '{name}'{}{hint} (functions: {})",
-                        what.replace("{name}", name),
+                        what,
                         funcs.join(", ")
                     ),
                 ));
