@@ -321,7 +321,7 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 9] = [
+const ALL_MODELS: [&str; 12] = [
     "x4-augmented",
     "unicycle",
     "brockett-integrator",
@@ -331,6 +331,9 @@ const ALL_MODELS: [&str; 9] = [
     "pendulum",
     "sin-input",
     "van-der-pol-roa",
+    "vdp-reversed",
+    "vdp-reversed-search",
+    "cubic-pair",
 ];
 
 #[test]

@@ -215,7 +215,8 @@ impl Expr {
     }
     pub fn div(a: Expr, b: Expr) -> Expr {
         match (a.as_const(), b.as_const()) {
-            (Some(x), Some(y)) if y != 0.0 => Expr::cst(x / y),
+            // constants fold with IEEE semantics (0/0 is NaN, 1/0 is infinite)
+            (Some(x), Some(y)) => Expr::cst(x / y),
             (Some(x), _) if x == 0.0 => Expr::zero(),
             (_, Some(y)) if y == 1.0 => a,
             (_, Some(y)) if y == -1.0 => Expr::neg(a),
@@ -239,7 +240,10 @@ impl Expr {
             (_, 1) => a,
             (Some(x), _) => Expr::cst(x.powi(n)),
             _ => match a.node() {
-                Node::Powi(b, k) => Expr::powi(b.clone(), k * n),
+                Node::Powi(b, k) => match k.checked_mul(n) {
+                    Some(kn) => Expr::powi(b.clone(), kn),
+                    None => Expr::mk(Node::Powi(a.clone(), n)),
+                },
                 _ => Expr::mk(Node::Powi(a, n)),
             },
         }
