@@ -537,3 +537,23 @@ proptest! {
         prop_assert_eq!(claim(&cs, "brockett").verdict, Verdict::Holds);
     }
 }
+
+/// Full-size (not quick) run of the paper's part: prints the timing (run with --ignored).
+#[test]
+#[ignore]
+fn paper_part_full_timing() {
+    let cfg = nlcheck::config::RunConfig::default();
+    let t0 = std::time::Instant::now();
+    let part = nlcheck::paper::stlc::part(&cfg).unwrap();
+    eprintln!("full paper stlc part: {:?}", t0.elapsed());
+    for c in &part.claims {
+        eprintln!("{}: {} -- {}", c.id, c.verdict.as_str(), c.method);
+        eprintln!("   correction: {:?}", c.correction);
+    }
+    let b = part
+        .claims
+        .iter()
+        .find(|c| c.id == "brockett.not-stabilizable")
+        .unwrap();
+    eprintln!("{}", b.evidence);
+}

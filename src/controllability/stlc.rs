@@ -422,4 +422,21 @@ mod tests {
         assert!((c[0] - 1.0).abs() < 1e-15);
         assert!(c.iter().all(|t| (0.0..=1.0).contains(t)));
     }
+
+    #[test]
+    fn theta_search_finds_a_weight_below_one() {
+        // The bad (1,2) bracket is matched only by the good (3,1) bracket, which has higher
+        // total degree (4 > 3) but lower weighted degree for theta < 1/2 (3 theta + 1 < theta + 2).
+        let b = vec![
+            bv("f0", &[1, 0], &[0.0, 0.0]),
+            bv("f1", &[0, 1], &[1.0, 0.0]),
+            bv("B", &[1, 2], &[0.0, 1.0]),
+            bv("C", &[3, 1], &[0.0, 1.0]),
+        ];
+        let r = sussmann(&b, 2, 4, 1.0);
+        assert!(!r.at_one.holds);
+        let ok = r.success.expect("some theta works");
+        assert!(ok.theta < 0.5, "{}", ok.theta);
+        assert!(ok.theta > 0.0);
+    }
 }

@@ -9,8 +9,10 @@ use serde_json::json;
 use crate::config::RunConfig;
 use crate::controllability::{self, BrockettOutcome, brockett};
 use crate::models::x4_flyer::{AUGMENTED_INPUTS, AUGMENTED_STATES, Augmented, X4Params};
-use crate::results::{Block, Claim, Part, Verdict, math, para, text};
-use crate::system::{Dynamics, System};
+use crate::results::{
+    Block, Claim, Figure, LinePlot, Part, Plot, Series, SeriesStyle, Verdict, math, para, text,
+};
+use crate::system::System;
 
 /// What the paper prints (Sec. 3-4), transcribed; hypotheses, never oracles.
 pub mod printed {
@@ -24,6 +26,9 @@ pub mod printed {
     /// Sec. 3 Proposition: "the system (3) is STLC near the equilibrium" (Sussmann's sense).
     pub const STLC_CLAIM: &str = "System (3)/(4) is small-time locally controllable at the equilibrium, in Sussmann's sense.";
 }
+
+/// Name of the figure of relative residuals.
+pub const FIGURE: &str = "brockett-residuals";
 
 /// The values of `eps` at which the paper's points are tested.
 pub const WITNESS_EPS: [f64; 6] = [1e-2, -1e-2, 1e-3, -1e-3, 1e-4, -1e-4];
@@ -52,11 +57,17 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let lt = controllability::linear_test(&sys, &x_e, &u_e);
     let opts = controllability::brockett_options(cfg);
     let b = controllability::decide_brockett(&sys, &x_e, &u_e, &lt, &opts, cfg.seed);
+    let z_e: Vec<f64> = x_e.iter().chain(&u_e).copied().collect();
+    let targets: Vec<Vec<f64>> = WITNESS_EPS
+        .iter()
+        .map(|&e| printed::WITNESS_DIRECTION.iter().map(|w| w * e).collect())
+        .collect();
+    let tests = brockett::test_points(&sys, &z_e, &targets, &opts, cfg.seed);
     let mut part = Part::default();
     part.claims.push(lie_stlc(&sys, &x_e, &lt, cfg.seed));
-    part.claims.push(not_stabilizable(&b));
-    part.claims
-        .push(witness(&sys, &x_e, &u_e, &b, &opts, cfg.seed));
+    part.claims.push(not_stabilizable(&b, &tests));
+    part.claims.push(witness(&b, &tests, &opts));
+    part.figures.push(residual_figure(&b, &tests));
     Ok(part)
 }
 
@@ -94,7 +105,7 @@ fn lie_stlc(model: &Augmented, x_e: &[f64], lt: &controllability::LinearTest, se
     }
 }
 
-fn not_stabilizable(b: &BrockettOutcome) -> Claim {
+fn not_stabilizable(b: &BrockettOutcome, tests: &[brockett::PointTest]) -> Claim {
     let verdict = match b.verdict {
         Verdict::Fails => Verdict::Holds,
         Verdict::Holds => Verdict::Fails,
@@ -118,6 +129,13 @@ fn not_stabilizable(b: &BrockettOutcome) -> Claim {
             .into_iter()
             .skip(1),
     );
+    let n_in = tests.iter().filter(|t| t.in_image).count();
+    details.push(para(format!(
+        "The proof in the paper rests on the points (0,0,0,0,0,eps); {n_in} of the {} tested are in the image \
+         (claim brockett.witness). The verdict here rests on the direction found by the search, not on those points.",
+        tests.len()
+    )));
+    details.push(Block::Figure(FIGURE.into()));
     Claim {
         id: "brockett.not-stabilizable".into(),
         source: "Sec. 4, Proposition 1".into(),
@@ -139,20 +157,11 @@ fn not_stabilizable(b: &BrockettOutcome) -> Claim {
     }
 }
 
-fn witness<D: Dynamics>(
-    sys: &D,
-    x_e: &[f64],
-    u_e: &[f64],
+fn witness(
     b: &BrockettOutcome,
+    tests: &[brockett::PointTest],
     opts: &brockett::BrockettOptions,
-    seed: u64,
 ) -> Claim {
-    let z_e: Vec<f64> = x_e.iter().chain(u_e).copied().collect();
-    let targets: Vec<Vec<f64>> = WITNESS_EPS
-        .iter()
-        .map(|&e| printed::WITNESS_DIRECTION.iter().map(|w| w * e).collect())
-        .collect();
-    let tests = brockett::test_points(sys, &z_e, &targets, opts, seed);
     let n_in = tests.iter().filter(|t| t.in_image).count();
     let uncovered = b
         .search
@@ -221,9 +230,10 @@ fn witness<D: Dynamics>(
         Some(match &uncovered {
             Some(d) => format!(
                 "The points (0,0,0,0,0,eps) are in the image (preimage at distance |eps| from the equilibrium). Brockett's \
-                 condition fails in another direction: small multiples of w = {} are not in the image of small \
+                 condition fails in another direction: small multiples of w = {}{} are not in the image of small \
                  neighbourhoods (relative miss at least {:.3}).",
                 fmt_vec(&d.w),
+                axis_name(&d.w).map_or(String::new(), |a| format!(" (the {a}' component of f)")),
                 d.min_relative()
             ),
             None => {
@@ -264,5 +274,59 @@ fn witness<D: Dynamics>(
         }),
         correction,
         details,
+    }
+}
+
+/// The state whose axis `w` is (up to sign), if it is one.
+fn axis_name(w: &[f64]) -> Option<&'static str> {
+    let (i, big) =
+        w.iter().enumerate().fold(
+            (0, 0.0_f64),
+            |a, (i, v)| if v.abs() > a.1 { (i, v.abs()) } else { a },
+        );
+    (big > 1.0 - 1e-9).then(|| AUGMENTED_STATES[i])
+}
+
+/// Relative residual per radius: the witness direction (smallest over its eps) and the paper's
+/// points (at radius |eps| / kappa).
+fn residual_figure(b: &BrockettOutcome, tests: &[brockett::PointTest]) -> Figure {
+    let mut series = Vec::new();
+    if let Some(s) = &b.search
+        && let Some(w) = s.witness
+    {
+        let d = &s.directions[w];
+        series.push(Series {
+            label: format!("uncovered direction {}", fmt_vec(&d.w)),
+            points: d
+                .per_radius
+                .iter()
+                .map(|r| (r.radius.log10(), r.min_relative().max(1e-16).log10()))
+                .collect(),
+            style: SeriesStyle::Line,
+        });
+    }
+    let mut pts: Vec<(f64, f64)> = tests
+        .iter()
+        .filter(|t| t.target[5] > 0.0)
+        .map(|t| (t.radius.log10(), t.preimage.relative.max(1e-16).log10()))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    series.push(Series {
+        label: "paper's points (0,0,0,0,0,eps)".into(),
+        points: pts,
+        style: SeriesStyle::Points,
+    });
+    Figure {
+        name: FIGURE.into(),
+        caption: "Brockett test for system (3): smallest relative miss |f(z) - t| / |t| of a target t over the ball of \
+                  radius r about the equilibrium (log10 scale; -16 stands for an exact hit)."
+            .into(),
+        plot: Plot::Lines(LinePlot {
+            title: "Is the target in the image of the ball?".into(),
+            x_label: "log10 r [-]".into(),
+            y_label: "log10 relative miss [-]".into(),
+            series,
+            ..Default::default()
+        }),
     }
 }
