@@ -12,7 +12,9 @@
 //!    is decided by a full SVD of every bracket up to the maximum degree.
 
 use super::bracket::{BracketSet, Field};
-use super::rank::{RANK_TOL, SigmaWorkspace, normalize_columns, rank_at, sigma_min_square};
+use super::rank::{
+    RANK_TOL, SigmaWorkspace, greedy_span, normalize_columns, rank_at, sigma_min_square,
+};
 use super::words::{Word, hall_basis};
 use crate::parallel;
 use crate::rng::{Rng, kronecker_alphas};
@@ -127,6 +129,28 @@ impl StateSampler {
     }
 }
 
+/// `n` spanning brackets at `x`, preferring the strong accessibility algebra: every bracket
+/// other than the drift itself in degree order, then the drift `f0` only if still needed (the
+/// drift varies with the state and is often nearly parallel to other brackets, which would
+/// make the fast path's margin needlessly thin).
+fn preferred_span(set: &BracketSet, x: &[f64], n: usize) -> Option<Vec<usize>> {
+    let mut order: Vec<usize> = (0..set.len())
+        .filter(|&j| set.words[j] != Word::Gen(0))
+        .collect();
+    order.extend((0..set.len()).filter(|&j| set.words[j] == Word::Gen(0)));
+    let k = set.len();
+    let mut all = vec![0.0; n * k];
+    let mut regs = Vec::new();
+    set.eval_into(x, &mut regs, &mut all);
+    normalize_columns(&mut all, n);
+    let cols: Vec<f64> = order
+        .iter()
+        .flat_map(|&j| all[j * n..(j + 1) * n].iter().copied())
+        .collect();
+    let kept = greedy_span(&cols, n, k);
+    (kept.len() == n).then(|| kept.into_iter().map(|i| order[i]).collect())
+}
+
 /// Words of the Hall basis up to `degree`, at most `max_words`.
 fn words_upto(n_gens: usize, degree: usize, max_words: usize) -> Vec<Word> {
     let mut w = hall_basis(n_gens, degree);
@@ -165,11 +189,7 @@ pub fn sampled_accessibility(
     }
 
     // 2. spanning brackets at the first full-rank probe
-    let spanning_idx = probes
-        .iter()
-        .map(|p| rank_at(&set, p))
-        .find(|r| r.rank == n)
-        .map(|r| r.spanning);
+    let spanning_idx = probes.iter().find_map(|p| preferred_span(&set, p, n));
     let fast: Option<BracketSet> = spanning_idx.as_ref().map(|idx| {
         BracketSet::new(
             generators,
@@ -269,5 +289,91 @@ pub fn sampled_accessibility(
         },
         fast_path: total.fast,
         deficient_state: total.deficient.map(|i| sampler.point(i)),
+    }
+}
+
+/// The evidence of a fixed set of `n` brackets checked at sampled states.
+#[derive(Clone, Debug)]
+pub struct FixedSetReport {
+    pub samples: usize,
+    pub min_rank: usize,
+    pub full_rank_count: usize,
+    /// Smallest singular value of the raw (unnormalised) `n x n` matrix seen, and where.
+    pub min_sigma_min: f64,
+    pub argmin_state: Vec<f64>,
+    /// Largest raw smallest singular value seen.
+    pub max_sigma_min: f64,
+}
+
+/// Rank (decided on normalised columns, [`RANK_TOL`]) and raw smallest singular value of the
+/// square matrix whose columns are the `n` brackets of `set`, at `samples` states of the box.
+pub fn sampled_fixed_set(
+    set: &BracketSet,
+    sampler: &StateSampler,
+    samples: usize,
+) -> FixedSetReport {
+    let n = set.n();
+    assert_eq!(set.len(), n, "a fixed set needs n brackets");
+    #[derive(Clone)]
+    struct A {
+        full: usize,
+        min_rank: usize,
+        min: (f64, usize),
+        max: f64,
+    }
+    let init = || A {
+        full: 0,
+        min_rank: usize::MAX,
+        min: (f64::INFINITY, usize::MAX),
+        max: 0.0,
+    };
+    let chunks = parallel::fold_chunks(samples, init, |acc: &mut A, i| {
+        thread_local! {
+            static WS: std::cell::RefCell<Scratch> = Default::default();
+        }
+        WS.with(|ws| {
+            let (x, regs, cols, sw) = &mut *ws.borrow_mut();
+            x.resize(n, 0.0);
+            sampler.point_into(i, x);
+            cols.resize(n * n, 0.0);
+            set.eval_into(x, regs, cols);
+            let raw = crate::lie::rank::singular_values_square_fast(cols, n, sw);
+            normalize_columns(cols, n);
+            let s_norm = sigma_min_square(cols, n, sw);
+            let rank = if s_norm > RANK_TOL {
+                n
+            } else {
+                crate::lie::rank::numeric_rank(cols, n, n)
+            };
+            if rank == n {
+                acc.full += 1;
+            }
+            acc.min_rank = acc.min_rank.min(rank);
+            if lower(raw, i, acc.min) {
+                acc.min = (raw, i);
+            }
+            acc.max = acc.max.max(raw);
+        });
+    });
+    let mut t = init();
+    for c in chunks {
+        t.full += c.full;
+        t.min_rank = t.min_rank.min(c.min_rank);
+        if lower(c.min.0, c.min.1, t.min) {
+            t.min = c.min;
+        }
+        t.max = t.max.max(c.max);
+    }
+    FixedSetReport {
+        samples,
+        min_rank: if samples == 0 { 0 } else { t.min_rank },
+        full_rank_count: t.full,
+        min_sigma_min: if t.min.0.is_finite() { t.min.0 } else { 0.0 },
+        argmin_state: if t.min.1 == usize::MAX {
+            Vec::new()
+        } else {
+            sampler.point(t.min.1)
+        },
+        max_sigma_min: t.max,
     }
 }
