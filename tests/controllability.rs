@@ -557,3 +557,59 @@ fn paper_part_full_timing() {
         .unwrap();
     eprintln!("{}", b.evidence);
 }
+
+/// The shipped model files, with answers derived by hand (see each line), through the same path
+/// as `verify --model FILE --quick`.
+#[test]
+fn shipped_models_give_the_textbook_answers() {
+    use Verdict::{Fails as F, Holds as H};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let expected: &[(&str, [Verdict; 3])] = &[
+        // Chow (driftless, [f1,f2] = (0,0,2)); Brockett's own example: e3 uncovered.
+        ("brockett-integrator.toml", [F, H, F]),
+        ("double-integrator.toml", [H, H, H]),
+        // [f1,[f1,f0]] = (0,2) outside the Kalman range span{e1}; -e2 uncovered.
+        ("drift-not-stlc.toml", [F, F, F]),
+        // x3 unreachable (constant-rank invariant distribution span{e1,e2}); [A B] rank 3.
+        ("linear-uncontrollable.toml", [F, F, H]),
+        ("pendulum.toml", [H, H, H]),
+        // x' = sin u: B = cos 0 = 1.
+        ("sin-input.toml", [H, H, H]),
+        ("unicycle.toml", [F, H, F]),
+        // No inputs: nothing to control; [A B] = A has rank 2.
+        ("van-der-pol-roa.toml", [F, F, H]),
+        // See paper_brockett_claims_match_hand_derivation.
+        ("x4-augmented.toml", [F, H, F]),
+    ];
+    for (file, want) in expected {
+        let model = nlcheck::model_file::load(&dir.join(file)).unwrap();
+        let t0 = std::time::Instant::now();
+        let cs = controllability::generic_checks(&model.system, &quick()).unwrap();
+        let dt = t0.elapsed().as_secs_f64();
+        let got = [
+            claim(&cs, "linearization.controllable").verdict,
+            claim(&cs, "stlc").verdict,
+            claim(&cs, "brockett").verdict,
+        ];
+        eprintln!(
+            "{file}: {got:?} in {dt:.3} s; stlc: {}",
+            claim(&cs, "stlc").method
+        );
+        assert_eq!(
+            &got,
+            want,
+            "{file}: stlc {}, brockett {}",
+            claim(&cs, "stlc").method,
+            claim(&cs, "brockett").method
+        );
+        for c in &cs {
+            // Evidence must be plain finite JSON.
+            let s = serde_json::to_string(&c.evidence).unwrap();
+            assert!(
+                !s.contains("NaN") && !s.contains("inf"),
+                "{file} {}: {s}",
+                c.id
+            );
+        }
+    }
+}

@@ -341,7 +341,13 @@ pub fn decide_stlc(
             ranks_full,
             closed,
         });
-        if closed {
+        if b.m == 0 {
+            out.verdict = Verdict::Fails;
+            out.method = StlcMethod::NotAccessible;
+            out.reason = format!(
+                "the system has no inputs: from x_e, where f vanishes, only x_e itself is reachable (n = {n} > 0)"
+            );
+        } else if closed {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::NotAccessible;
             out.reason = format!(
