@@ -613,3 +613,44 @@ fn shipped_models_give_the_textbook_answers() {
         }
     }
 }
+
+/// x' = u, y' = x^k.
+struct PowerDrift(i32);
+impl Dynamics for PowerDrift {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone(), x[0].powi(self.0)]
+    }
+}
+
+#[test]
+fn higher_odd_power_needs_a_higher_degree_and_is_stlc() {
+    // y' = x^5: ad_f1^5 f0 = (0, 120) has degree 6 (good: degree 5 in f1), every bad bracket
+    // vanishes at 0 (they carry an even number <= 4 of x-derivatives of x^5, or more f0's); so
+    // Sussmann's condition holds at degree 6, above the default 5.
+    let sys = system(&PowerDrift(5));
+    let lt = linear_test(&sys, &zeros(2), &zeros(1));
+    let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
+    assert_eq!(o.verdict, Verdict::Holds, "{}", o.reason);
+    assert_eq!(o.method, StlcMethod::Sussmann);
+    assert!(o.max_degree >= 6);
+}
+
+#[test]
+fn even_power_is_never_called_stlc() {
+    // y' = x^4: y never decreases, so not STLC. The second-order condition does not see it
+    // ([f1,[f1,f0]](0) = 0); the verdict must not be `holds`.
+    let sys = system(&PowerDrift(4));
+    let lt = linear_test(&sys, &zeros(2), &zeros(1));
+    let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
+    assert_ne!(o.verdict, Verdict::Holds, "{}", o.reason);
+    // The obstruction found is ad_f1^4 f0 = (0, 24): degree 1 in f0, 4 in f1.
+    let (label, _) = o.obstruction.as_ref().expect("an obstruction");
+    assert_eq!(label.matches("f1").count(), 4, "{label}");
+    assert!(o.reason.contains("Stefani"), "{}", o.reason);
+}

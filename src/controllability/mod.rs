@@ -437,6 +437,36 @@ pub fn decide_stlc(
             s.at_one.good_rank_below_level, n, b.max_degree
         ),
     };
+    // Higher even orders (Stefani 1986): if STLC, ad_f1^(2k) f0 (x_e) lies in the span of the
+    // brackets with at most 2k - 1 occurrences of f1 (any number of f0). That span is only
+    // enumerated up to the basis degree, so a violation here is reported, not concluded.
+    if b.m == 1 {
+        for k in 2..=(b.max_degree.saturating_sub(1) / 2) {
+            let Some(j) = brackets.iter().position(|bv| bv.degree == [1, 2 * k]) else {
+                continue;
+            };
+            let lower: Vec<&[f64]> = brackets
+                .iter()
+                .filter(|bv| bv.degree[1] < 2 * k)
+                .map(|bv| bv.value.as_slice())
+                .collect();
+            let (basis, _, _) = stlc::span_basis(&lower, n, scale);
+            let t = stlc::in_span(&basis, &brackets[j].value, scale);
+            if !t.in_span {
+                out.reason.push_str(&format!(
+                    ". Note: {}(x_e) is not in the span of the enumerated brackets (degree <= {}) with at most {} \
+                     occurrences of f1 (relative residual {:.3e}); by Stefani's necessary condition this indicates that \
+                     the system is not STLC, but the span of all such brackets (any number of f0) was not enumerated, \
+                     so the verdict stays inconclusive",
+                    brackets[j].label,
+                    b.max_degree,
+                    2 * k - 1,
+                    t.residual_rel
+                ));
+                break;
+            }
+        }
+    }
     if let Some(c) = first {
         out.obstruction = Some((c.label, c.test));
     }
@@ -761,15 +791,27 @@ pub const PROBE_REL: f64 = 1e-2;
 /// Number of probe states for the closure test.
 pub const PROBES: usize = 8;
 
-/// The degree of the P. Hall basis used for `n_gens` generators.
-pub fn choose_max_degree(n_gens: usize) -> usize {
+/// When the decision at the default degree is undecided, the degree is raised one step at a
+/// time up to this (within [`HALL_BUDGET`]): e.g. `x' = u, y' = x^k` needs degree `k + 1`.
+pub const MAX_DEGREE_CAP: usize = 8;
+
+/// The largest degree `<= cap` whose P. Hall basis on `n_gens` generators fits [`HALL_BUDGET`]
+/// (at least 1).
+pub fn degree_within_budget(n_gens: usize, cap: usize) -> usize {
     let mut d = 1;
-    for cand in 2..=DEFAULT_MAX_DEGREE {
+    for cand in 2..=cap {
         if hall_basis(n_gens, cand).len() <= HALL_BUDGET {
             d = cand;
+        } else {
+            break;
         }
     }
     d
+}
+
+/// The default degree of the P. Hall basis for `n_gens` generators.
+pub fn choose_max_degree(n_gens: usize) -> usize {
+    degree_within_budget(n_gens, DEFAULT_MAX_DEGREE)
 }
 
 fn permute_word(w: &Word, perm: &[usize]) -> Word {
@@ -876,8 +918,32 @@ pub fn probes(sys: &System, x_e: &[f64], seed: u64) -> Vec<Vec<f64>> {
 /// Decide STLC for a [`System`] at `(x_e, u_e)` (the control-affine split is taken about the
 /// system's `u_eq`, which must be `u_e`).
 pub fn stlc_for_system(sys: &System, x_e: &[f64], linear: &LinearTest, seed: u64) -> StlcOutcome {
+    let d0 = choose_max_degree(sys.m() + 1);
+    let cap = degree_within_budget(sys.m() + 1, MAX_DEGREE_CAP);
+    let mut out = stlc_at_degree(sys, x_e, linear, seed, d0);
+    let mut d = d0;
+    while d < cap
+        && matches!(
+            out.method,
+            StlcMethod::Undecided | StlcMethod::AccessibilityUndecided
+        )
+    {
+        d += 1;
+        out = stlc_at_degree(sys, x_e, linear, seed, d);
+    }
+    out
+}
+
+/// [`stlc_for_system`] with the P. Hall basis up to `max_degree`.
+pub fn stlc_at_degree(
+    sys: &System,
+    x_e: &[f64],
+    linear: &LinearTest,
+    seed: u64,
+    max_degree: usize,
+) -> StlcOutcome {
     let n = sys.n();
-    match system_brackets(sys, None) {
+    match system_brackets(sys, Some(max_degree)) {
         Err(e) => decide_stlc(
             n,
             x_e,
