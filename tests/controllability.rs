@@ -654,3 +654,48 @@ fn even_power_is_never_called_stlc() {
     assert_eq!(label.matches("f1").count(), 4, "{label}");
     assert!(o.reason.contains("Stefani"), "{}", o.reason);
 }
+
+/// x1' = u1, x2' = u2, x3' = x1^2 + sign * x2^2.
+struct TwoSquares(f64);
+impl Dynamics for TwoSquares {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![
+            u[0].clone(),
+            u[1].clone(),
+            x[0].clone() * x[0].clone() + S::cst(self.0) * x[1].clone() * x[1].clone(),
+        ]
+    }
+}
+
+#[test]
+fn definite_two_input_quadratic_names_the_unneutralized_bracket() {
+    // x3 never decreases (not STLC). The symmetrized bad bracket
+    // [f1,[f1,f0]] + [f2,[f2,f0]] = (0, 0, 4) is not neutralized; no necessary condition for
+    // two inputs is implemented, so the verdict is inconclusive and names it.
+    let sys = system(&TwoSquares(1.0));
+    let lt = linear_test(&sys, &zeros(3), &zeros(2));
+    let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
+    assert_eq!(o.verdict, Verdict::Inconclusive, "{}", o.reason);
+    let (label, t) = o.obstruction.as_ref().expect("named");
+    assert_eq!(label.matches("f0").count(), 1, "{label}");
+    assert!(t.residual_rel > 0.1);
+}
+
+#[test]
+fn symmetrization_cancels_the_indefinite_quadratic() {
+    // With x1^2 - x2^2 the symmetrized bad brackets of degree 3 vanish: no bad bracket is left
+    // un-neutralized, and the answer turns on completeness of the finite check (the good
+    // brackets do not span e3), so the verdict must not be `fails`.
+    let sys = system(&TwoSquares(-1.0));
+    let lt = linear_test(&sys, &zeros(3), &zeros(2));
+    let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
+    assert_ne!(o.verdict, Verdict::Fails, "{}", o.reason);
+    let s = o.sussmann.as_ref().expect("Sussmann ran");
+    assert!(s.at_one.first_failure.is_none(), "{}", o.reason);
+}

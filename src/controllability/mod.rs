@@ -433,7 +433,8 @@ pub fn decide_stlc(
         ),
         None => format!(
             "every enumerated bad bracket is neutralized, but the good brackets of weighted degree below the first \
-             unenumerated bad level span only {} of {} dimensions; raise the basis degree above {}",
+             unenumerated bad level span only {} of {} dimensions, so the bad brackets beyond degree {} are not covered \
+             by the finite check (Sussmann's condition may still hold; it is not established)",
             s.at_one.good_rank_below_level, n, b.max_degree
         ),
     };
