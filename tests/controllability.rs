@@ -699,3 +699,42 @@ fn symmetrization_cancels_the_indefinite_quadratic() {
     let s = o.sussmann.as_ref().expect("Sussmann ran");
     assert!(s.at_one.first_failure.is_none(), "{}", o.reason);
 }
+
+#[test]
+fn same_seed_gives_the_same_evidence() {
+    let sys = system(&Unicycle);
+    let a = controllability::generic_checks(&sys, &quick()).unwrap();
+    let b = controllability::generic_checks(&sys, &quick()).unwrap();
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(
+            serde_json::to_string(&x.evidence).unwrap(),
+            serde_json::to_string(&y.evidence).unwrap()
+        );
+    }
+    let cfg = RunConfig {
+        quick: true,
+        ..Default::default()
+    };
+    let p = nlcheck::paper::stlc::part(&cfg).unwrap();
+    let q = nlcheck::paper::stlc::part(&cfg).unwrap();
+    for (x, y) in p.claims.iter().zip(&q.claims) {
+        assert_eq!(
+            serde_json::to_string(x).unwrap(),
+            serde_json::to_string(y).unwrap()
+        );
+    }
+}
+
+#[test]
+fn paper_verdicts_do_not_depend_on_quick() {
+    let full = nlcheck::paper::stlc::part(&RunConfig::default()).unwrap();
+    let quick = nlcheck::paper::stlc::part(&RunConfig {
+        quick: true,
+        ..Default::default()
+    })
+    .unwrap();
+    for (a, b) in full.claims.iter().zip(&quick.claims) {
+        assert_eq!(a.id, b.id);
+        assert_eq!(a.verdict, b.verdict, "{}", a.id);
+    }
+}
