@@ -41,8 +41,22 @@ fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |a, b| a.max(b.abs()))
 }
 
-fn fmt_vec(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|a| format!("{a:.6e}")).collect();
+/// A number for report text: plain for moderate magnitudes, scientific otherwise.
+pub fn fmt_num(a: f64) -> String {
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e4).contains(&a.abs()) {
+        let s = format!("{a:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        format!("{a:.6e}")
+    }
+}
+
+/// A vector for report text.
+pub fn fmt_vec(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|&a| fmt_num(a)).collect();
     format!("({})", parts.join(", "))
 }
 
@@ -156,7 +170,14 @@ pub fn linear_claim(t: &LinearTest, n: usize) -> Claim {
         verdict,
         method,
         evidence,
-        correction: None,
+        correction: (!t.controllable).then(|| {
+            format!(
+                "The linearization at the equilibrium has Kalman rank {} < {n}: its uncontrollable subspace has \
+                 dimension {}.",
+                t.kalman.rank,
+                n - t.kalman.rank
+            )
+        }),
         details,
     }
 }
@@ -553,7 +574,12 @@ pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
         verdict: o.verdict,
         method: format!("{}: {}.", o.method.as_str(), o.reason),
         evidence,
-        correction: None,
+        correction: (o.verdict == Verdict::Fails).then(|| {
+            format!(
+                "The system is not small-time locally controllable at the equilibrium ({}).",
+                o.reason
+            )
+        }),
         details,
     }
 }
@@ -766,7 +792,14 @@ pub fn brockett_claim(o: &BrockettOutcome) -> Claim {
             o.options.starts, o.reason
         ),
         evidence: brockett_evidence(o),
-        correction: None,
+        correction: match (o.verdict, o.search.as_ref().and_then(|s| s.witness.map(|w| &s.directions[w]))) {
+            (Verdict::Fails, Some(d)) => Some(format!(
+                "Brockett's condition fails: small multiples of w = {} are not in the image of small neighbourhoods of \
+                 the equilibrium, so no continuous static feedback makes it asymptotically stable.",
+                fmt_vec(&d.w)
+            )),
+            _ => None,
+        },
         details,
     }
 }

@@ -7,7 +7,7 @@
 use serde_json::json;
 
 use crate::config::RunConfig;
-use crate::controllability::{self, BrockettOutcome, brockett};
+use crate::controllability::{self, BrockettOutcome, brockett, fmt_num, fmt_vec};
 use crate::models::x4_flyer::{AUGMENTED_INPUTS, AUGMENTED_STATES, Augmented, X4Params};
 use crate::results::{
     Block, Claim, Figure, LinePlot, Part, Plot, Series, SeriesStyle, Verdict, math, para, text,
@@ -33,17 +33,12 @@ pub const FIGURE: &str = "brockett-residuals";
 /// The values of `eps` at which the paper's points are tested.
 pub const WITNESS_EPS: [f64; 6] = [1e-2, -1e-2, 1e-3, -1e-3, 1e-4, -1e-4];
 
-fn fmt_vec(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|a| format!("{a:.4e}")).collect();
-    format!("({})", parts.join(", "))
-}
-
 fn names(z: &[f64]) -> String {
     AUGMENTED_STATES
         .iter()
         .chain(AUGMENTED_INPUTS.iter())
         .zip(z)
-        .map(|(n, v)| format!("{n} = {v:.4e}"))
+        .map(|(n, v)| format!("{n} = {}", fmt_num(*v)))
         .collect::<Vec<_>>()
         .join(", ")
 }
