@@ -477,6 +477,14 @@ fn nonzero_input_equilibrium_takes_the_drift_about_u_e() {
     // About u_e = 1 the drift is (0, x^2): the second-order obstruction, as for QuadraticDrift.
     assert_eq!(st.verdict, Verdict::Fails);
     assert_eq!(st.evidence["method"], "second-order-necessary");
+    // Brockett about (0, u_e = 1): f = (u - 1, x^2) misses (0, -eps).
+    let br = claim(&cs, "brockett");
+    assert_eq!(br.verdict, Verdict::Fails, "{}", br.method);
+    assert!(
+        br.evidence["witness"][1].as_f64().unwrap() < -0.5,
+        "{}",
+        br.evidence["witness"]
+    );
 }
 
 #[test]
