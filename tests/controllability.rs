@@ -746,3 +746,15 @@ fn paper_verdicts_do_not_depend_on_quick() {
         assert_eq!(a.verdict, b.verdict, "{}", a.id);
     }
 }
+
+#[test]
+fn high_power_is_never_called_inaccessible() {
+    // y' = x^12: accessible at 0 through ad_f1^12 f0 (degree 13, beyond every basis used); the
+    // brackets of degree <= 8 vanish at 0 like x^(12-7), which the closure test must see at its
+    // probes rather than call the system inaccessible. (Not STLC: y never decreases.)
+    let sys = system(&PowerDrift(12));
+    let lt = linear_test(&sys, &zeros(2), &zeros(1));
+    let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
+    assert_eq!(o.verdict, Verdict::Inconclusive, "{}", o.reason);
+    assert_eq!(o.method, StlcMethod::AccessibilityUndecided, "{}", o.reason);
+}

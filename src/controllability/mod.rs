@@ -262,9 +262,27 @@ pub struct StlcOutcome {
     pub brackets: Vec<BracketValue>,
 }
 
-fn rank_of(vals: &[Vec<f64>], idx: impl Iterator<Item = usize>, n: usize, scale: f64) -> usize {
-    let vs: Vec<&[f64]> = idx.map(|k| vals[k].as_slice()).collect();
-    stlc::span_basis(&vs, n, scale).0.len()
+/// A bracket value with norm below `ZERO_COLUMN_RTOL` times the largest at that state counts
+/// as zero in the closure test; the others are normalized to unit length, so that a direction
+/// that is small but present near `x_e` (e.g. `7 x^6` next to `1`) still raises the rank. The
+/// brackets are exact formulas evaluated in `f64`: a column that vanishes identically evaluates
+/// to exactly zero or to rounding (~1e-16 relative), three orders below the cut.
+pub const ZERO_COLUMN_RTOL: f64 = 1e-13;
+
+/// Rank of the normalized, non-negligible columns `idx` of `vals` (used by the closure test,
+/// where sensitivity makes the test more conservative).
+fn rank_normalized(vals: &[Vec<f64>], idx: impl Iterator<Item = usize>, n: usize) -> usize {
+    let norms: Vec<f64> = vals
+        .iter()
+        .map(|w| w.iter().map(|a| a * a).sum::<f64>().sqrt())
+        .collect();
+    let top = norms.iter().copied().fold(0.0, f64::max);
+    let cols: Vec<Vec<f64>> = idx
+        .filter(|&k| norms[k] > ZERO_COLUMN_RTOL * top && norms[k] > 0.0)
+        .map(|k| vals[k].iter().map(|a| a / norms[k]).collect())
+        .collect();
+    let vs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+    stlc::span_basis(&vs, n, 1.0).0.len()
 }
 
 /// Decide STLC at `x_e` in the order of the issue: accessibility, linear test, Chow, Sussmann,
@@ -347,13 +365,8 @@ pub fn decide_stlc(
         let mut ranks_full = Vec::new();
         for p in std::iter::once(x_e.to_vec()).chain(b.probes.iter().cloned()) {
             let v = (b.eval)(&p);
-            let sc = v
-                .iter()
-                .map(|w| w.iter().map(|a| a * a).sum::<f64>().sqrt())
-                .fold(0.0, f64::max)
-                .max(scale);
-            ranks_lower.push(rank_of(&v, lower.iter().copied(), n, sc));
-            ranks_full.push(rank_of(&v, all.iter().copied(), n, sc));
+            ranks_lower.push(rank_normalized(&v, lower.iter().copied(), n));
+            ranks_full.push(rank_normalized(&v, all.iter().copied(), n));
         }
         let closed = b.max_degree >= 2 && ranks_lower.iter().chain(&ranks_full).all(|&r| r == rank);
         out.closure = Some(ClosureTest {
@@ -818,11 +831,12 @@ pub const HALL_BUDGET: usize = 400;
 /// demanding and therefore still sound.
 pub const MAX_SYMMETRIZED_INPUTS: usize = 4;
 
-/// Probes for the closure test are at distance `PROBE_REL` times the half-width of the
-/// sampling box from `x_e` (small enough to be "near x_e", large enough that a rank change of
-/// a polynomial distribution shows well above the span threshold).
-pub const PROBE_REL: f64 = 1e-2;
-/// Number of probe states for the closure test.
+/// Probes for the closure test are at these distances, relative to the half-width of the
+/// sampling box, from `x_e`: near `x_e`, and far enough that a rank change of a polynomial
+/// distribution of high order (`x^k`, whose brackets vanish like `x^(k-D)`) shows above the
+/// zero-column cut. More probes can only make the test more conservative.
+pub const PROBE_REL: [f64; 3] = [1e-2, 1e-1, 5e-1];
+/// Number of probe directions (each at every distance of [`PROBE_REL`]).
 pub const PROBES: usize = 8;
 
 /// When the decision at the default degree is undecided, the degree is raised one step at a
@@ -939,14 +953,18 @@ pub fn system_brackets(
 pub fn probes(sys: &System, x_e: &[f64], seed: u64) -> Vec<Vec<f64>> {
     let n = sys.n();
     let mut rng = crate::rng::Rng::new(seed, 0x9B0E);
-    (0..PROBES)
-        .map(|_| {
-            let d = rng.unit_vector(n);
-            (0..n)
-                .map(|i| x_e[i] + PROBE_REL * 0.5 * (sys.sample_high[i] - sys.sample_low[i]) * d[i])
-                .collect()
-        })
-        .collect()
+    let mut out = Vec::new();
+    for _ in 0..PROBES {
+        let d = rng.unit_vector(n);
+        for rel in PROBE_REL {
+            out.push(
+                (0..n)
+                    .map(|i| x_e[i] + rel * 0.5 * (sys.sample_high[i] - sys.sample_low[i]) * d[i])
+                    .collect(),
+            );
+        }
+    }
+    out
 }
 
 /// Decide STLC for a [`System`] at `(x_e, u_e)` (the control-affine split is taken about the
