@@ -269,6 +269,16 @@ fn paper_brockett_claims_match_hand_derivation() {
     assert_eq!(st.verdict, Verdict::Holds, "{}", st.method);
     assert_eq!(st.evidence["method"], "sussmann");
     assert_eq!(st.evidence["lie_rank"], 6);
+    // The good spanning brackets are the paper's six (as Hall words, up to sign and order).
+    let sp = st.evidence["spanning_brackets"].as_array().unwrap();
+    assert_eq!(sp.len(), 6);
+    let degs: Vec<usize> = sp
+        .iter()
+        .map(|w| w.as_str().unwrap().matches('f').count())
+        .collect();
+    let mut sorted = degs.clone();
+    sorted.sort_unstable();
+    assert_eq!(sorted, vec![1, 1, 2, 3, 3, 4], "{sp:?}");
     let ns = part
         .claims
         .iter()

@@ -510,9 +510,40 @@ pub fn decide_stlc(
 }
 
 /// The `stlc` claim from an outcome.
+/// A spanning set chosen greedily in basis order (lowest degree first) from the good brackets
+/// at `x_e` (from all brackets when `good_only` is false): the brackets an expert would cite.
+pub fn greedy_spanning(
+    brackets: &[BracketValue],
+    n: usize,
+    scale: f64,
+    good_only: bool,
+) -> Vec<usize> {
+    let mut chosen: Vec<usize> = Vec::new();
+    for (k, b) in brackets.iter().enumerate() {
+        if (good_only && b.is_bad()) || chosen.len() == n {
+            continue;
+        }
+        let vs: Vec<&[f64]> = chosen
+            .iter()
+            .map(|&j| brackets[j].value.as_slice())
+            .collect();
+        let (basis, _, _) = stlc::span_basis(&vs, n, scale);
+        if !stlc::in_span(&basis, &b.value, scale).in_span {
+            chosen.push(k);
+        }
+    }
+    chosen
+}
+
 pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
     let sus = o.sussmann.as_ref();
+    let spanning: Vec<String> =
+        greedy_spanning(&o.brackets, n, o.scale, o.method == StlcMethod::Sussmann)
+            .into_iter()
+            .map(|k| o.brackets[k].label.clone())
+            .collect();
     let evidence = json!({
+        "spanning_brackets": spanning,
         "method": o.method.as_str(),
         "max_degree": o.max_degree,
         "lie_rank": o.lie_rank,
@@ -537,6 +568,17 @@ pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
         o.verdict.as_str(),
         o.reason
     ))];
+    if !spanning.is_empty() {
+        details.push(para(format!(
+            "{} brackets chosen in order of degree that are independent at x_e: {}.",
+            if o.method == StlcMethod::Sussmann {
+                "Good"
+            } else {
+                "Lie"
+            },
+            spanning.join(", ")
+        )));
+    }
     if let Some(s) = sus {
         let at = s.success.as_ref().unwrap_or(&s.at_one);
         let rows: Vec<Vec<Vec<crate::results::Inline>>> = at
