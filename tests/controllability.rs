@@ -269,6 +269,16 @@ fn paper_brockett_claims_match_hand_derivation() {
     assert_eq!(st.verdict, Verdict::Holds, "{}", st.method);
     assert_eq!(st.evidence["method"], "sussmann");
     assert_eq!(st.evidence["lie_rank"], 6);
+    // The good spanning brackets are the paper's six (as Hall words, up to sign and order).
+    let sp = st.evidence["spanning_brackets"].as_array().unwrap();
+    assert_eq!(sp.len(), 6);
+    let degs: Vec<usize> = sp
+        .iter()
+        .map(|w| w.as_str().unwrap().matches('f').count())
+        .collect();
+    let mut sorted = degs.clone();
+    sorted.sort_unstable();
+    assert_eq!(sorted, vec![1, 1, 2, 3, 3, 4], "{sp:?}");
     let ns = part
         .claims
         .iter()
@@ -477,6 +487,14 @@ fn nonzero_input_equilibrium_takes_the_drift_about_u_e() {
     // About u_e = 1 the drift is (0, x^2): the second-order obstruction, as for QuadraticDrift.
     assert_eq!(st.verdict, Verdict::Fails);
     assert_eq!(st.evidence["method"], "second-order-necessary");
+    // Brockett about (0, u_e = 1): f = (u - 1, x^2) misses (0, -eps).
+    let br = claim(&cs, "brockett");
+    assert_eq!(br.verdict, Verdict::Fails, "{}", br.method);
+    assert!(
+        br.evidence["witness"][1].as_f64().unwrap() < -0.5,
+        "{}",
+        br.evidence["witness"]
+    );
 }
 
 #[test]
@@ -536,4 +554,217 @@ proptest! {
         prop_assert_eq!(claim(&cs, "stlc").verdict, Verdict::Holds);
         prop_assert_eq!(claim(&cs, "brockett").verdict, Verdict::Holds);
     }
+}
+
+/// Full-size (not quick) run of the paper's part: prints the timing (run with --ignored).
+#[test]
+#[ignore]
+fn paper_part_full_timing() {
+    let cfg = nlcheck::config::RunConfig::default();
+    let t0 = std::time::Instant::now();
+    let part = nlcheck::paper::stlc::part(&cfg).unwrap();
+    eprintln!("full paper stlc part: {:?}", t0.elapsed());
+    for c in &part.claims {
+        eprintln!("{}: {} -- {}", c.id, c.verdict.as_str(), c.method);
+        eprintln!("   correction: {:?}", c.correction);
+    }
+    let b = part
+        .claims
+        .iter()
+        .find(|c| c.id == "brockett.not-stabilizable")
+        .unwrap();
+    eprintln!("{}", b.evidence);
+}
+
+/// The shipped model files, with answers derived by hand (see each line), through the same path
+/// as `verify --model FILE --quick`.
+#[test]
+fn shipped_models_give_the_textbook_answers() {
+    use Verdict::{Fails as F, Holds as H};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let expected: &[(&str, [Verdict; 3])] = &[
+        // Chow (driftless, [f1,f2] = (0,0,2)); Brockett's own example: e3 uncovered.
+        ("brockett-integrator.toml", [F, H, F]),
+        ("double-integrator.toml", [H, H, H]),
+        // [f1,[f1,f0]] = (0,2) outside the Kalman range span{e1}; -e2 uncovered.
+        ("drift-not-stlc.toml", [F, F, F]),
+        // x3 unreachable (constant-rank invariant distribution span{e1,e2}); [A B] rank 3.
+        ("linear-uncontrollable.toml", [F, F, H]),
+        ("pendulum.toml", [H, H, H]),
+        // x' = sin u: B = cos 0 = 1.
+        ("sin-input.toml", [H, H, H]),
+        ("unicycle.toml", [F, H, F]),
+        // No inputs: nothing to control; [A B] = A has rank 2.
+        ("van-der-pol-roa.toml", [F, F, H]),
+        // See paper_brockett_claims_match_hand_derivation.
+        ("x4-augmented.toml", [F, H, F]),
+    ];
+    for (file, want) in expected {
+        let model = nlcheck::model_file::load(&dir.join(file)).unwrap();
+        let t0 = std::time::Instant::now();
+        let cs = controllability::generic_checks(&model.system, &quick()).unwrap();
+        let dt = t0.elapsed().as_secs_f64();
+        let got = [
+            claim(&cs, "linearization.controllable").verdict,
+            claim(&cs, "stlc").verdict,
+            claim(&cs, "brockett").verdict,
+        ];
+        eprintln!(
+            "{file}: {got:?} in {dt:.3} s; stlc: {}",
+            claim(&cs, "stlc").method
+        );
+        assert_eq!(
+            &got,
+            want,
+            "{file}: stlc {}, brockett {}",
+            claim(&cs, "stlc").method,
+            claim(&cs, "brockett").method
+        );
+        for c in &cs {
+            // Evidence must be plain finite JSON.
+            let s = serde_json::to_string(&c.evidence).unwrap();
+            assert!(
+                !s.contains("NaN") && !s.contains("inf"),
+                "{file} {}: {s}",
+                c.id
+            );
+        }
+    }
+}
+
+/// x' = u, y' = x^k.
+struct PowerDrift(i32);
+impl Dynamics for PowerDrift {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone(), x[0].powi(self.0)]
+    }
+}
+
+#[test]
+fn higher_odd_power_needs_a_higher_degree_and_is_stlc() {
+    // y' = x^5: ad_f1^5 f0 = (0, 120) has degree 6 (good: degree 5 in f1), every bad bracket
+    // vanishes at 0 (they carry an even number <= 4 of x-derivatives of x^5, or more f0's); so
+    // Sussmann's condition holds at degree 6, above the default 5.
+    let sys = system(&PowerDrift(5));
+    let lt = linear_test(&sys, &zeros(2), &zeros(1));
+    let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
+    assert_eq!(o.verdict, Verdict::Holds, "{}", o.reason);
+    assert_eq!(o.method, StlcMethod::Sussmann);
+    assert!(o.max_degree >= 6);
+}
+
+#[test]
+fn even_power_is_never_called_stlc() {
+    // y' = x^4: y never decreases, so not STLC. The second-order condition does not see it
+    // ([f1,[f1,f0]](0) = 0); the verdict must not be `holds`.
+    let sys = system(&PowerDrift(4));
+    let lt = linear_test(&sys, &zeros(2), &zeros(1));
+    let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
+    assert_ne!(o.verdict, Verdict::Holds, "{}", o.reason);
+    // The obstruction found is ad_f1^4 f0 = (0, 24): degree 1 in f0, 4 in f1.
+    let (label, _) = o.obstruction.as_ref().expect("an obstruction");
+    assert_eq!(label.matches("f1").count(), 4, "{label}");
+    assert!(o.reason.contains("Stefani"), "{}", o.reason);
+}
+
+/// x1' = u1, x2' = u2, x3' = x1^2 + sign * x2^2.
+struct TwoSquares(f64);
+impl Dynamics for TwoSquares {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![
+            u[0].clone(),
+            u[1].clone(),
+            x[0].clone() * x[0].clone() + S::cst(self.0) * x[1].clone() * x[1].clone(),
+        ]
+    }
+}
+
+#[test]
+fn definite_two_input_quadratic_names_the_unneutralized_bracket() {
+    // x3 never decreases (not STLC). The symmetrized bad bracket
+    // [f1,[f1,f0]] + [f2,[f2,f0]] = (0, 0, 4) is not neutralized; no necessary condition for
+    // two inputs is implemented, so the verdict is inconclusive and names it.
+    let sys = system(&TwoSquares(1.0));
+    let lt = linear_test(&sys, &zeros(3), &zeros(2));
+    let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
+    assert_eq!(o.verdict, Verdict::Inconclusive, "{}", o.reason);
+    let (label, t) = o.obstruction.as_ref().expect("named");
+    assert_eq!(label.matches("f0").count(), 1, "{label}");
+    assert!(t.residual_rel > 0.1);
+}
+
+#[test]
+fn symmetrization_cancels_the_indefinite_quadratic() {
+    // With x1^2 - x2^2 the symmetrized bad brackets of degree 3 vanish: no bad bracket is left
+    // un-neutralized, and the answer turns on completeness of the finite check (the good
+    // brackets do not span e3), so the verdict must not be `fails`.
+    let sys = system(&TwoSquares(-1.0));
+    let lt = linear_test(&sys, &zeros(3), &zeros(2));
+    let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
+    assert_ne!(o.verdict, Verdict::Fails, "{}", o.reason);
+    let s = o.sussmann.as_ref().expect("Sussmann ran");
+    assert!(s.at_one.first_failure.is_none(), "{}", o.reason);
+}
+
+#[test]
+fn same_seed_gives_the_same_evidence() {
+    let sys = system(&Unicycle);
+    let a = controllability::generic_checks(&sys, &quick()).unwrap();
+    let b = controllability::generic_checks(&sys, &quick()).unwrap();
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(
+            serde_json::to_string(&x.evidence).unwrap(),
+            serde_json::to_string(&y.evidence).unwrap()
+        );
+    }
+    let cfg = RunConfig {
+        quick: true,
+        ..Default::default()
+    };
+    let p = nlcheck::paper::stlc::part(&cfg).unwrap();
+    let q = nlcheck::paper::stlc::part(&cfg).unwrap();
+    for (x, y) in p.claims.iter().zip(&q.claims) {
+        assert_eq!(
+            serde_json::to_string(x).unwrap(),
+            serde_json::to_string(y).unwrap()
+        );
+    }
+}
+
+#[test]
+fn paper_verdicts_do_not_depend_on_quick() {
+    let full = nlcheck::paper::stlc::part(&RunConfig::default()).unwrap();
+    let quick = nlcheck::paper::stlc::part(&RunConfig {
+        quick: true,
+        ..Default::default()
+    })
+    .unwrap();
+    for (a, b) in full.claims.iter().zip(&quick.claims) {
+        assert_eq!(a.id, b.id);
+        assert_eq!(a.verdict, b.verdict, "{}", a.id);
+    }
+}
+
+#[test]
+fn high_power_is_never_called_inaccessible() {
+    // y' = x^12: accessible at 0 through ad_f1^12 f0 (degree 13, beyond every basis used); the
+    // brackets of degree <= 8 vanish at 0 like x^(12-7), which the closure test must see at its
+    // probes rather than call the system inaccessible. (Not STLC: y never decreases.)
+    let sys = system(&PowerDrift(12));
+    let lt = linear_test(&sys, &zeros(2), &zeros(1));
+    let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
+    assert_eq!(o.verdict, Verdict::Inconclusive, "{}", o.reason);
+    assert_eq!(o.method, StlcMethod::AccessibilityUndecided, "{}", o.reason);
 }
