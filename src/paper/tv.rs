@@ -873,8 +873,9 @@ fn reduced_factor(l: &TvLaw, pts: &[SVector<f64, 4>], small_angle: bool) -> Opti
     r.ok().map(|r| r.factor_per_period)
 }
 
-/// Largest |component| over the last period, from a small initial state, and the size of
-/// the initial state: the per-component convergence check.
+/// Largest |component| over the last period, from the initial state `x0`, followed by the
+/// largest |u| and |psi| there: the per-component convergence check (over the whole period,
+/// not only at the stroboscopic times).
 fn last_period_amplitudes(
     l: &TvLaw,
     x0: SVector<f64, 6>,
@@ -888,13 +889,17 @@ fn last_period_amplitudes(
         t1,
         &opts(),
     )?;
-    let mut amp = vec![0.0f64; 6];
+    let mut amp = vec![0.0f64; 8];
     for k in 0..=200 {
-        let t = t1 - l.period() + l.period() * k as f64 / 200.0;
-        let x = sol.at(t.min(t1))?;
+        let t = (t1 - l.period() + l.period() * k as f64 / 200.0).min(t1);
+        let x = sol.at(t)?;
+        let xa: [f64; 6] = x.into();
+        let u = l.control(t, &xa);
         for i in 0..6 {
             amp[i] = amp[i].max(x[i].abs());
         }
+        amp[6] = amp[6].max(u[0].abs());
+        amp[7] = amp[7].max(u[1].abs());
     }
     Ok(amp)
 }
@@ -933,7 +938,8 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     let l = law(K1, K2, EPS);
     let x0 = SVector::<f64, 6>::new(1e-3, 0.0, -1e-3, 0.0, 0.0, 0.0);
     let periods = periods_for(EPS, K1.min(K2)) * 2;
-    let amp = last_period_amplitudes(&l, x0, periods)?;
+    let amp_all = last_period_amplitudes(&l, x0, periods)?;
+    let (amp, inputs_amp) = (amp_all[..6].to_vec(), amp_all[6..].to_vec());
     // the same from a 1000 times smaller initial state: beta (weight 0) keeps its amplitude
     let amp_small = last_period_amplitudes(&l, x0 * 1e-3, periods)?;
     // the gains' role: factor per period at eps nominal for k1 = k2 = k
@@ -994,7 +1000,8 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             "factor_reduced_true": red_true.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "factor_reduced_small_angle": red_small.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "last_period_max_abs": fins(&amp),
-            "last_period_max_abs_scaled_1e-3": fins(&amp_small),
+            "last_period_max_abs_scaled_1e-3": fins(&amp_small[..6]),
+            "last_period_max_abs_u_psi": fins(&inputs_amp),
             "gain_scan_k": gain_scan.iter().map(|g| g.0).collect::<Vec<_>>(),
             "gain_scan_factor": gain_scan.iter().map(|g| g.1.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "all_sampled_gains_contract": all_gains_contract,
@@ -1080,7 +1087,13 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
                 " from an initial state of size {size0:.1e}; not converging: {not_converging:?}."
             )),
         ]),
+        para(format!(
+            "The input psi does not vanish either: largest |u|, |psi| over the last period {:.2e}, {:.2e} (Fig. 4).",
+            inputs_amp[0], inputs_amp[1]
+        )),
         Block::Figure(fig.name.clone()),
+        Block::Figure("fig3-tv-states".into()),
+        Block::Figure("fig4-tv-inputs".into()),
     ];
     Ok((c, vec![fig]))
 }
@@ -1212,9 +1225,15 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
         id: "gain-region.tv".into(),
         summary: format!(
             "Contraction of the one-period map of the full loop (3)+(5) over gains and eps: {stable1} of {n_plane1} (k, eps) cells \
-             and {stable2} of {} (k1, k2) cells at eps = {eps_fixed} contract; largest contracting eps per k: {:?}.",
+             and {stable2} of {} (k1, k2) cells at eps = {eps_fixed} contract; largest contracting eps of the grid per k \
+             (k = {:?}): {}.",
             ks.len() * ks.len(),
+            ks,
             eps_max_by_k
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         evidence: json!({
             "k_grid": ks, "eps_grid": eps_grid, "eps_fixed": eps_fixed,
