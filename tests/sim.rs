@@ -436,3 +436,19 @@ fn reduced_loops_match_hand_derivation() {
     assert!((ht[1] - (2.0 * rho * s - 2.0 * 1.2) * bd.sin()).abs() < 1e-12);
     assert!((ht[3] - (2.0 * rho * s - 2.0 * 1.2) * bd.cos()).abs() < 1e-12);
 }
+
+#[test]
+fn sphere_points_lie_on_the_homogeneous_unit_sphere() {
+    use nlcheck::sim::poincare::sphere_points;
+    let dil = Dilation {
+        weights: [1.0, 2.0, 0.0],
+    };
+    let pts = sphere_points(&dil, 50, &[0.0, 0.0, 3.0], &[0.1, 0.2, 0.3]);
+    assert_eq!(pts.len(), 50);
+    for p in &pts {
+        assert!((dil.norm(p) - 1.0).abs() < 1e-12);
+        assert!(p[2].abs() <= 3.0);
+        // homogeneous norm is of degree 1 under the dilation
+        assert!((dil.norm(&dil.apply(7.0, p)) - 7.0).abs() < 1e-12);
+    }
+}

@@ -934,6 +934,14 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     let (lo, hi) = (0.02, 2.0);
     let bis = averaging::bisect_threshold(lo, hi, cfg.pick(12, 6), contracts)?;
     let nominal = full_factor(&law(K1, K2, EPS), &pts);
+    // independent check of the estimate: a 4 times denser, differently shifted sphere sample just
+    // below and above eps0 (5 % margins)
+    let dense_pts = full_sphere(cfg, 4 * n_pts, 71);
+    let eps0_check = bis.as_ref().ok().map(|&(e, _)| {
+        let below = full_factor(&law(K1, K2, 0.95 * e), &dense_pts).map(|r| r.factor_per_period);
+        let above = full_factor(&law(K1, K2, 1.05 * e), &dense_pts).map(|r| r.factor_per_period);
+        (below, above)
+    });
     // per-component check from a small initial state at the nominal eps
     let l = law(K1, K2, EPS);
     let x0 = SVector::<f64, 6>::new(1e-3, 0.0, -1e-3, 0.0, 0.0, 0.0);
@@ -990,6 +998,9 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
         json!({
             "eps0_estimate": eps0.map(fin).unwrap_or(Value::Null),
             "eps0_bracket": bis.as_ref().ok().map(|p| fin(p.1)).unwrap_or(Value::Null),
+            "eps0_check_dense_sphere_points": 4 * n_pts,
+            "eps0_check_factor_at_0.95_eps0": eps0_check.and_then(|c| c.0).map(fin).unwrap_or(Value::Null),
+            "eps0_check_factor_at_1.05_eps0": eps0_check.and_then(|c| c.1).map(fin).unwrap_or(Value::Null),
             "k1": K1, "k2": K2, "eps_nominal": EPS,
             "sphere_points": n_pts, "beta_box": BETA_BOX, "horizon_s": HORIZON_S,
             "factor_per_period_nominal": nominal_factor.map(fin).unwrap_or(Value::Null),
