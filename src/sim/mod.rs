@@ -16,6 +16,10 @@
 //! (Hairer's; scipy's `solve_ivp` uses the same), a step is accepted when it is `<= 1`.
 //! Integration runs forward only (`t1 >= t0`).
 //!
+//! Submodules: [`poincare`] (period maps, dilations, contraction over the unit sphere of a
+//! dilation), [`floquet`] (Floquet multipliers of linear periodic systems by short-interval
+//! factors and periodic QR, with Liouville's check), [`tableau`] (the coefficients).
+//!
 //! # Examples
 //!
 //! ```
