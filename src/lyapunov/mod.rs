@@ -6,7 +6,9 @@
 pub mod exact;
 pub mod gain;
 pub mod linear;
+pub mod model;
 pub mod poly;
+pub mod roa;
 pub mod sdp;
 pub mod sos;
 pub mod svec;
