@@ -631,6 +631,12 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
             "printed_field_residual": pr.as_ref().map(|r| fin(r.max_residual)).unwrap_or(Value::Null),
         }),
     );
+    if verdict == Verdict::Fails {
+        c.correction = Some(format!(
+            "The field of (7) is not homogeneous of degree 0 for these weights: degrees found {degrees:?}, largest relative \
+             residual {worst:.2e}; weight vectors in {{0,1,2}}^6 that make the full loop homogeneous of degree 0: {found6:?}."
+        ));
+    }
     c.details = vec![para(format!(
         "Degree found for (7): {:?} (residual {worst:.1e}). Full loop (x, x1, y, y1, alpha, beta): weights found {:?} \
          (beta has weight 0: it is not scaled, and beta_d is of degree 0). The printed decomposition with 2/rho in h1 gives \
@@ -679,6 +685,12 @@ fn zero_mean() -> Claim {
         json!({"mean_g1": fin(m1), "mean_g2": fin(m2), "mean_g1_128": fin(m1b), "mean_g2_128": fin(m2b),
                "periodicity_defect_g1": fin(per1), "periodicity_defect_g2": fin(per2), "max_jump": fin(jump), "grid_step": h}),
     );
+    if !ok {
+        c.correction = Some(format!(
+            "Computed: mean g1 = {m1:.3e}, mean g2 = {m2:.3e}, periodicity defects {per1:.1e}, {per2:.1e}, largest jump \
+             {jump:.2e} on a grid of step {h:.2e}."
+        ));
+    }
     c.details = vec![para(format!("Means: g1 {m1:.1e}, g2 {m2:.1e}."))];
     c
 }
@@ -728,6 +740,11 @@ fn averaged(cfg: &RunConfig) -> crate::Result<Claim> {
             "quadrature_convergence_true_loop": conv.iter().map(|p| json!([p.0, fin(p.1)])).collect::<Vec<_>>(),
         }),
     );
+    if !ok {
+        c.correction = Some(format!(
+            "The computed average of the field of (7) differs from (9) by up to {diff:?} (per component x, x1, y, y1)."
+        ));
+    }
     c.details = vec![para(format!(
         "Largest difference from (9): {:?}. The exact reduced loop with the true sin(beta_d), cos(beta_d) averages to a \
          different, nonlinear (Bessel-function) field: differences up to {:?}. Trapezoid convergence on it (nodes, error): {:?}.",
@@ -775,6 +792,12 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
         Verdict::Fails
     };
     let lyap = rep.lyapunov.as_ref();
+    let correction = (verdict == Verdict::Fails).then(|| {
+        format!(
+            "The averaged matrix is not Hurwitz: eigenvalues {:?}, Hurwitz minors {:?}.",
+            rep.eigenvalues, rep.hurwitz_minors
+        )
+    });
     let mut c = claim(
         "tv.averaged-hurwitz",
         "Sec. 4",
@@ -797,6 +820,7 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
             "by_eigenvalues": rep.by_eigenvalues, "by_routh_hurwitz": rep.by_routh_hurwitz, "by_lyapunov": rep.by_lyapunov,
         }),
     );
+    c.correction = correction;
     c.details = vec![
         para(format!(
             "Eigenvalues {:?}; characteristic polynomial {:?}; Hurwitz minors {:?}; Lyapunov residual {:.1e}.",
