@@ -631,6 +631,12 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
             "printed_field_residual": pr.as_ref().map(|r| fin(r.max_residual)).unwrap_or(Value::Null),
         }),
     );
+    if verdict == Verdict::Fails {
+        c.correction = Some(format!(
+            "The field of (7) is not homogeneous of degree 0 for these weights: degrees found {degrees:?}, largest relative \
+             residual {worst:.2e}; weight vectors in {{0,1,2}}^6 that make the full loop homogeneous of degree 0: {found6:?}."
+        ));
+    }
     c.details = vec![para(format!(
         "Degree found for (7): {:?} (residual {worst:.1e}). Full loop (x, x1, y, y1, alpha, beta): weights found {:?} \
          (beta has weight 0: it is not scaled, and beta_d is of degree 0). The printed decomposition with 2/rho in h1 gives \
@@ -679,6 +685,12 @@ fn zero_mean() -> Claim {
         json!({"mean_g1": fin(m1), "mean_g2": fin(m2), "mean_g1_128": fin(m1b), "mean_g2_128": fin(m2b),
                "periodicity_defect_g1": fin(per1), "periodicity_defect_g2": fin(per2), "max_jump": fin(jump), "grid_step": h}),
     );
+    if !ok {
+        c.correction = Some(format!(
+            "Computed: mean g1 = {m1:.3e}, mean g2 = {m2:.3e}, periodicity defects {per1:.1e}, {per2:.1e}, largest jump \
+             {jump:.2e} on a grid of step {h:.2e}."
+        ));
+    }
     c.details = vec![para(format!("Means: g1 {m1:.1e}, g2 {m2:.1e}."))];
     c
 }
@@ -728,6 +740,11 @@ fn averaged(cfg: &RunConfig) -> crate::Result<Claim> {
             "quadrature_convergence_true_loop": conv.iter().map(|p| json!([p.0, fin(p.1)])).collect::<Vec<_>>(),
         }),
     );
+    if !ok {
+        c.correction = Some(format!(
+            "The computed average of the field of (7) differs from (9) by up to {diff:?} (per component x, x1, y, y1)."
+        ));
+    }
     c.details = vec![para(format!(
         "Largest difference from (9): {:?}. The exact reduced loop with the true sin(beta_d), cos(beta_d) averages to a \
          different, nonlinear (Bessel-function) field: differences up to {:?}. Trapezoid convergence on it (nodes, error): {:?}.",
@@ -775,6 +792,12 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
         Verdict::Fails
     };
     let lyap = rep.lyapunov.as_ref();
+    let correction = (verdict == Verdict::Fails).then(|| {
+        format!(
+            "The averaged matrix is not Hurwitz: eigenvalues {:?}, Hurwitz minors {:?}.",
+            rep.eigenvalues, rep.hurwitz_minors
+        )
+    });
     let mut c = claim(
         "tv.averaged-hurwitz",
         "Sec. 4",
@@ -797,6 +820,7 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
             "by_eigenvalues": rep.by_eigenvalues, "by_routh_hurwitz": rep.by_routh_hurwitz, "by_lyapunov": rep.by_lyapunov,
         }),
     );
+    c.correction = correction;
     c.details = vec![
         para(format!(
             "Eigenvalues {:?}; characteristic polynomial {:?}; Hurwitz minors {:?}; Lyapunov residual {:.1e}.",
@@ -873,8 +897,9 @@ fn reduced_factor(l: &TvLaw, pts: &[SVector<f64, 4>], small_angle: bool) -> Opti
     r.ok().map(|r| r.factor_per_period)
 }
 
-/// Largest |component| over the last period, from a small initial state, and the size of
-/// the initial state: the per-component convergence check.
+/// Largest |component| over the last period, from the initial state `x0`, followed by the
+/// largest |u| and |psi| there: the per-component convergence check (over the whole period,
+/// not only at the stroboscopic times).
 fn last_period_amplitudes(
     l: &TvLaw,
     x0: SVector<f64, 6>,
@@ -888,13 +913,17 @@ fn last_period_amplitudes(
         t1,
         &opts(),
     )?;
-    let mut amp = vec![0.0f64; 6];
+    let mut amp = vec![0.0f64; 8];
     for k in 0..=200 {
-        let t = t1 - l.period() + l.period() * k as f64 / 200.0;
-        let x = sol.at(t.min(t1))?;
+        let t = (t1 - l.period() + l.period() * k as f64 / 200.0).min(t1);
+        let x = sol.at(t)?;
+        let xa: [f64; 6] = x.into();
+        let u = l.control(t, &xa);
         for i in 0..6 {
             amp[i] = amp[i].max(x[i].abs());
         }
+        amp[6] = amp[6].max(u[0].abs());
+        amp[7] = amp[7].max(u[1].abs());
     }
     Ok(amp)
 }
@@ -929,11 +958,20 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     let (lo, hi) = (0.02, 2.0);
     let bis = averaging::bisect_threshold(lo, hi, cfg.pick(12, 6), contracts)?;
     let nominal = full_factor(&law(K1, K2, EPS), &pts);
+    // independent check of the estimate: a 4 times denser, differently shifted sphere sample just
+    // below and above eps0 (5 % margins)
+    let dense_pts = full_sphere(cfg, 4 * n_pts, 71);
+    let eps0_check = bis.as_ref().ok().map(|&(e, _)| {
+        let below = full_factor(&law(K1, K2, 0.95 * e), &dense_pts).map(|r| r.factor_per_period);
+        let above = full_factor(&law(K1, K2, 1.05 * e), &dense_pts).map(|r| r.factor_per_period);
+        (below, above)
+    });
     // per-component check from a small initial state at the nominal eps
     let l = law(K1, K2, EPS);
     let x0 = SVector::<f64, 6>::new(1e-3, 0.0, -1e-3, 0.0, 0.0, 0.0);
     let periods = periods_for(EPS, K1.min(K2)) * 2;
-    let amp = last_period_amplitudes(&l, x0, periods)?;
+    let amp_all = last_period_amplitudes(&l, x0, periods)?;
+    let (amp, inputs_amp) = (amp_all[..6].to_vec(), amp_all[6..].to_vec());
     // the same from a 1000 times smaller initial state: beta (weight 0) keeps its amplitude
     let amp_small = last_period_amplitudes(&l, x0 * 1e-3, periods)?;
     // the gains' role: factor per period at eps nominal for k1 = k2 = k
@@ -984,6 +1022,9 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
         json!({
             "eps0_estimate": eps0.map(fin).unwrap_or(Value::Null),
             "eps0_bracket": bis.as_ref().ok().map(|p| fin(p.1)).unwrap_or(Value::Null),
+            "eps0_check_dense_sphere_points": 4 * n_pts,
+            "eps0_check_factor_at_0.95_eps0": eps0_check.and_then(|c| c.0).map(fin).unwrap_or(Value::Null),
+            "eps0_check_factor_at_1.05_eps0": eps0_check.and_then(|c| c.1).map(fin).unwrap_or(Value::Null),
             "k1": K1, "k2": K2, "eps_nominal": EPS,
             "sphere_points": n_pts, "beta_box": BETA_BOX, "horizon_s": HORIZON_S,
             "factor_per_period_nominal": nominal_factor.map(fin).unwrap_or(Value::Null),
@@ -994,7 +1035,8 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             "factor_reduced_true": red_true.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "factor_reduced_small_angle": red_small.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "last_period_max_abs": fins(&amp),
-            "last_period_max_abs_scaled_1e-3": fins(&amp_small),
+            "last_period_max_abs_scaled_1e-3": fins(&amp_small[..6]),
+            "last_period_max_abs_u_psi": fins(&inputs_amp),
             "gain_scan_k": gain_scan.iter().map(|g| g.0).collect::<Vec<_>>(),
             "gain_scan_factor": gain_scan.iter().map(|g| g.1.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "all_sampled_gains_contract": all_gains_contract,
@@ -1080,7 +1122,13 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
                 " from an initial state of size {size0:.1e}; not converging: {not_converging:?}."
             )),
         ]),
+        para(format!(
+            "The input psi does not vanish either: largest |u|, |psi| over the last period {:.2e}, {:.2e} (Fig. 4).",
+            inputs_amp[0], inputs_amp[1]
+        )),
         Block::Figure(fig.name.clone()),
+        Block::Figure("fig3-tv-states".into()),
+        Block::Figure("fig4-tv-inputs".into()),
     ];
     Ok((c, vec![fig]))
 }
@@ -1212,9 +1260,15 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
         id: "gain-region.tv".into(),
         summary: format!(
             "Contraction of the one-period map of the full loop (3)+(5) over gains and eps: {stable1} of {n_plane1} (k, eps) cells \
-             and {stable2} of {} (k1, k2) cells at eps = {eps_fixed} contract; largest contracting eps per k: {:?}.",
+             and {stable2} of {} (k1, k2) cells at eps = {eps_fixed} contract; largest contracting eps of the grid per k \
+             (k = {:?}): {}.",
             ks.len() * ks.len(),
+            ks,
             eps_max_by_k
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         evidence: json!({
             "k_grid": ks, "eps_grid": eps_grid, "eps_fixed": eps_fixed,
