@@ -531,3 +531,45 @@ fn corrected_law_converges_from_small_errors() {
         simulate_tracker(&tr, [0.05, 0.0, -0.05, 0.0], 200, 0.02, "test").expect("simulation");
     assert!(run.final_error() > 1.0, "{}", run.final_error());
 }
+
+/// The exact flat inverse makes the error dynamics exactly linear, Delta'' = -k1 Delta' - k2 Delta,
+/// even through the singular time of (17): with k1 = 2, k2 = 1 each axis follows
+/// e(t) = (e0 + (e0' + e0) t) e^{-t}. The integrator runs at rtol 1e-9, atol 1e-11 on states of
+/// size ~2 m, so 1e-7 m bounds its global error with a wide margin.
+#[test]
+fn flat_inverse_gives_exactly_linear_error_dynamics_through_the_singular_time() {
+    let p = X4Params::default();
+    let r = RationalPointToPoint {
+        target: vec![2.0, 2.0],
+        t_final_s: 10.0,
+    };
+    let map = FlyerFlatMap {
+        params: p,
+        branch: Branch::Atan2 { sign: 1.0 },
+    };
+    let sing =
+        nlcheck::flat::flatmap::singular_points(&map, &r, &RootOptions::default()).expect("roots");
+    assert_eq!(sing.len(), 1);
+    assert!((sing[0].t - 5.0).abs() <= ROOT_TOL && sing[0].multiplicity == 2);
+    let inputs = ReferenceInputs::new(p, &r, &sing);
+    let tr = Tracker {
+        inputs,
+        law: Law::FlatInverse,
+        gains: Gains::uniform(2.0, 1.0),
+        delta: 0.0,
+    };
+    let e0 = [0.1, 0.02, -0.1, 0.05];
+    let run = simulate_tracker(&tr, e0, 100, 0.02, "test").expect("simulation");
+    assert!(run.escaped_at.is_none());
+    for (t, s) in run.times.iter().zip(&run.states) {
+        let ref_now = tr.inputs.at(*t);
+        for (axis, (e, ed)) in [(0, (e0[0], e0[1])), (2, (e0[2], e0[3]))] {
+            let want = (e + (ed + e) * t) * (-t).exp();
+            let got = s[axis] - ref_now.state[axis];
+            assert!(
+                (got - want).abs() <= 1e-7,
+                "t={t} axis={axis}: {got} vs {want}"
+            );
+        }
+    }
+}

@@ -609,6 +609,25 @@ fn tracking_stable_claim(
     let window = 0.05 * T_F;
     let printed_tr = trackers(p, r17, sing, Law::Printed, Gains::uniform(K1, K2), DELTA);
     let (pa_max, pa_min, p_defect, _, _) = linearization_scan(&printed_tr, n, &[], 0.0);
+    // Dependence of the printed law's defect on (p_d, T_f).
+    let mut plan_defects = Vec::new();
+    for (pd, tf) in PLANS {
+        let r = RationalPointToPoint {
+            target: vec![pd, pd],
+            t_final_s: tf,
+        };
+        let s = singular_points(
+            &FlyerFlatMap {
+                params: *p,
+                branch: Branch::Atan2 { sign: 1.0 },
+            },
+            &r,
+            &root_options(),
+        )?;
+        let tr = trackers(p, &r, &s, Law::Printed, Gains::uniform(K1, K2), DELTA);
+        let (amax, _, d, _, _) = linearization_scan(&tr, n, &[], 0.0);
+        plan_defects.push(json!({"p_d": pd, "t_f": tf, "printed_law_reference_defect": num(d), "printed_law_abscissa_max": num(amax)}));
+    }
     let mut gain_rows = Vec::new();
     let mut unstable = 0usize;
     let mut ev_gains = Vec::new();
@@ -681,6 +700,7 @@ fn tracking_stable_claim(
     c.evidence = json!({
         "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA,
         "printed_law_reference_defect": num(p_defect),
+        "plan_dependence": plan_defects.clone(),
         "printed_law_abscissa_min": num(pa_min),
         "printed_law_abscissa_max": num(pa_max),
         "gain_pairs": ev_gains,
@@ -704,10 +724,22 @@ fn tracking_stable_claim(
     }
     c.details = vec![
         para(format!(
-            "(a) Printed law: the error at zero error is not stationary (defect {} m/s^2); its linearization has spectral abscissa in [{}, {}] 1/s.",
+            "(a) Printed law: the error at zero error is not stationary (defect {} m/s^2); its linearization has spectral abscissa in [{}, {}] 1/s. For the (p_d [m], T_f [s]) pairs {}, the defects are {} m/s^2 (the other claims of this section do not depend on p_d, T_f).",
             fmt(p_defect),
             fmt(pa_min),
-            fmt(pa_max)
+            fmt(pa_max),
+            PLANS
+                .iter()
+                .map(|(a, b)| format!("({a}, {b})"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            plan_defects
+                .iter()
+                .map(|v| fmt(v["printed_law_reference_defect"]
+                    .as_f64()
+                    .unwrap_or(f64::NAN)))
+                .collect::<Vec<_>>()
+                .join(", ")
         )),
         para(
             "(b) Spectral abscissa (1/s) of the linearized error dynamics, per gain pair (k1, k2):",
