@@ -17,7 +17,7 @@ use crate::config::RunConfig;
 use crate::flat::flatmap::{check_flat_map, singular_points};
 use crate::flat::reference::{PolynomialReference, RationalPointToPoint, Reference, derivatives};
 use crate::flat::roots::Root;
-use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa};
+use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa, wrap_angle};
 use crate::models::x4_flyer::tracking::{
     Branch, ESCAPE_ERROR_M, FlyerFlatMap, Gains, Law, PrintedFlatMap, ReferenceInputs, Run,
     Tracker, YawGains, lateral_bump_reference, min_thrust, printed, root_options, simulate_tracker,
@@ -367,36 +367,61 @@ fn inverse_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
         && product_var <= AD_TOL;
     if c.verdict == Verdict::Fails {
         c.correction = Some(format!(
-            "On the model, M (12) = {} at every sample{}, so (12) gives m Delta x'' = nu_y, m Delta y'' = nu_x instead of (13). The law (Delta u, Delta psi) = m M^-1 nu = m [[sin psi, cos psi], [cos psi / u, -sin psi / u]] nu does give (13) (residual {}). Against its own printed (11), (12) is the inverse (residual {}) but still misses the factor m (Delta'' = nu / m).",
+            "On the model, M (12) = {}{}; (13) needs M (12) = m I. The law (Delta u, Delta psi) = m M^-1 nu = m [[sin psi, cos psi], [cos psi / u, -sin psi / u]] nu does give (13) (residual {}). Against its own printed (11), (12) is {} (residual of (12)(11) - I: {}){}.",
             if swap_like {
-                "[[0, 1], [1, 0]]".to_string()
+                "[[0, 1], [1, 0]] at every sample (a constant matrix), so (12) gives m Delta x'' = nu_y, m Delta y'' = nu_x: the axes are crossed".to_string()
             } else {
-                format!("{:?}", prod.as_slice())
+                format!(
+                    "{:?} at the first sample (largest variation over the samples {})",
+                    prod.as_slice(),
+                    fmt(product_var)
+                )
             },
-            if product_var <= AD_TOL {
-                " (a constant matrix)"
-            } else {
-                ""
-            },
+            "",
             fmt(corrected_res),
-            fmt(inv_printed)
+            if inv_printed <= AD_TOL {
+                "the inverse"
+            } else {
+                "not the inverse"
+            },
+            fmt(inv_printed),
+            if to_13_printed > AD_TOL {
+                format!(
+                    ", and (1/m) (11) (12) - I reaches {} (the factor m is missing: Delta'' = nu / m)",
+                    fmt(to_13_printed)
+                )
+            } else {
+                String::new()
+            }
         ));
     }
-    c.details = vec![
+    c.details = Vec::new();
+    if swap_like {
+        c.details.extend(vec![
         para("With M the model's matrix of flat.jacobian and L the printed (12):"),
-        display(
-            r"M\,L = \begin{pmatrix} \sin\psi & u\cos\psi \\ \cos\psi & -u\sin\psi \end{pmatrix}\frac{1}{u}\begin{pmatrix} u\cos\psi & u\sin\psi \\ -\sin\psi & \cos\psi \end{pmatrix} = \begin{pmatrix} 0 & 1 \\ 1 & 0 \end{pmatrix}",
-        ),
-        para(format!(
-            "computed by AD at {n} samples (largest deviation of (1/m) M L from I: {}, variation of M L over the samples: {}). The deviation dynamics under (12) are therefore m Delta x'' = nu_y, m Delta y'' = nu_x: with (14) the x error is driven by the y error and vice versa, and the characteristic polynomial s^4 - (k1x k1y s^2 + (k1x k2y + k1y k2x) s + k2x k2y)/m^2 has no s^3 term and a negative constant term, so it has a root with positive real part for every choice of positive gains (see flat.tracking-stable).",
+            display(
+                r"M\,L = \begin{pmatrix} \sin\psi & u\cos\psi \\ \cos\psi & -u\sin\psi \end{pmatrix}\frac{1}{u}\begin{pmatrix} u\cos\psi & u\sin\psi \\ -\sin\psi & \cos\psi \end{pmatrix} = \begin{pmatrix} 0 & 1 \\ 1 & 0 \end{pmatrix}",
+            ),
+            para(format!(
+                "computed by AD at {n} samples (largest deviation of (1/m) M L from I: {}, variation of M L over the samples: {}). The deviation dynamics under (12) are therefore m Delta x'' = nu_y, m Delta y'' = nu_x: with (14) the x error is driven by the y error and vice versa, and the characteristic polynomial s^4 - (k1x k1y s^2 + (k1x k2y + k1y k2x) s + k2x k2y)/m^2 has no s^3 term and a negative constant term, so it has a root with positive real part for every choice of positive gains (see flat.tracking-stable).",
+                fmt(to_13),
+                fmt(product_var)
+            )),
+        ]);
+    } else {
+        c.details.push(para(format!(
+            "M (12) computed by AD at {n} samples: {:?} at the first (largest deviation of (1/m) M L from I: {}, variation over the samples: {}).",
+            prod.as_slice(),
             fmt(to_13),
             fmt(product_var)
-        )),
+        )));
+    }
+    c.details.extend(vec![
         display(
             r"\begin{pmatrix} \Delta u \\ \Delta\psi \end{pmatrix} = m\,M^{-1}\nu = m\begin{pmatrix} \sin\psi^r & \cos\psi^r \\ \frac{\cos\psi^r}{u^r} & -\frac{\sin\psi^r}{u^r} \end{pmatrix}\begin{pmatrix} \nu_x \\ \nu_y \end{pmatrix}",
         ),
         para("is the inverse that gives (13) on the model (used by the corrected law)."),
-    ];
+    ]);
     c
 }
 
@@ -515,8 +540,13 @@ fn reference_inputs_claim<R: Reference>(
     c.evidence = Value::Object(ev);
     if c.verdict == Verdict::Fails {
         c.correction = Some(format!(
-            "From m x'' = u sin psi, m y'' = u cos psi: u^r = s m sqrt((x^r'')^2 + (y^r'')^2), psi^r = atan2(s x^r'', s y^r'') with the same sign s = +-1, or equivalently psi^r = arctan(x^r''/y^r''), u^r = m y^r'' / cos psi^r (residual {} on both references). The printed u^r, psi^r use first derivatives and omit m. Along (17), where x^r = y^r, the printed psi^r = pi/4 happens to coincide with the arctan branch (max difference {}), but u^r does not (max difference in |u^r| {} N).",
+            "From m x'' = u sin psi, m y'' = u cos psi: u^r = s m sqrt((x^r'')^2 + (y^r'')^2), psi^r = atan2(s x^r'', s y^r'') with the same sign s = +-1, or equivalently psi^r = arctan(x^r''/y^r''), u^r = m y^r'' / cos psi^r (residual {} on both references). The printed u^r, psi^r use first derivatives and omit m. Along (17), where x^r = y^r, the printed psi^r {} the arctan branch (max difference {}); |u^r| differs by up to {} N.",
             fmt(model_max),
+            if dpsi <= AD_TOL {
+                "coincides with"
+            } else {
+                "differs from"
+            },
             fmt(dpsi),
             fmt(du)
         ));
@@ -804,6 +834,8 @@ fn yaw_claim<R: Reference>(
     )?;
     let ib = ReferenceInputs::new(*p, bump, &sb);
     let i17 = ReferenceInputs::new(*p, r17, &s17);
+    let psi17_0 = i17.at(0.0).psi;
+    let mut psi17_var = 0.0_f64;
     let (mut res_b, mut res_b_model, mut res_17, mut scale) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     for i in 0..=n {
         let t = T_F * i as f64 / n as f64;
@@ -815,6 +847,7 @@ fn yaw_claim<R: Reference>(
         res_b_model = res_b_model.max(yaw_residual_abs(rb.psi_ddot, rb.psi_ddot));
         scale = scale.max(rb.psi_ddot.abs()).max(rb.psi_dot.abs());
         let r = i17.at(t);
+        psi17_var = psi17_var.max(wrap_angle(r.psi - psi17_0).abs());
         res_17 = res_17.max(yaw_residual_abs(
             r.psi_ddot,
             printed::yaw_torque_reference(r.psi_dot, r.psi_ddot),
@@ -869,13 +902,15 @@ fn yaw_claim<R: Reference>(
         "sim_max_yaw_error_printed": num(sim_printed),
         "sim_max_yaw_error_psi_ddot": num(sim_model),
         "tolerance": tol,
+        "r17_psi_r_variation": num(psi17_var),
     });
     if c.verdict == Verdict::Fails {
         c.correction = Some(format!(
-            "For the model's yaw dynamics psi'' = tau_psi of (1)-(2), tau_psi^r = psi^r'' (residual {}; a yaw integrated under it follows psi^r to {} rad, under psi^r' it drifts by {} rad). tau^r = psi^r' is right only for the first-order yaw psi' = tau_psi printed in (10), which contradicts (1); and only tau^r = psi^r'' makes the Remark's closed loop Delta psi'' + k1 Delta psi' + k2 Delta psi = 0 follow. Along (17) psi^r is constant, so both give tau^r = 0 (residual {}).",
+            "For the model's yaw dynamics psi'' = tau_psi of (1)-(2), tau_psi^r = psi^r'' (residual {}; a yaw integrated under it follows psi^r to {} rad, under psi^r' it drifts by {} rad). tau^r = psi^r' is right only for the first-order yaw psi' = tau_psi printed in (10), which contradicts (1); and only tau^r = psi^r'' makes the Remark's closed loop Delta psi'' + k1 Delta psi' + k2 Delta psi = 0 follow. Along (17) psi^r varies by {} rad at most, and the two torques differ by {} at most.",
             fmt(res_b_model),
             fmt(sim_model),
             fmt(sim_printed),
+            fmt(psi17_var),
             fmt(res_17)
         ));
     }
@@ -884,11 +919,13 @@ fn yaw_claim<R: Reference>(
             r"\ddot\psi = \tau_\psi \;\Rightarrow\; \tau_\psi^r = \ddot\psi^r,\qquad \ddot{\Delta\psi} = \tau_\psi - \ddot\psi^r",
         ),
         para(format!(
-            "Along the curved reference: |psi^r'' - psi^r'| up to {} rad/s^2; integrated yaw error under tau = psi^r': {} rad, under tau = psi^r'': {} rad. Along (17): residual {} (psi^r = pi/4 constant).",
+            "Along the curved reference: |psi^r'' - psi^r'| up to {} rad/s^2; integrated yaw error under tau = psi^r': {} rad, under tau = psi^r'': {} rad. Along (17): residual {}, psi^r within {} rad of psi^r(0) = {} rad (so (17) cannot tell the two formulas apart).",
             fmt(res_b),
             fmt(sim_printed),
             fmt(sim_model),
-            fmt(res_17)
+            fmt(res_17),
+            fmt(psi17_var),
+            fmt(psi17_0)
         )),
     ];
     Ok(c)
@@ -1039,6 +1076,7 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
     };
     let mut dep = Vec::new();
     let mut dep_rows = Vec::new();
+    let (mut with_sing, mut at_half) = (0usize, 0usize);
     for (pd, tf) in PLANS {
         let r = RationalPointToPoint {
             target: vec![pd, pd],
@@ -1046,6 +1084,12 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
         };
         let s = singular_points(&map, &r, &opts)?;
         let sp = singular_points(&PrintedFlatMap { sign: 1.0 }, &r, &opts)?;
+        if !s.is_empty() {
+            with_sing += 1;
+            if s.iter().all(|x| (x.t - 0.5 * tf).abs() <= 1e-9 * tf) {
+                at_half += 1;
+            }
+        }
         dep.push(json!({"p_d": pd, "t_f": tf, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "singular_times_printed": sp.iter().map(|x| num(x.t)).collect::<Vec<_>>()}));
         let show = |v: &[Root]| {
             v.iter()
@@ -1060,6 +1104,15 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
             show(&sp),
         ]));
     }
+    let r17 = RationalPointToPoint {
+        target: vec![P_D, P_D],
+        t_final_s: T_F,
+    };
+    let inputs = ReferenceInputs::new(*p, &r17, sing);
+    let psi0 = inputs.at(0.0).psi;
+    let psi_var = (0..=400)
+        .map(|k| wrap_angle(inputs.at(T_F * k as f64 / 400.0).psi - psi0).abs())
+        .fold(0.0, f64::max);
     c.verdict = if sing.is_empty() {
         Verdict::Holds
     } else {
@@ -1081,12 +1134,22 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
     });
     if c.verdict == Verdict::Fails {
         c.correction = Some(format!(
-            "Along (17) the model's u^r = sqrt(2) m x^r'' vanishes at t = {} s (T_f/2, multiplicity {}: u^r changes sign while psi^r = pi/4 stays constant), for every (p_d, T_f) tried; the printed u^r vanishes at {}. On any straight rest-to-rest path the acceleration must reverse (Rolle's theorem on x^r'), so u^r must vanish; a reference that leaves the line can keep u^r away from zero (tracking.corrected).",
+            "Along (17) the model's u^r vanishes at t = {} s (multiplicity {}; {}), {} of the {} (p_d, T_f) pairs tried have singular times, {} of them only at T_f/2; on the continuous branch psi^r stays within {} rad of {} rad. The printed u^r vanishes at {}. On any straight rest-to-rest path the acceleration must reverse (Rolle's theorem on x^r'), so u^r must vanish; a reference that leaves the line can keep u^r away from zero (tracking.corrected).",
             sing.iter().map(|x| fmt(x.t)).collect::<Vec<_>>().join(", "),
             sing.iter()
                 .map(|x| (x.multiplicity / 2).to_string())
                 .collect::<Vec<_>>()
                 .join(", "),
+            if sing.iter().all(|x| (x.multiplicity / 2) % 2 == 1) {
+                "odd: u^r changes sign there"
+            } else {
+                "some of even multiplicity: u^r touches zero"
+            },
+            with_sing,
+            PLANS.len(),
+            at_half,
+            fmt(psi_var),
+            fmt(psi0),
             sing_printed
                 .iter()
                 .map(|x| format!("{} s", fmt(x.t)))
@@ -1690,9 +1753,42 @@ mod tests {
         let s = serde_json::to_string(&part.claims).expect("json");
         assert!(!s.contains("NaN") && !s.contains("inf"));
         for c in &part.claims {
-            eprintln!("{} {:?}: {}", c.id, c.verdict, c.evidence);
+            eprintln!("{} {:?}: {}\nMETHOD: {}\nCORRECTION: {:?}", c.id, c.verdict, c.evidence, c.method, c.correction);
         }
         eprintln!("{}", part.analyses[0].summary);
+        for f in &part.figures {
+            let panels = match &f.plot {
+                Plot::Lines(l) => vec![l.clone()],
+                Plot::Panels(v) => v.clone(),
+                _ => vec![],
+            };
+            for l in panels {
+                for s in &l.series {
+                    let (xs, ys): (Vec<f64>, Vec<f64>) = s.points.iter().copied().unzip();
+                    let mm = |v: &[f64]| {
+                        (
+                            v.iter().copied().fold(f64::INFINITY, f64::min),
+                            v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                        )
+                    };
+                    assert!(
+                        s.points.iter().all(|p| p.0.is_finite() && p.1.is_finite()),
+                        "{} {}",
+                        f.name,
+                        s.label
+                    );
+                    eprintln!(
+                        "{} | {} | {}: n={} x={:?} y={:?}",
+                        f.name,
+                        l.title,
+                        s.label,
+                        s.points.len(),
+                        mm(&xs),
+                        mm(&ys)
+                    );
+                }
+            }
+        }
     }
 
     #[test]
