@@ -18,6 +18,21 @@
 //!
 //! Non-smooth points (`abs` at 0, `sqrt` at 0, `ln` at 0) give non-finite coefficients, which
 //! callers detect with [`Jet::is_finite`].
+//!
+//! # Examples
+//!
+//! ```
+//! use nlcheck::flat::jet::Jet;
+//! use nlcheck::scalar::Scalar;
+//!
+//! // f(t) = t^2 / (t^2 + (1 - t)^2), reference (17) with p_d = T_f = 1: f''(0) = 2.
+//! let f = |t: &Jet| t.clone() * t.clone() / (t.clone() * t.clone() + (Jet::cst(1.0) - t.clone()).powi(2));
+//! let d = f(&Jet::variable(0.0, 4)).derivatives();
+//! assert!((d[2] - 2.0).abs() < 1e-12);
+//! // sin at 0: derivatives 0, 1, 0, -1, 0
+//! let s = Jet::variable(0.0, 4).sin().derivatives();
+//! assert!((s[3] + 1.0).abs() < 1e-12);
+//! ```
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 

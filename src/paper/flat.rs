@@ -722,7 +722,7 @@ fn tracking_stable_claim(
         Verdict::Inconclusive
     };
     c.method = format!(
-        "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s): (a) with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the defect |e'| at e = 0 says whether the reference solves the closed loop; (b) with (12), (14) and the model's own u^r, psi^r, the spectral abscissa of the linearization for {} positive gain pairs (times within {window} s of the singular time T_f/2 skipped); (c) simulation of the printed law from {} initial errors (Dormand-Prince 5(4), {} output times). Hurwitz margin {HURWITZ_MARGIN:.0e}, defect tolerance {DEFECT_TOL:.0e}.",
+        "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s): (a) with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the defect |e'| at e = 0 says whether the reference solves the closed loop; (b) with (12), (14) and the model's own u^r, psi^r, the spectral abscissa of the linearization for {} positive gain pairs (times within {window} s of the singular times skipped); (c) simulation of the printed law from {} initial errors (Dormand-Prince 5(4), {} output times). Hurwitz margin {HURWITZ_MARGIN:.0e}, defect tolerance {DEFECT_TOL:.0e}.",
         GAIN_SET.len(),
         INITIAL_ERRORS.len(),
         cfg.pick(500, 200)
@@ -892,7 +892,7 @@ fn yaw_claim<R: Reference>(
         Verdict::Fails
     };
     c.method = format!(
-        "The model's yaw dynamics (1)-(2) are psi'' = tau_psi. With psi = psi^r(t), psi' = psi^r'(t) and tau = psi^r' (the Remark), the residual psi^r'' - tau is evaluated with exact jets at {} times along the curved point-to-point reference (psi^r varies) and along (17) (psi^r constant); second method: psi'' = tau integrated (RK4) from psi^r(0), psi^r'(0) under each torque, max |psi - psi^r| over [0, T_f]. Tolerance {tol:.1e}.",
+        "The model's yaw dynamics (1)-(2) are psi'' = tau_psi. With psi = psi^r(t), psi' = psi^r'(t) and tau = psi^r' (the Remark), the residual psi^r'' - tau is evaluated with exact jets at {} times along the curved point-to-point reference (psi^r varies) and along (17); second method: psi'' = tau integrated from psi^r(0), psi^r'(0) under each torque (Dormand-Prince 5(4)), max |psi - psi^r| over [0, T_f]. Tolerance {tol:.1e}.",
         n + 1
     );
     c.evidence = json!({
@@ -1753,7 +1753,10 @@ mod tests {
         let s = serde_json::to_string(&part.claims).expect("json");
         assert!(!s.contains("NaN") && !s.contains("inf"));
         for c in &part.claims {
-            eprintln!("{} {:?}: {}\nMETHOD: {}\nCORRECTION: {:?}", c.id, c.verdict, c.evidence, c.method, c.correction);
+            eprintln!(
+                "{} {:?}: {}\nMETHOD: {}\nCORRECTION: {:?}",
+                c.id, c.verdict, c.evidence, c.method, c.correction
+            );
         }
         eprintln!("{}", part.analyses[0].summary);
         for f in &part.figures {
