@@ -1751,6 +1751,8 @@ mod tests {
         }
         assert_eq!(part.analyses[0].id, "tracking.corrected");
         let s = serde_json::to_string(&part.claims).expect("json");
+        let again = serde_json::to_string(&super::part(&cfg).expect("part").claims).expect("json");
+        assert_eq!(s, again, "results must be deterministic");
         assert!(!s.contains("NaN") && !s.contains("inf"));
         for c in &part.claims {
             eprintln!(
