@@ -1157,6 +1157,58 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
                 .join(" and ")
         ));
     }
+    // The usual alternatives with the same endpoints, for comparison.
+    let z = vec![0.0, 0.0, 0.0];
+    let quintic = PolynomialReference::hermite(
+        T_F,
+        &[z.clone(), z.clone()],
+        &[vec![P_D, 0.0, 0.0], vec![P_D, 0.0, 0.0]],
+    )?;
+    let cubic = PolynomialReference::hermite(
+        T_F,
+        &[vec![0.0, 0.0], vec![0.0, 0.0]],
+        &[vec![P_D, 0.0], vec![P_D, 0.0]],
+    )?;
+    let (bh, _) = best_bump(
+        p,
+        &RunConfig {
+            quick: true,
+            ..Default::default()
+        },
+    )?;
+    let bump = lateral_bump_reference(P_D, T_F, bh)?;
+    let mut alt_rows = Vec::new();
+    let mut alt_ev = Vec::new();
+    let show = |v: &[Root]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.iter()
+                .map(|x| format!("{} (x{})", fmt(x.t), x.multiplicity / 2))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    };
+    for (name, s) in [
+        (
+            "cubic rest-to-rest, diagonal",
+            singular_points(&map, &cubic, &opts)?,
+        ),
+        (
+            "quintic rest-to-rest, diagonal",
+            singular_points(&map, &quintic, &opts)?,
+        ),
+        (
+            "quintic + lateral bump",
+            singular_points(&map, &bump, &opts)?,
+        ),
+    ] {
+        alt_ev.push(json!({"reference": name, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "multiplicities": s.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>()}));
+        alt_rows.push(row(vec![name.into(), show(&s)]));
+    }
+    if let Value::Object(m) = &mut c.evidence {
+        m.insert("alternatives".into(), Value::Array(alt_ev));
+    }
     c.details = vec![
         para("Singular times (s) with the multiplicity of u^r, per (p_d, T_f):"),
         Block::Table {
@@ -1167,6 +1219,13 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
                 "printed u^r = 0".into(),
             ],
             rows: dep_rows,
+        },
+        para(format!(
+            "Usual alternatives from (0, 0) to (p_d, p_d) = ({P_D}, {P_D}) m in T_f = {T_F} s, singular times of the model's u^r (s, multiplicity):"
+        )),
+        Block::Table {
+            header: vec!["reference".into(), "u^r = 0".into()],
+            rows: alt_rows,
         },
         Block::Figure("flat-ur".into()),
     ];
