@@ -1856,12 +1856,15 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "timing of the full run"]
-    fn part_full_timing() {
+    fn quick_and_full_verdicts_agree() {
         let t = std::time::Instant::now();
         let cfg = RunConfig::default();
         let part = part(&cfg).expect("part");
         eprintln!("full part: {:?}, {} claims", t.elapsed(), part.claims.len());
-        eprintln!("{}", part.analyses[0].evidence);
+        let quick = super::part(&RunConfig { quick: true, ..Default::default() }).expect("quick part");
+        for (a, b) in part.claims.iter().zip(&quick.claims) {
+            eprintln!("{}: full {:?}, quick {:?}", a.id, a.verdict, b.verdict);
+            assert_eq!(a.verdict, b.verdict, "{}: --quick must not change the verdict", a.id);
+        }
     }
 }
