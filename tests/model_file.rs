@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use nlcheck::expr::{Expr, Func};
 use nlcheck::model_file::{
-    self, FUNCS, MAX_DEPTH, Scope, Tree, is_polynomial, load, parse, parse_expression, parse_tree,
-    polynomial_degree, to_source, tree_to_source,
+    self, FUNCS, MAX_DEPTH, MAX_NESTING, Scope, Tree, is_polynomial, load, parse, parse_expression,
+    parse_tree, polynomial_degree, to_source, tree_to_source,
 };
 use proptest::prelude::*;
 
@@ -321,7 +321,7 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 9] = [
+const ALL_MODELS: [&str; 12] = [
     "x4-augmented",
     "unicycle",
     "brockett-integrator",
@@ -331,6 +331,9 @@ const ALL_MODELS: [&str; 9] = [
     "pendulum",
     "sin-input",
     "van-der-pol-roa",
+    "vdp-reversed",
+    "vdp-reversed-search",
+    "cubic-pair",
 ];
 
 #[test]
@@ -680,15 +683,44 @@ fn pathological_nesting_is_an_error_not_a_stack_overflow() {
         format!("{}x{}", "sin(".repeat(100_000), ")".repeat(100_000)),
     ] {
         let e = parse_expression(&src, &n).unwrap_err();
-        assert!(e.message.contains("nested too deeply"), "{}", e.message);
+        assert!(e.message.contains("too deep"), "{}", e.message);
     }
     // Just below the limit parses.
     let ok = format!(
         "{}x{}",
-        "(".repeat(MAX_DEPTH - 2),
-        ")".repeat(MAX_DEPTH - 2)
+        "(".repeat(MAX_NESTING - 2),
+        ")".repeat(MAX_NESTING - 2)
     );
     assert!(parse_expression(&ok, &n).is_ok());
+    // A long sum just below the depth limit goes through the whole pipeline (tape, affine
+    // split, derivatives) on a test thread's stack.
+    let terms: Vec<String> = (0..MAX_DEPTH - 10)
+        .map(|k| format!("{}*x*u", k % 7))
+        .collect();
+    let src = format!(
+        "name = \"long\"\nstates = [\"x\"]\ninputs = [\"u\"]\ndynamics = [\"{}\"]\n",
+        terms.join(" + ")
+    );
+    let mf = parse(&src, "long.toml").unwrap();
+    let ca = mf.system.control_affine().unwrap();
+    let want: f64 = (0..MAX_DEPTH - 10).map(|k| (k % 7) as f64 * 0.5).sum();
+    assert!((ca.fields[0][0].eval::<f64>(&[0.5]) - want).abs() < 1e-9 * want);
+    let too_long = src.replace(" + u", " + ").replace(
+        "dynamics = [\"",
+        &format!("dynamics = [\"{}", "x + ".repeat(20)),
+    );
+    assert!(
+        parse(&too_long, "long.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("too deep")
+    );
+    // Nested integer powers whose exponents multiply beyond the engine's i32 arithmetic.
+    let e = parse_expression("((x^50000)^50000)^2", &n).unwrap_err();
+    assert!(e.message.contains("exponents multiply"), "{}", e.message);
+    assert!(parse_expression("pow(x^1001, 1000)", &n).is_err());
+    let ok = parse_expression("(x^1000)^1000", &n).unwrap();
+    assert!((ok.eval::<f64>(&[1.0]) - 1.0).abs() < 1e-15);
     // Deeply nested TOML.
     let deep = format!("name = {}1{}\n", "[".repeat(100_000), "]".repeat(100_000));
     assert_eq!(parse(&deep, "d.toml").unwrap_err().exit_code(), 2);
@@ -780,6 +812,39 @@ fn normal(t: &Tree) -> Tree {
 
 const XYZ: [&str; 3] = ["x", "y", "z"];
 
+/// Pieces of model files, valid and not, for assembling random files.
+const FRAGMENTS: &[&str] = &[
+    "name = \"m\"\n",
+    "states = [\"x\", \"y\"]\n",
+    "states = [\"x\"]\n",
+    "inputs = [\"u\"]\n",
+    "inputs = []\n",
+    "parameters = { k = 2.0, c = -1 }\n",
+    "parameters = { k = nan }\n",
+    "dynamics = [\"y\", \"-k*x + u\"]\n",
+    "dynamics = [\"-x^3\"]\n",
+    "dynamics = [\"sin(x\", \"y)\"]\n",
+    "dynamics = [\"\"\"\n-x\"\"\", 'u*y']\n",
+    "[equilibrium]\n",
+    "state = [0.0, 0.0]\n",
+    "state = [1e308, -0]\n",
+    "input = [0]\n",
+    "[sampling]\n",
+    "low = [-1, -2]\n",
+    "high = [1, inf]\n",
+    "[roa]\n",
+    "lyapunov = \"x^2 + y^2\"\n",
+    "lyapunov_degree = 4\n",
+    "multiplier_degree = -2\n",
+    "[[roa]]\n",
+    "x = [[[[1]]]]\n",
+    "= \"\n",
+    "\"\n",
+    "[\n",
+    "# comment\n",
+    "\n",
+];
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -830,6 +895,35 @@ proptest! {
     }
 
     #[test]
+    fn files_with_random_dynamics_load_or_fail_cleanly(a in source_strategy(), b in source_strategy(), roa in any::<bool>(), x0 in -2.0f64..2.0) {
+        let src = format!(
+            "name = \"r\"\nstates = [\"x\", \"y\"]\ninputs = [\"z\"]\ndynamics = [\"{a}\", \"{b}\"]\n[equilibrium]\nstate = [{x0}, 0]\n{}",
+            if roa { "[roa]\n" } else { "" }
+        );
+        match parse(&src, "r.toml") {
+            Ok(mf) => {
+                prop_assert_eq!(mf.system.f.len(), 2);
+                prop_assert!(mf.system.equilibrium_residual().iter().all(|r| r.is_finite()));
+                let _ = mf.system.control_affine();
+            }
+            Err(e) => {
+                prop_assert_eq!(e.exit_code(), 2);
+                let msg = e.to_string();
+                prop_assert!(msg.contains("not an equilibrium") || msg.contains("polynomial"), "{}", msg);
+            }
+        }
+    }
+
+    #[test]
+    fn files_assembled_from_random_fragments_never_panic(parts in proptest::collection::vec(0usize..FRAGMENTS.len(), 0..24)) {
+        let text: String = parts.iter().map(|&i| FRAGMENTS[i]).collect();
+        if let Err(e) = parse(&text, "frag.toml") {
+            prop_assert_eq!(e.exit_code(), 2);
+            prop_assert!(!e.to_string().contains('\n'), "{}", e);
+        }
+    }
+
+    #[test]
     fn garbage_files_never_panic(s in "\\PC{0,300}") {
         if let Err(e) = parse(&s, "g.toml") {
             prop_assert_eq!(e.exit_code(), 2);
@@ -857,4 +951,92 @@ proptest! {
             }
         }
     }
+}
+
+#[test]
+fn shipped_models_have_their_known_affine_structure() {
+    // sin-input: not affine in u (the bracket checks must not run on it).
+    let s = load(&model("sin-input")).unwrap().system;
+    let e = s.control_affine().unwrap_err();
+    assert_eq!(e.input, "u");
+    // Brockett's integrator: drift 0, g1 = (1, 0, -x2), g2 = (0, 1, x1).
+    let s = load(&model("brockett-integrator")).unwrap().system;
+    let ca = s.control_affine().unwrap();
+    let x = [0.3, -0.7, 1.1];
+    let at = |v: &[Expr]| v.iter().map(|e| e.eval::<f64>(&x)).collect::<Vec<_>>();
+    assert_eq!(at(&ca.drift), vec![0.0; 3]);
+    assert_eq!(at(&ca.fields[0]), vec![1.0, 0.0, 0.7]);
+    assert_eq!(at(&ca.fields[1]), vec![0.0, 1.0, 0.3]);
+    // Every shipped model's equilibrium has a zero residual.
+    for m in ALL_MODELS {
+        let s = load(&model(m)).unwrap().system;
+        assert!(
+            s.equilibrium_residual().iter().all(|r| r.abs() < 1e-15),
+            "{m}"
+        );
+    }
+    // drift-not-stlc: f0 = (0, x1^2), g = (1, 0).
+    let s = load(&model("drift-not-stlc")).unwrap().system;
+    let ca = s.control_affine().unwrap();
+    let x = [1.5, 2.0];
+    let at = |v: &[Expr]| v.iter().map(|e| e.eval::<f64>(&x)).collect::<Vec<_>>();
+    assert_eq!(at(&ca.drift), vec![0.0, 2.25]);
+    assert_eq!(at(&ca.fields[0]), vec![1.0, 0.0]);
+}
+
+/// The example of `spec/model-format.md`, verbatim.
+const SPEC_EXAMPLE: &str = r#"
+name = "unicycle"                       # required; used in reports
+description = "kinematic unicycle"      # optional
+states = ["x", "y", "theta"]            # required, identifiers, at least one
+inputs = ["v", "omega"]                 # required (may be empty: an autonomous system)
+parameters = { }                        # optional: name = number
+dynamics = [                            # required: one expression per state, in order
+  "v*cos(theta)",
+  "v*sin(theta)",
+  "omega",
+]
+
+[equilibrium]                           # optional; default: all zero
+state = [0.0, 0.0, 0.0]
+input = [0.0, 0.0]
+
+[sampling]                              # optional; box for sampled checks; default [-1, 1] per state
+low  = [-1.0, -1.0, -3.14159]
+high = [ 1.0,  1.0,  3.14159]
+
+[roa]                                   # optional: region-of-attraction analysis (polynomial dynamics only)
+lyapunov = "x^2 + y^2"                  # optional fixed candidate, in the state names; without it, V is searched
+lyapunov_degree = 2                     # degree of the searched V
+multiplier_degree = 2
+"#;
+
+#[test]
+fn the_spec_example_is_accepted_except_roa_on_a_non_polynomial_system() {
+    // The unicycle is not polynomial, so the example's [roa] section is refused ...
+    let e = parse(SPEC_EXAMPLE, "spec.toml").unwrap_err().to_string();
+    assert!(
+        e.starts_with("spec.toml:21:1: roa:") && e.contains("'cos(theta)'"),
+        "{e}"
+    );
+    // ... and without it the example loads as written.
+    let cut = &SPEC_EXAMPLE[..SPEC_EXAMPLE.find("[roa]").unwrap()];
+    let mf = parse(cut, "spec.toml").unwrap();
+    assert_eq!(mf.system.name, "unicycle");
+    assert_eq!(mf.system.description, "kinematic unicycle");
+    assert_eq!(
+        mf.system.sample_high,
+        vec![1.0, 1.0, "3.14159".parse::<f64>().unwrap()]
+    );
+    assert!(mf.roa.is_none());
+    assert_eq!(mf.path, "spec.toml");
+    // With polynomial dynamics the same [roa] section is accepted.
+    let poly = SPEC_EXAMPLE
+        .replace("v*cos(theta)", "-x + v")
+        .replace("v*sin(theta)", "-y + x*omega")
+        .replace("  \"omega\",", "  \"-theta^3\",");
+    let roa = parse(&poly, "spec.toml").unwrap().roa.unwrap();
+    assert_eq!((roa.lyapunov_degree, roa.multiplier_degree), (2, 2));
+    let v = roa.lyapunov.unwrap();
+    assert!((v.eval::<f64>(&[3.0, 4.0, 9.0]) - 25.0).abs() < 1e-12);
 }
