@@ -411,6 +411,61 @@ fn paper_formulas_convert_to_typst() {
     );
 }
 
+/// Every command of the converter's tables (read from its source, so a new entry is covered
+/// automatically) converts and typesets: this catches symbols renamed in a Typst release.
+#[test]
+fn every_supported_command_typesets() {
+    let src = include_str!("../src/report/latex.rs");
+    let table = |name: &str| -> Vec<String> {
+        let start = src.find(&format!("fn {name}(")).unwrap();
+        let body = &src[start..start + src[start..].find("\n}\n").unwrap()];
+        let mut names = Vec::new();
+        for line in body
+            .lines()
+            .filter(|l| l.contains("=>") && !l.contains("_ =>"))
+        {
+            let lhs = line.split("=>").next().unwrap();
+            for part in lhs.split('|') {
+                let p = part.trim();
+                if p.len() > 2 && p.starts_with('"') && p.ends_with('"') {
+                    names.push(p.trim_matches('"').to_string());
+                }
+            }
+        }
+        assert!(names.len() > 5, "{name}");
+        names
+    };
+    let mut formulas = Vec::new();
+    for n in table("greek")
+        .into_iter()
+        .chain(table("symbol"))
+        .chain(table("operator"))
+    {
+        formulas.push(format!(r"a \{n} b"));
+    }
+    for n in table("accent") {
+        formulas.push(format!(r"\{n}{{x}}_1"));
+    }
+    formulas.extend(
+        [
+            r"\left\{ a, b \right\} \left| x \right| \left\langle x \right\rangle \left[ x \right] \left. x \right|",
+            r"\begin{bmatrix} a & b \\ c & d \end{bmatrix} \begin{vmatrix} a \end{vmatrix} \begin{matrix} a & b \end{matrix}",
+            r"\begin{cases} 1 & x > 0 \\ 0 & \text{otherwise} \end{cases}",
+            r"\sqrt[3]{x} \frac{a, b}{c} \mathbf{x} \mathcal{O} \mathfrak{R} \mathbb{K} \mathrm{rank} \operatorname{span}",
+            r"x \, y \; z \! w \quad \qquad \{ \} \| \% \# \& \_ a/b x' n!",
+            r"\textit{it} \textbf{bf} \mbox{box} \displaystyle \big( x \big)",
+        ]
+        .map(String::from),
+    );
+    formulas.extend(PAPER_FORMULAS.map(String::from));
+    let mut doc = String::new();
+    for f in &formulas {
+        let m = latex_to_typst(f).unwrap_or_else(|e| panic!("{e}"));
+        doc.push_str(&format!("$ {m} $\n"));
+    }
+    report::pdf::compile(&doc, &[]).unwrap_or_else(|e| panic!("{e}"));
+}
+
 #[test]
 fn example_text_is_in_the_supported_subset() {
     report::check_report_text(&example()).unwrap();

@@ -162,6 +162,31 @@ fn script_arg(a: &str) -> String {
     }
 }
 
+/// Function arguments in Typst math are separated by `,` (and `;` in matrices): commas at
+/// the top level of an argument become literal text so they do not split it.
+fn protect(arg: &str) -> String {
+    let mut out = String::with_capacity(arg.len());
+    let mut depth = 0i32;
+    let mut in_str = false;
+    let mut prev = '\0';
+    for c in arg.chars() {
+        match c {
+            '"' if prev != '\\' => in_str = !in_str,
+            '(' | '[' if !in_str && prev != '\\' => depth += 1,
+            ')' | ']' if !in_str && prev != '\\' => depth -= 1,
+            ',' | ';' if !in_str && depth <= 0 => {
+                out.push_str(if c == ',' { "#\",\"" } else { "#\";\"" });
+                prev = c;
+                continue;
+            }
+            _ => {}
+        }
+        out.push(c);
+        prev = c;
+    }
+    out
+}
+
 fn typst_string(s: &str) -> String {
     let mut out = String::from("\"");
     for c in s.chars() {
@@ -240,7 +265,7 @@ fn symbol(name: &str) -> Option<&'static str> {
         "subset" => "subset",
         "subseteq" => "subset.eq",
         "cup" => "union",
-        "cap" => "sect",
+        "cap" => "inter",
         "pm" => "plus.minus",
         "mp" => "minus.plus",
         "infty" => "infinity",
@@ -277,13 +302,13 @@ fn symbol(name: &str) -> Option<&'static str> {
         "oint" => "integral.cont",
         "quad" => "quad",
         "qquad" => "wide",
-        "langle" => "angle.l",
-        "rangle" => "angle.r",
+        "langle" => "chevron.l",
+        "rangle" => "chevron.r",
         "lVert" | "rVert" | "Vert" => "‖",
         "lvert" | "rvert" | "vert" => "|",
         "emptyset" | "varnothing" => "emptyset",
         "ell" => "ell",
-        "hbar" => "planck.reduce",
+        "hbar" => "ħ",
         "neg" | "lnot" => "not",
         "wedge" | "land" => "and",
         "vee" | "lor" => "or",
@@ -360,8 +385,8 @@ fn delimiter(t: &Tok) -> Result<&'static str, String> {
         Tok::Cmd(c) if c == "{" => "\\{",
         Tok::Cmd(c) if c == "}" => "\\}",
         Tok::Cmd(c) if c == "|" => "||",
-        Tok::Cmd(c) if c == "langle" => "angle.l",
-        Tok::Cmd(c) if c == "rangle" => "angle.r",
+        Tok::Cmd(c) if c == "langle" => "chevron.l",
+        Tok::Cmd(c) if c == "rangle" => "chevron.r",
         Tok::Cmd(c) if c == "lVert" || c == "rVert" => "||",
         Tok::Cmd(c) if c == "lvert" || c == "rvert" => "|",
         t => return Err(format!("unsupported delimiter {t:?}")),
@@ -513,7 +538,9 @@ impl Parser {
             Tok::Char(c) => {
                 let s = match c {
                     '+' | '-' | '=' | '<' | '>' | '(' | ')' | '[' | ']' | ',' | ';' | ':' | '!'
-                    | '|' | '/' | '?' => c.to_string(),
+                    | '|' | '?' => c.to_string(),
+                    // A bare `/` would make a Typst fraction.
+                    '/' => "\\/".into(),
                     '*' => "ast.op".into(),
                     '~' => "space.nobreak".into(),
                     '"' => "\\\"".into(),
@@ -542,14 +569,14 @@ impl Parser {
         }
         if let Some(a) = accent(c) {
             let x = self.arg()?;
-            out.atom(&format!("{a}({x})"));
+            out.atom(&format!("{a}({})", protect(&x)));
             return Ok(());
         }
         match c {
             "frac" | "dfrac" | "tfrac" => {
                 let a = self.arg()?;
                 let b = self.arg()?;
-                out.atom(&format!("frac({a}, {b})"));
+                out.atom(&format!("frac({}, {})", protect(&a), protect(&b)));
             }
             "sqrt" => {
                 self.skip_spaces();
@@ -564,10 +591,10 @@ impl Parser {
                     }
                     self.pos += 1;
                     let x = self.arg()?;
-                    out.atom(&format!("root({}, {x})", n.s));
+                    out.atom(&format!("root({}, {})", protect(&n.s), protect(&x)));
                 } else {
                     let x = self.arg()?;
-                    out.atom(&format!("sqrt({x})"));
+                    out.atom(&format!("sqrt({})", protect(&x)));
                 }
             }
             "text" | "textrm" | "mbox" | "textit" | "textbf" => {
@@ -603,7 +630,7 @@ impl Parser {
                     // `\mathrm{rank}`: a word, not a product of letters.
                     out.atom(&typst_string(&x.replace(' ', "")));
                 } else {
-                    out.atom(&format!("{f}({x})"));
+                    out.atom(&format!("{f}({})", protect(&x)));
                 }
             }
             "left" => {
@@ -617,8 +644,10 @@ impl Parser {
                 let close = delimiter(&d)?;
                 let inner = if inner.is_empty() {
                     "zws".to_string()
-                } else {
+                } else if matches!(open, "(" | "[") {
                     inner
+                } else {
+                    protect(&inner)
                 };
                 out.atom(&format!("lr({open} {inner} {close})"));
             }
@@ -676,7 +705,7 @@ impl Parser {
                     if c.is_empty() {
                         "zws".to_string()
                     } else {
-                        c.clone()
+                        protect(c)
                     }
                 };
                 if env == "cases" {
@@ -739,6 +768,9 @@ mod tests {
             t(r"\varepsilon \epsilon \phi"),
             "epsilon epsilon.alt phi.alt"
         );
+        assert_eq!(t("a/b"), "a \\/ b");
+        assert_eq!(t(r"\frac{a, b}{c}"), "frac(a#\",\" b, c)");
+        assert_eq!(t(r"\frac{f(x, y)}{2}"), "frac(f (x, y), 2)");
     }
 
     #[test]
