@@ -289,7 +289,7 @@ pub fn example() -> RunResults {
             caption: "Residual of each printed bracket against the derived one, over the sampled states (log scale).".into(),
             plot: Plot::Lines(LinePlot {
                 title: "Bracket residuals".into(),
-                x_label: "sample index".into(),
+                x_label: "sample index [1]".into(),
                 y_label: "residual [1]".into(),
                 series: vec![
                     Series { label: "[f1,f0]".into(), points: (1..200).map(|i| (f64::from(i), 1e-16 * (1.0 + f64::from(i % 7)))).collect(), style: SeriesStyle::Points },
@@ -472,8 +472,15 @@ fn example_text_is_in_the_supported_subset() {
     let mut bad = example();
     bad.claims[0].details.push(display(r"\unknowncommand x"));
     bad.claims[1].details.push(Block::Figure("nope".into()));
+    if let Plot::Lines(p) = &mut bad.figures[0].plot {
+        p.x_label = "sample index".into();
+    }
     let e = report::check_report_text(&bad).unwrap_err().to_string();
     assert!(e.contains("unknowncommand") && e.contains("nope"), "{e}");
+    assert!(
+        e.contains("figure lie-residuals: x label `sample index` has no unit"),
+        "{e}"
+    );
 }
 
 #[test]

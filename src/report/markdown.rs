@@ -61,6 +61,19 @@ fn inlines(xs: &[Inline]) -> String {
         .collect()
 }
 
+/// Inline content inside a table cell: one line, and `|` escaped also in math and code
+/// (GitHub splits table rows at every unescaped `|`).
+fn cell_inlines(xs: &[Inline]) -> String {
+    xs.iter()
+        .map(|x| match x {
+            Inline::Text(t) => cell(t),
+            Inline::Math(m) => inline_math(&m.0).replace('|', "\\|"),
+            Inline::Code(c) => code(c).replace('|', "\\|"),
+            Inline::Bold(b) => format!("**{}**", cell(b)),
+        })
+        .collect()
+}
+
 fn display_math(m: &str) -> String {
     let m = m.trim();
     if m.contains(r"\\") && !m.contains(r"\begin") {
@@ -108,8 +121,7 @@ fn blocks(out: &mut String, bs: &[Block], ctx: &mut Ctx<'_>) {
                 );
                 let _ = writeln!(out, "|{}", "---|".repeat(header.len().max(1)));
                 for r in rows {
-                    let cells: Vec<String> =
-                        r.iter().map(|c| inlines(c).replace('\n', " ")).collect();
+                    let cells: Vec<String> = r.iter().map(|c| cell_inlines(c)).collect();
                     let _ = writeln!(out, "| {} |", cells.join(" | "));
                 }
                 out.push('\n');

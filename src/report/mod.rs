@@ -192,8 +192,46 @@ fn stage_and_move(files: &[OutputFile], tmp: &Path, out_dir: &Path) -> Result<()
     Ok(())
 }
 
-/// Checks the report text of a run strictly: every formula is in the supported LaTeX subset
-/// and every figure reference names a figure of the run. [`write_outputs`] is lenient (an
+/// Axis labels of a figure that lack a unit in brackets (`t [s]`, `eps [1]`).
+fn axis_problems(f: &crate::results::Figure) -> Vec<String> {
+    use crate::results::Plot;
+    let mut labels: Vec<(&str, &str)> = Vec::new();
+    match &f.plot {
+        Plot::Lines(p) => labels.extend([("x", p.x_label.as_str()), ("y", p.y_label.as_str())]),
+        Plot::Panels(ps) => {
+            for p in ps {
+                labels.extend([("x", p.x_label.as_str()), ("y", p.y_label.as_str())]);
+            }
+        }
+        Plot::Heatmap(h) => {
+            labels.extend([("x", h.x_label.as_str()), ("y", h.y_label.as_str())]);
+            if h.z_label.trim().is_empty() {
+                labels.push(("colour-bar", ""));
+            }
+        }
+        Plot::Regions(r) => labels.extend([("x", r.x_label.as_str()), ("y", r.y_label.as_str())]),
+    }
+    labels
+        .into_iter()
+        .filter(|(axis, l)| {
+            let unit = l
+                .find('[')
+                .zip(l.rfind(']'))
+                .is_some_and(|(a, b)| b > a + 1);
+            l.trim().is_empty() || (*axis != "colour-bar" && !unit)
+        })
+        .map(|(axis, l)| {
+            format!(
+                "figure {}: {axis} label `{l}` has no unit in brackets (e.g. `t [s]`)",
+                f.name
+            )
+        })
+        .collect()
+}
+
+/// Checks the report text of a run strictly: every formula is in the supported LaTeX subset,
+/// every figure reference names a figure of the run, and every axis label carries a unit in
+/// brackets (`t [s]`; `[1]` for dimensionless quantities). [`write_outputs`] is lenient (an
 /// unsupported formula is shown as LaTeX source); tests should call this on real runs.
 ///
 /// # Errors
@@ -236,6 +274,9 @@ pub fn check_report_text(results: &RunResults) -> Result<()> {
         }
     }
     problems.extend(missing);
+    for f in &results.figures {
+        problems.extend(axis_problems(f));
+    }
     if problems.is_empty() {
         Ok(())
     } else {
