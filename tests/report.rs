@@ -678,6 +678,39 @@ fn every_plot_kind_renders_to_svg_and_png() {
     }
 }
 
+#[test]
+fn unplottable_numbers_are_left_out() {
+    let fig = Figure {
+        name: "wild".into(),
+        caption: String::new(),
+        plot: Plot::Lines(LinePlot {
+            x_label: "t [s]".into(),
+            y_label: "x [m]".into(),
+            series: vec![Series {
+                label: "x".into(),
+                points: vec![
+                    (0.0, 1.0),
+                    (1.0, f64::NAN),
+                    (2.0, 1e300),
+                    (f64::INFINITY, 0.0),
+                    (3.0, -1e-300),
+                ],
+                style: SeriesStyle::Line,
+            }],
+            log_y: true,
+            ..Default::default()
+        }),
+    };
+    assert!(report::render_figure_svg(&fig).is_ok());
+    assert!(report::render_figure_png(&fig).is_ok());
+    let empty = Figure {
+        name: "empty".into(),
+        caption: String::new(),
+        plot: Plot::Panels(vec![]),
+    };
+    assert!(report::render_figure_svg(&empty).is_ok());
+}
+
 trait PlotTitle {
     fn plot_title(&self) -> String;
 }

@@ -351,7 +351,16 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
     w.line("#v(1fr)");
     w.line("#align(center, text(size: 9pt, fill: luma(90))[Every verdict in this report was computed by the toolkit from the model; none was written down. The figures are drawn from the same run.])");
     w.line("]");
-    w.line("#set page(numbering: \"1\", number-align: center)");
+    let _ = writeln!(
+        w.out,
+        "#set page(numbering: \"1\", number-align: center, header: align(right, text(size: 8pt, fill: luma(110))[{} #h(1em) {}]))",
+        t(&format!("{} report: {}", r.tool.name, r.subject)),
+        t(&format!(
+            "seed {}{}",
+            r.seed,
+            if r.quick { ", quick run" } else { "" }
+        )),
+    );
     w.line("#counter(page).update(1)");
     w.line("#outline(depth: 2, indent: auto)");
     w.line("#v(1em)");

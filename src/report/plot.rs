@@ -35,6 +35,10 @@ const COLORBAR_WIDTH: u32 = 200;
 /// fast oscillations, bounds the SVG size).
 const MAX_LINE_POINTS: usize = 4000;
 
+/// Coordinates beyond this magnitude (and NaN) are left out of a plot: the axis arithmetic
+/// (range, padding, ticks) must stay finite, and no axis of a report spans such numbers.
+const MAX_PLOT_ABS: f64 = 1e100;
+
 const TITLE_PX: f64 = 22.0;
 const LABEL_PX: f64 = 18.0;
 const TICK_PX: f64 = 16.0;
@@ -95,6 +99,21 @@ pub fn figure_size(fig: &Figure) -> (u32, u32) {
 /// # Errors
 /// [`Error::Internal`] if the font cannot be registered or drawing fails.
 pub fn render_figure_svg(fig: &Figure) -> Result<String> {
+    guarded(fig, || svg_of(fig))
+}
+
+/// Runs a drawing call, turning a panic inside plotters into [`Error::Internal`] (so one bad
+/// figure fails the run with a message instead of aborting it).
+fn guarded<T>(fig: &Figure, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
+        Err(Error::Internal(format!(
+            "drawing figure `{}` panicked",
+            fig.name
+        )))
+    })
+}
+
+fn svg_of(fig: &Figure) -> Result<String> {
     ensure_fonts()?;
     let (w, h) = figure_size(fig);
     let mut s = String::new();
@@ -111,6 +130,10 @@ pub fn render_figure_svg(fig: &Figure) -> Result<String> {
 /// # Errors
 /// [`Error::Internal`] if the font cannot be registered, drawing or PNG encoding fails.
 pub fn render_figure_png(fig: &Figure) -> Result<Vec<u8>> {
+    guarded(fig, || png_of(fig))
+}
+
+fn png_of(fig: &Figure) -> Result<Vec<u8>> {
     ensure_fonts()?;
     let (w, h) = figure_size(fig);
     let (w, h) = (w * PNG_SCALE, h * PNG_SCALE);
@@ -276,7 +299,7 @@ fn plotted(series: &Series, log_y: bool) -> Vec<(f64, f64)> {
     let pts: Vec<(f64, f64)> = series
         .points
         .iter()
-        .filter(|(x, y)| x.is_finite() && y.is_finite() && (!log_y || *y > 0.0))
+        .filter(|(x, y)| x.abs() < MAX_PLOT_ABS && y.abs() < MAX_PLOT_ABS && (!log_y || *y > 0.0))
         .map(|&(x, y)| if log_y { (x, y.log10()) } else { (x, y) })
         .collect();
     if series.style == SeriesStyle::Points {
