@@ -692,18 +692,30 @@ fn draw_heatmap<DB: DrawingBackend>(
         .y_labels(7)
         .draw()
         .map_err(ierr)?;
+    // One rectangle per run of equal colour along a row: the same picture, a much smaller
+    // SVG for fine grids.
     let mut cells = Vec::new();
     for (iy, row) in h.z.iter().enumerate().take(h.y.len()) {
-        for (ix, &z) in row.iter().enumerate().take(h.x.len()) {
-            let color = if z.is_finite() {
-                colormap(norm(z))
-            } else {
-                RGBColor(220, 220, 220)
-            };
-            cells.push(Rectangle::new(
-                [(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])],
-                color.filled(),
-            ));
+        let colors: Vec<RGBColor> = row
+            .iter()
+            .take(h.x.len())
+            .map(|&z| {
+                if z.is_finite() {
+                    colormap(norm(z))
+                } else {
+                    RGBColor(220, 220, 220)
+                }
+            })
+            .collect();
+        let mut start = 0;
+        for ix in 1..=colors.len() {
+            if ix == colors.len() || colors[ix] != colors[start] {
+                cells.push(Rectangle::new(
+                    [(xe[start], ye[iy]), (xe[ix], ye[iy + 1])],
+                    colors[start].filled(),
+                ));
+                start = ix;
+            }
         }
     }
     chart.draw_series(cells).map_err(ierr)?;
