@@ -234,7 +234,12 @@ pub fn render(r: &RunResults) -> String {
             "no"
         }
     );
-    let _ = writeln!(out, "| Reproduce | {} |", code(&r.command));
+    let reproduce = if r.command.trim().is_empty() {
+        "(not recorded)".to_string()
+    } else {
+        code(&r.command)
+    };
+    let _ = writeln!(out, "| Reproduce | {reproduce} |");
     let _ = writeln!(out, "| Verdicts | {} |\n", cell(&doc::verdict_sentence(r)));
 
     // Table of contents.

@@ -12,6 +12,22 @@
 //! - Output is deterministic: the same results give the same bytes of every file, the PDF
 //!   included (no date, a fixed document identifier, fonts embedded from the build).
 //! - [`progress`] draws progress bars on stderr for long work.
+//!
+//! # Writing report text (for the checks)
+//!
+//! - A claim's section shows, in this order: the statement as printed, the verdict, the method,
+//!   the evidence (flattened into a key/value table; arrays of records such as
+//!   `[{"bracket": .., "residual": ..}, ..]` become a table of their own), then the claim's
+//!   `details` blocks, then the correction for a failed claim. The summary table quotes the
+//!   first sentence of `method`, so make that sentence say what was done.
+//! - Formulas: see [`latex`] for the subset (`\frac`, scripts, Greek, `\dot`/`\ddot`,
+//!   `pmatrix`, `aligned` with `\\` and `&`, `\left( \right)`, `\text`, `\mathbb`, ...).
+//!   An unsupported command makes that formula appear as LaTeX source in the PDF (the run
+//!   still succeeds); call [`check_report_text`] in a test to catch it.
+//! - Figures: add a [`crate::results::Figure`] to the part and reference it by name with
+//!   `Block::Figure(name)` where it belongs; unreferenced figures go to "Further figures".
+//!   Names are file stems (`[A-Za-z0-9._-]`). Axis labels carry units in brackets (`t [s]`,
+//!   `[1]` if dimensionless); [`check_report_text`] checks that too.
 
 pub mod doc;
 pub mod evidence;

@@ -346,7 +346,11 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
         t(&r.seed.to_string()),
         t(quick),
         t(&doc::verdict_sentence(r)),
-        raw_small = s(&r.command),
+        raw_small = s(if r.command.trim().is_empty() {
+            "(not recorded)"
+        } else {
+            &r.command
+        }),
     );
     w.line("#v(1fr)");
     w.line("#align(center, text(size: 9pt, fill: luma(90))[Every verdict in this report was computed by the toolkit from the model; none was written down. The figures are drawn from the same run.])");
