@@ -7,6 +7,8 @@
 
 use crate::scalar::Scalar;
 
+pub mod tracking;
+
 /// Physical constants of the flyer.
 #[derive(Clone, Copy, Debug)]
 pub struct X4Params {
@@ -127,3 +129,4 @@ impl crate::system::Dynamics for Translational {
         translational(&self.0, x, u)
     }
 }
+pub mod tv_law;

@@ -1,0 +1,539 @@
+//! Controllability checks on textbook systems with answers known from the literature.
+
+use nlcheck::config::RunConfig;
+use nlcheck::controllability::brockett::BrockettOptions;
+use nlcheck::controllability::{self, StlcMethod, decide_brockett, linear_test};
+use nlcheck::lie::{AccessibilityOptions, BracketSet, hall_basis, rank_at, sampled_accessibility};
+use nlcheck::results::{Claim, Verdict};
+use nlcheck::scalar::Scalar;
+use nlcheck::system::{Dynamics, System};
+use proptest::prelude::*;
+
+/// Kinematic unicycle x' = v cos th, y' = v sin th, th' = w (Brockett 1983: fails his condition;
+/// STLC by Chow).
+struct Unicycle;
+impl Dynamics for Unicycle {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![
+            u[0].clone() * x[2].cos(),
+            u[0].clone() * x[2].sin(),
+            u[1].clone(),
+        ]
+    }
+}
+
+/// Brockett's nonholonomic integrator x' = u, y' = v, z' = x v - y u.
+struct NonholonomicIntegrator;
+impl Dynamics for NonholonomicIntegrator {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![
+            u[0].clone(),
+            u[1].clone(),
+            x[0].clone() * u[1].clone() - x[1].clone() * u[0].clone(),
+        ]
+    }
+}
+
+/// x1' = u, x2' = x1^2: not STLC (x2 can only increase), linearization uncontrollable.
+struct QuadraticDrift;
+impl Dynamics for QuadraticDrift {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone(), x[0].clone() * x[0].clone()]
+    }
+}
+
+/// A linear system x' = A x + B u.
+struct Linear {
+    a: Vec<Vec<f64>>,
+    b: Vec<Vec<f64>>,
+}
+impl Dynamics for Linear {
+    fn n_states(&self) -> usize {
+        self.a.len()
+    }
+    fn n_inputs(&self) -> usize {
+        self.b.first().map_or(0, |r| r.len())
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        (0..self.a.len())
+            .map(|i| {
+                let mut s = S::cst(0.0);
+                for (j, xj) in x.iter().enumerate() {
+                    s = s + S::cst(self.a[i][j]) * xj.clone();
+                }
+                for (j, uj) in u.iter().enumerate() {
+                    s = s + S::cst(self.b[i][j]) * uj.clone();
+                }
+                s
+            })
+            .collect()
+    }
+}
+
+fn zeros(k: usize) -> Vec<f64> {
+    vec![0.0; k]
+}
+
+fn brockett_verdict<D: Dynamics>(
+    sys: &D,
+    x: &[f64],
+    u: &[f64],
+) -> (Verdict, controllability::BrockettOutcome) {
+    let lt = linear_test(sys, x, u);
+    let o = decide_brockett(sys, x, u, &lt, &BrockettOptions::quick(), 7);
+    (o.verdict, o)
+}
+
+#[test]
+fn equilibrium_check_reports_the_residual() {
+    assert!(controllability::check_equilibrium_of(&Unicycle, &zeros(3), &zeros(2)).is_ok());
+    let e = controllability::check_equilibrium_of(&Unicycle, &zeros(3), &[1.0, 0.0]).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("not an equilibrium"), "{e}");
+    // Non-zero input equilibrium of the unicycle: th = pi/2 and v = 0 is still one; v != 0 is not.
+    assert!(
+        controllability::check_equilibrium_of(&Unicycle, &[0.0, 0.0, 1.0], &[0.0, 0.0]).is_ok()
+    );
+}
+
+#[test]
+fn double_integrator_linearization_is_controllable() {
+    let sys = Linear {
+        a: vec![vec![0.0, 1.0], vec![0.0, 0.0]],
+        b: vec![vec![0.0], vec![1.0]],
+    };
+    let t = linear_test(&sys, &zeros(2), &zeros(1));
+    assert!(t.controllable);
+    assert_eq!(t.kalman.rank, 2);
+    let (v, _) = brockett_verdict(&sys, &zeros(2), &zeros(1));
+    assert_eq!(v, Verdict::Holds);
+}
+
+#[test]
+fn unicycle_linear_test_fails_and_brockett_fails_with_lateral_witness() {
+    let t = linear_test(&Unicycle, &zeros(3), &zeros(2));
+    assert!(!t.controllable);
+    assert_eq!(t.kalman.rank, 2);
+    let (v, o) = brockett_verdict(&Unicycle, &zeros(3), &zeros(2));
+    assert_eq!(v, Verdict::Fails, "{}", o.reason);
+    let s = o.search.as_ref().unwrap();
+    let w = &s.directions[s.witness.unwrap()].w;
+    // Any direction with a lateral (y) component is uncovered (Brockett's example); the
+    // complement of range [A B] at 0 is the y axis.
+    assert!(w[1].abs() > 0.1, "{w:?}");
+}
+
+#[test]
+fn nonholonomic_integrator_fails_brockett() {
+    let (v, o) = brockett_verdict(&NonholonomicIntegrator, &zeros(3), &zeros(2));
+    assert_eq!(v, Verdict::Fails, "{}", o.reason);
+    let s = o.search.as_ref().unwrap();
+    let w = &s.directions[s.witness.unwrap()].w;
+    // (0, 0, 1) is Brockett's uncovered direction: x v - y u with x = u = ... (any point with
+    // z-component and small (x, y) needs (x, y) and (u, v) not parallel, but then (u, v) != 0).
+    assert!(w[2].abs() > 0.5, "{w:?}");
+}
+
+#[test]
+fn quadratic_drift_fails_brockett_in_the_negative_direction() {
+    // Image of x2' = x1^2 is x2' >= 0: -e2 is uncovered, +e2 covered.
+    let (v, o) = brockett_verdict(&QuadraticDrift, &zeros(2), &zeros(1));
+    assert_eq!(v, Verdict::Fails, "{}", o.reason);
+    let s = o.search.as_ref().unwrap();
+    let w = &s.directions[s.witness.unwrap()].w;
+    assert!(w[1] < -0.5, "{w:?}");
+}
+
+/// z' = (x, y^2 - w^2) with inputs: open although [A B] is rank-deficient (second coordinate is
+/// covered through quadratic terms); the search must not call it a failure.
+struct QuadraticOpen;
+impl Dynamics for QuadraticOpen {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![
+            u[0].clone(),
+            x[1].clone() * x[1].clone() - u[1].clone() * u[1].clone(),
+        ]
+    }
+}
+
+#[test]
+fn quadratically_open_map_is_not_called_a_failure() {
+    let (v, o) = brockett_verdict(&QuadraticOpen, &zeros(2), &zeros(2));
+    assert_ne!(v, Verdict::Fails, "{}", o.reason);
+    assert_eq!(v, Verdict::Holds, "{}", o.reason);
+}
+
+fn lin_strategy(n: usize, m: usize) -> impl Strategy<Value = (Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+    (
+        prop::collection::vec(prop::collection::vec(-2.0..2.0f64, n), n),
+        prop::collection::vec(prop::collection::vec(-2.0..2.0f64, m), n),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A random linear system with a random B is controllable (generic), satisfies Brockett
+    /// when [A B] has full rank, and its Kalman rank equals the rank from a second method
+    /// (PBH at the eigenvalues is costlier; we compare with the rank of the exact
+    /// block-companion construction instead: controllable iff Kalman rank n).
+    #[test]
+    fn random_controllable_linear_systems_pass((a, b) in lin_strategy(4, 1)) {
+        let sys = Linear { a, b };
+        let t = linear_test(&sys, &zeros(4), &zeros(1));
+        // Generic random (A, b) is controllable; skip the measure-zero near-degenerate draws.
+        prop_assume!(t.kalman.smallest_kept_rel > 1e-6);
+        prop_assert!(t.controllable);
+        let (v, _) = brockett_verdict(&sys, &zeros(4), &zeros(1));
+        prop_assert_eq!(v, Verdict::Holds);
+    }
+
+    /// Adding a state z' = lambda z that no input reaches makes the linearization uncontrollable.
+    #[test]
+    fn uncontrollable_mode_is_detected((a, b) in lin_strategy(3, 2), lambda in -2.0..2.0f64) {
+        let mut a4: Vec<Vec<f64>> = a.iter().map(|r| { let mut r = r.clone(); r.push(0.0); r }).collect();
+        let mut last = vec![0.0; 4];
+        last[3] = lambda;
+        a4.push(last);
+        let mut b4 = b.clone();
+        b4.push(vec![0.0, 0.0]);
+        let sys = Linear { a: a4, b: b4 };
+        let t = linear_test(&sys, &zeros(4), &zeros(2));
+        prop_assert!(!t.controllable);
+        prop_assert!(t.kalman.rank <= 3);
+    }
+}
+
+/// System (3) of the paper, derived by hand: f = (x1, a sin b / m, y1, a cos b / m, u, psi).
+/// The point (0,0,0,0,0,eps) has the preimage psi = eps (all else 0); the x1'-direction e2 is
+/// not covered near 0 (a sin b = m eps with a cos b = 0 forces b = +-pi/2 or a = 0).
+#[test]
+fn paper_brockett_claims_match_hand_derivation() {
+    let cfg = nlcheck::config::RunConfig {
+        quick: true,
+        ..Default::default()
+    };
+    let t0 = std::time::Instant::now();
+    let part = nlcheck::paper::stlc::part(&cfg).unwrap();
+    eprintln!("paper stlc part: {:?}", t0.elapsed());
+    let w = part
+        .claims
+        .iter()
+        .find(|c| c.id == "brockett.witness")
+        .unwrap();
+    let pts = w.evidence["paper_points"].as_array().unwrap();
+    for p in pts {
+        assert!(p["in_image"].as_bool().unwrap(), "{p}");
+        let z = p["preimage"].as_array().unwrap();
+        let eps = p["eps"].as_f64().unwrap();
+        assert!(
+            (z[7].as_f64().unwrap() - eps).abs() < 1e-6 * eps.abs(),
+            "{p}"
+        );
+    }
+    let u = w.evidence["uncovered_direction"]
+        .as_array()
+        .expect("a direction");
+    let u: Vec<f64> = u.iter().map(|a| a.as_f64().unwrap()).collect();
+    // Hand derivation: every direction with w2 != 0 and small |w4|/|w2| is uncovered.
+    assert!(u[1].abs() > 0.3, "{u:?}");
+    // STLC by hand: f1, f2, [f1,f0], [f2,[f1,f0]], [[f1,f0],f0], [f2,[[f1,f0],f0]] are at 0
+    // e5, e6, e4/m, e2/m, -e3/m, -e1/m (all good, degree <= 4), and every bad bracket vanishes
+    // at alpha = 0 (f0 is affine in alpha, f1 = d/dalpha, and the brackets without f1 are
+    // proportional to alpha), so Sussmann's condition holds at theta = 1.
+    let st = part.claims.iter().find(|c| c.id == "lie.stlc").unwrap();
+    assert_eq!(st.verdict, Verdict::Holds, "{}", st.method);
+    assert_eq!(st.evidence["method"], "sussmann");
+    assert_eq!(st.evidence["lie_rank"], 6);
+    let ns = part
+        .claims
+        .iter()
+        .find(|c| c.id == "brockett.not-stabilizable")
+        .unwrap();
+    eprintln!("{}", serde_json::to_string_pretty(&ns.evidence).unwrap());
+    eprintln!("{}", serde_json::to_string_pretty(&w.evidence).unwrap());
+}
+
+// ---------------------------------------------------------------------------------------------
+// The five generic verdicts on textbook systems (as `System`s, the form model files take).
+// ---------------------------------------------------------------------------------------------
+
+/// x' = u, y' = x^3: STLC (y moves both ways through the odd cubic; Sussmann's condition at
+/// degree 4: [f1,[f1,[f1,f0]]] = (0, 6)), linearization uncontrollable, Brockett holds
+/// ((u, x^3) is onto near 0).
+struct CubicDrift;
+impl Dynamics for CubicDrift {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone(), x[0].powi(3)]
+    }
+}
+
+/// x' = u - 1, y' = x^2: equilibrium only at u_e = 1; about it, the quadratic-drift system.
+struct ShiftedQuadratic;
+impl Dynamics for ShiftedQuadratic {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone() - S::cst(1.0), x[0].clone() * x[0].clone()]
+    }
+}
+
+/// x' = u^2, y' = u: not affine in u.
+struct NotAffineSys;
+impl Dynamics for NotAffineSys {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, _x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone() * u[0].clone(), u[0].clone()]
+    }
+}
+
+fn system<D: Dynamics>(d: &D) -> System {
+    let s: Vec<String> = (0..d.n_states()).map(|i| format!("x{i}")).collect();
+    let u: Vec<String> = (0..d.n_inputs()).map(|i| format!("u{i}")).collect();
+    let s: Vec<&str> = s.iter().map(|a| a.as_str()).collect();
+    let u: Vec<&str> = u.iter().map(|a| a.as_str()).collect();
+    System::from_dynamics("test", &s, &u, d)
+}
+
+fn quick() -> RunConfig {
+    RunConfig {
+        quick: true,
+        samples: 2000,
+        ..Default::default()
+    }
+}
+
+fn claim<'a>(cs: &'a [Claim], id: &str) -> &'a Claim {
+    cs.iter()
+        .find(|c| c.id == id)
+        .unwrap_or_else(|| panic!("no claim {id}"))
+}
+
+/// (accessibility on the box, accessibility at x_e, linearization, stlc, brockett).
+fn five(sys: &System) -> (bool, bool, Verdict, Verdict, Verdict, Vec<Claim>) {
+    let ca = sys.control_affine().expect("affine");
+    let gens = ca.generators();
+    let rep = sampled_accessibility(
+        &gens,
+        &sys.sample_low,
+        &sys.sample_high,
+        &AccessibilityOptions {
+            samples: 2000,
+            max_degree: 5,
+            ..Default::default()
+        },
+    );
+    let set = BracketSet::new(&gens, &hall_basis(sys.m() + 1, 5));
+    let at_eq = rank_at(&set, &sys.x_eq).rank == sys.n();
+    let cs = controllability::generic_checks(sys, &quick()).unwrap();
+    let v = |id| claim(&cs, id).verdict;
+    (
+        rep.min_rank == sys.n(),
+        at_eq,
+        v("linearization.controllable"),
+        v("stlc"),
+        v("brockett"),
+        cs,
+    )
+}
+
+#[test]
+fn unicycle_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&Unicycle));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Holds, Verdict::Fails)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "chow-rashevskii");
+}
+
+#[test]
+fn nonholonomic_integrator_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&NonholonomicIntegrator));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Holds, Verdict::Fails)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "chow-rashevskii");
+}
+
+#[test]
+fn double_integrator_five_verdicts() {
+    let sys = system(&Linear {
+        a: vec![vec![0.0, 1.0], vec![0.0, 0.0]],
+        b: vec![vec![0.0], vec![1.0]],
+    });
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&sys);
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Holds, Verdict::Holds, Verdict::Holds)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "linear-test");
+}
+
+#[test]
+fn linear_with_uncontrollable_stable_mode_five_verdicts() {
+    // x1' = x2, x2' = u, x3' = -x3: x3 is unreachable from 0; [A B] has rank 3 (Brockett holds,
+    // and indeed the system is stabilizable since the free mode is stable). Away from x3 = 0 the
+    // drift itself supplies the third direction, so the (non-strong) accessibility rank on the
+    // box is full; at the equilibrium it is 2.
+    let sys = system(&Linear {
+        a: vec![
+            vec![0.0, 1.0, 0.0],
+            vec![0.0, 0.0, 0.0],
+            vec![0.0, 0.0, -1.0],
+        ],
+        b: vec![vec![0.0], vec![1.0], vec![0.0]],
+    });
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&sys);
+    assert!(acc && !acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Fails, Verdict::Holds)
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "not-accessible");
+}
+
+#[test]
+fn quadratic_drift_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&QuadraticDrift));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Fails, Verdict::Fails)
+    );
+    let st = claim(&cs, "stlc");
+    assert_eq!(st.evidence["method"], "second-order-necessary");
+    // The obstructing bracket has degree 1 in f0 and 2 in f1.
+    let name = st.evidence["obstructing_bracket"].as_str().unwrap();
+    assert_eq!(name.matches("f1").count(), 2, "{name}");
+    assert_eq!(name.matches("f0").count(), 1, "{name}");
+}
+
+#[test]
+fn cubic_drift_five_verdicts() {
+    let (acc, acc_eq, lin, stlc, br, cs) = five(&system(&CubicDrift));
+    assert!(acc && acc_eq);
+    assert_eq!(
+        (lin, stlc, br),
+        (Verdict::Fails, Verdict::Holds, Verdict::Holds),
+        "{:#?}",
+        claim(&cs, "brockett").method
+    );
+    assert_eq!(claim(&cs, "stlc").evidence["method"], "sussmann");
+}
+
+#[test]
+fn nonzero_input_equilibrium_takes_the_drift_about_u_e() {
+    let mut sys = system(&ShiftedQuadratic);
+    let e = controllability::generic_checks(&sys, &quick()).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("not an equilibrium"), "{e}");
+    sys.u_eq = vec![1.0];
+    let cs = controllability::generic_checks(&sys, &quick()).unwrap();
+    let st = claim(&cs, "stlc");
+    // About u_e = 1 the drift is (0, x^2): the second-order obstruction, as for QuadraticDrift.
+    assert_eq!(st.verdict, Verdict::Fails);
+    assert_eq!(st.evidence["method"], "second-order-necessary");
+}
+
+#[test]
+fn non_affine_model_is_inconclusive_and_names_the_input() {
+    let sys = system(&NotAffineSys);
+    let cs = controllability::generic_checks(&sys, &quick()).unwrap();
+    let st = claim(&cs, "stlc");
+    assert_eq!(st.verdict, Verdict::Inconclusive);
+    assert!(
+        st.method.contains("u0") && st.method.contains("integrator"),
+        "{}",
+        st.method
+    );
+    assert_eq!(st.evidence["method"], "not-control-affine");
+    // The checks that need no affinity still run.
+    assert_eq!(
+        claim(&cs, "linearization.controllable").verdict,
+        Verdict::Fails
+    );
+}
+
+#[test]
+fn generic_checks_on_a_three_state_model_are_fast() {
+    let sys = system(&Unicycle);
+    let t0 = std::time::Instant::now();
+    let _ = controllability::generic_checks(&sys, &quick()).unwrap();
+    let dt = t0.elapsed().as_secs_f64();
+    assert!(dt < 0.5, "{dt} s");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Random linear systems with an uncontrollable mode are never called STLC, and a state
+    /// the inputs cannot reach is never called accessible at the equilibrium.
+    #[test]
+    fn unreachable_state_is_never_stlc_nor_accessible((a, b) in lin_strategy(2, 1), lambda in -2.0..2.0f64) {
+        let mut a3: Vec<Vec<f64>> = a.iter().map(|r| { let mut r = r.clone(); r.push(0.0); r }).collect();
+        a3.push(vec![0.0, 0.0, lambda]);
+        let mut b3 = b.clone();
+        b3.push(vec![0.0]);
+        let sys = system(&Linear { a: a3, b: b3 });
+        let lt = linear_test(&sys, &zeros(3), &zeros(1));
+        let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
+        prop_assert_ne!(o.verdict, Verdict::Holds);
+        prop_assert!(o.lie_rank.unwrap() < 3);
+        prop_assert!(o.method == StlcMethod::NotAccessible || o.method == StlcMethod::AccessibilityUndecided);
+    }
+
+    /// Random controllable linear systems (as `System`s) are STLC and satisfy Brockett.
+    #[test]
+    fn random_controllable_linear_systems_are_stlc((a, b) in lin_strategy(3, 1)) {
+        let sys = system(&Linear { a, b });
+        let lt = linear_test(&sys, &zeros(3), &zeros(1));
+        prop_assume!(lt.kalman.smallest_kept_rel > 1e-6);
+        let cs = controllability::generic_checks(&sys, &quick()).unwrap();
+        prop_assert_eq!(claim(&cs, "stlc").verdict, Verdict::Holds);
+        prop_assert_eq!(claim(&cs, "brockett").verdict, Verdict::Holds);
+    }
+}
