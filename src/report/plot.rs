@@ -23,8 +23,11 @@ use crate::{Error, Result};
 pub const WIDTH: u32 = 960;
 /// Height of a single line plot.
 const HEIGHT_LINES: u32 = 560;
-/// Height of one panel of a stacked figure.
+/// Height of one panel of a stacked figure, and the total that many panels share (so that a
+/// stack of five still prints at a readable size).
 const HEIGHT_PANEL: u32 = 340;
+const HEIGHT_PANELS_MAX: u32 = 1250;
+const HEIGHT_PANEL_MIN: u32 = 230;
 /// Height of heat maps and region plots.
 const HEIGHT_MAP: u32 = 640;
 /// PNG resolution relative to the SVG (2 gives 1920 px across: 300 dpi at 16 cm).
@@ -89,7 +92,13 @@ fn ensure_fonts() -> Result<()> {
 pub fn figure_size(fig: &Figure) -> (u32, u32) {
     match &fig.plot {
         Plot::Lines(_) => (WIDTH, HEIGHT_LINES),
-        Plot::Panels(p) => (WIDTH, HEIGHT_PANEL * (p.len().max(1) as u32)),
+        Plot::Panels(p) => {
+            let n = p.len().max(1) as u32;
+            (
+                WIDTH,
+                n * (HEIGHT_PANELS_MAX / n).clamp(HEIGHT_PANEL_MIN, HEIGHT_PANEL),
+            )
+        }
         Plot::Heatmap(_) | Plot::Regions(_) => (WIDTH, HEIGHT_MAP),
     }
 }
@@ -209,7 +218,15 @@ fn log_tick(v: f64) -> String {
     if (v - n).abs() < 1e-9 {
         format!("10{}", superscript(n as i64))
     } else {
-        format_number(10f64.powf(v))
+        // Between decades: the value to three significant digits (2.51, 0.631).
+        let x = 10f64.powf(v);
+        let digits = (2 - x.log10().floor() as i32).max(0) as usize;
+        let s = format!("{x:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
     }
 }
 
@@ -332,6 +349,27 @@ fn legend_corner(all: &[(f64, f64)], r: Range2) -> SeriesLabelPosition {
     best.1
 }
 
+/// Draws the title centred at the top of `area` and returns the top margin for the chart
+/// (in backend pixels): the title row, then a row for the horizontal y-axis label.
+fn title_and_top<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    s: f64,
+) -> Result<f64> {
+    let label_row = (LABEL_PX + 16.0) * s;
+    if title.is_empty() {
+        return Ok(label_row);
+    }
+    let (w, _) = area.dim_in_pixel();
+    let st = font(TITLE_PX, s).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Top,
+    ));
+    area.draw_text(title, &st, ((w / 2) as i32, (8.0 * s) as i32))
+        .map_err(ierr)?;
+    Ok(TITLE_PX * 1.5 * s + label_row)
+}
+
 /// Writes the y-axis label horizontally above the top-left corner of the plotting area.
 fn y_label<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -420,15 +458,11 @@ fn draw_lines<DB: DrawingBackend>(
     let (mut y0, mut y1) = padded(data.y0, data.y1, 0.06);
 
     let (w, h) = area.dim_in_pixel();
-    let title_h = if p.title.is_empty() {
-        0.0
-    } else {
-        TITLE_PX * 1.6 * s
-    };
-    let (left, bottom, top, right) = (80.0 * s, 60.0 * s, (LABEL_PX + 16.0) * s, 24.0 * s);
+    let top = title_and_top(area, &p.title, s)?;
+    let (left, bottom, right) = (80.0 * s, 60.0 * s, 24.0 * s);
     if p.equal_aspect {
         let pw = f64::from(w) - left - right;
-        let ph = f64::from(h) - bottom - top - title_h;
+        let ph = f64::from(h) - bottom - top;
         let upp = ((x1 - x0) / pw).max((y1 - y0) / ph);
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
         (x0, x1) = (cx - upp * pw / 2.0, cx + upp * pw / 2.0);
@@ -436,12 +470,8 @@ fn draw_lines<DB: DrawingBackend>(
     }
     let r = Range2 { x0, x1, y0, y1 };
 
-    let mut b = ChartBuilder::on(area);
-    if !p.title.is_empty() {
-        b.caption(&p.title, font(TITLE_PX, s));
-    }
-    let mut chart = b
-        .margin_top(px(top / s, s))
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(top.round() as u32)
         .margin_right(px(right / s, s))
         .margin_left(px(8.0, s))
         .margin_bottom(px(4.0, s))
@@ -665,12 +695,9 @@ fn draw_heatmap<DB: DrawingBackend>(
 
     let (x0, x1) = (xe[0], xe[xe.len() - 1]);
     let (y0, y1) = (ye[0], ye[ye.len() - 1]);
-    let mut b = ChartBuilder::on(&main);
-    if !h.title.is_empty() {
-        b.caption(&h.title, font(TITLE_PX, s));
-    }
-    let mut chart = b
-        .margin_top(px(LABEL_PX + 16.0, s))
+    let top = title_and_top(&main, &h.title, s)?;
+    let mut chart = ChartBuilder::on(&main)
+        .margin_top(top.round() as u32)
         .margin_right(px(16.0, s))
         .margin_left(px(8.0, s))
         .x_label_area_size(px(60.0, s))
@@ -827,12 +854,9 @@ fn draw_regions<DB: DrawingBackend>(
     });
     let (x0, x1) = padded(data.x0, data.x1, 0.02);
     let (y0, y1) = padded(data.y0, data.y1, 0.02);
-    let mut b = ChartBuilder::on(root);
-    if !r.title.is_empty() {
-        b.caption(&r.title, font(TITLE_PX, s));
-    }
-    let mut chart = b
-        .margin_top(px(LABEL_PX + 16.0, s))
+    let top = title_and_top(root, &r.title, s)?;
+    let mut chart = ChartBuilder::on(root)
+        .margin_top(top.round() as u32)
         .margin_right(px(24.0, s))
         .margin_left(px(8.0, s))
         .x_label_area_size(px(60.0, s))
@@ -971,5 +995,8 @@ mod tests {
     fn log_ticks_use_superscripts() {
         assert_eq!(log_tick(-3.0), "10\u{207b}\u{b3}");
         assert_eq!(log_tick(2.0), "10\u{b2}");
+        assert_eq!(log_tick(0.4), "2.51");
+        assert_eq!(log_tick(-0.2), "0.631");
+        assert_eq!(log_tick(2.5), "316");
     }
 }
