@@ -289,7 +289,7 @@ pub fn example() -> RunResults {
             caption: "Residual of each printed bracket against the derived one, over the sampled states (log scale).".into(),
             plot: Plot::Lines(LinePlot {
                 title: "Bracket residuals".into(),
-                x_label: "sample index".into(),
+                x_label: "sample index [1]".into(),
                 y_label: "residual [1]".into(),
                 series: vec![
                     Series { label: "[f1,f0]".into(), points: (1..200).map(|i| (f64::from(i), 1e-16 * (1.0 + f64::from(i % 7)))).collect(), style: SeriesStyle::Points },
@@ -411,14 +411,76 @@ fn paper_formulas_convert_to_typst() {
     );
 }
 
+/// Every command of the converter's tables (read from its source, so a new entry is covered
+/// automatically) converts and typesets: this catches symbols renamed in a Typst release.
+#[test]
+fn every_supported_command_typesets() {
+    let src = include_str!("../src/report/latex.rs");
+    let table = |name: &str| -> Vec<String> {
+        let start = src.find(&format!("fn {name}(")).unwrap();
+        let body = &src[start..start + src[start..].find("\n}\n").unwrap()];
+        let mut names = Vec::new();
+        for line in body
+            .lines()
+            .filter(|l| l.contains("=>") && !l.contains("_ =>"))
+        {
+            let lhs = line.split("=>").next().unwrap();
+            for part in lhs.split('|') {
+                let p = part.trim();
+                if p.len() > 2 && p.starts_with('"') && p.ends_with('"') {
+                    names.push(p.trim_matches('"').to_string());
+                }
+            }
+        }
+        assert!(names.len() > 5, "{name}");
+        names
+    };
+    let mut formulas = Vec::new();
+    for n in table("greek")
+        .into_iter()
+        .chain(table("symbol"))
+        .chain(table("operator"))
+    {
+        formulas.push(format!(r"a \{n} b"));
+    }
+    for n in table("accent") {
+        formulas.push(format!(r"\{n}{{x}}_1"));
+    }
+    formulas.extend(
+        [
+            r"\left\{ a, b \right\} \left| x \right| \left\langle x \right\rangle \left[ x \right] \left. x \right|",
+            r"\begin{bmatrix} a & b \\ c & d \end{bmatrix} \begin{vmatrix} a \end{vmatrix} \begin{matrix} a & b \end{matrix}",
+            r"\begin{cases} 1 & x > 0 \\ 0 & \text{otherwise} \end{cases}",
+            r"\sqrt[3]{x} \frac{a, b}{c} \mathbf{x} \mathcal{O} \mathfrak{R} \mathbb{K} \mathrm{rank} \operatorname{span}",
+            r"x \, y \; z \! w \quad \qquad \{ \} \| \% \# \& \_ a/b x' n!",
+            r"\textit{it} \textbf{bf} \mbox{box} \displaystyle \big( x \big)",
+        ]
+        .map(String::from),
+    );
+    formulas.extend(PAPER_FORMULAS.map(String::from));
+    let mut doc = String::new();
+    for f in &formulas {
+        let m = latex_to_typst(f).unwrap_or_else(|e| panic!("{e}"));
+        doc.push_str(&format!("$ {m} $\n"));
+    }
+    report::pdf::compile(&doc, &[]).unwrap_or_else(|e| panic!("{e}"));
+}
+
 #[test]
 fn example_text_is_in_the_supported_subset() {
     report::check_report_text(&example()).unwrap();
     let mut bad = example();
     bad.claims[0].details.push(display(r"\unknowncommand x"));
     bad.claims[1].details.push(Block::Figure("nope".into()));
+    if let Plot::Lines(p) = &mut bad.figures[0].plot {
+        p.x_label = "sample index".into();
+    }
     let e = report::check_report_text(&bad).unwrap_err().to_string();
     assert!(e.contains("unknowncommand") && e.contains("nope"), "{e}");
+    assert!(
+        e.contains("figure lie-residuals: x label `sample index` has no unit"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -614,6 +676,39 @@ fn every_plot_kind_renders_to_svg_and_png() {
         let png = report::render_figure_png(&f).unwrap();
         assert!(png.starts_with(b"\x89PNG"), "{}", f.name);
     }
+}
+
+#[test]
+fn unplottable_numbers_are_left_out() {
+    let fig = Figure {
+        name: "wild".into(),
+        caption: String::new(),
+        plot: Plot::Lines(LinePlot {
+            x_label: "t [s]".into(),
+            y_label: "x [m]".into(),
+            series: vec![Series {
+                label: "x".into(),
+                points: vec![
+                    (0.0, 1.0),
+                    (1.0, f64::NAN),
+                    (2.0, 1e300),
+                    (f64::INFINITY, 0.0),
+                    (3.0, -1e-300),
+                ],
+                style: SeriesStyle::Line,
+            }],
+            log_y: true,
+            ..Default::default()
+        }),
+    };
+    assert!(report::render_figure_svg(&fig).is_ok());
+    assert!(report::render_figure_png(&fig).is_ok());
+    let empty = Figure {
+        name: "empty".into(),
+        caption: String::new(),
+        plot: Plot::Panels(vec![]),
+    };
+    assert!(report::render_figure_svg(&empty).is_ok());
 }
 
 trait PlotTitle {

@@ -12,6 +12,22 @@
 //! - Output is deterministic: the same results give the same bytes of every file, the PDF
 //!   included (no date, a fixed document identifier, fonts embedded from the build).
 //! - [`progress`] draws progress bars on stderr for long work.
+//!
+//! # Writing report text (for the checks)
+//!
+//! - A claim's section shows, in this order: the statement as printed, the verdict, the method,
+//!   the evidence (flattened into a key/value table; arrays of records such as
+//!   `[{"bracket": .., "residual": ..}, ..]` become a table of their own), then the claim's
+//!   `details` blocks, then the correction for a failed claim. The summary table quotes the
+//!   first sentence of `method`, so make that sentence say what was done.
+//! - Formulas: see [`latex`] for the subset (`\frac`, scripts, Greek, `\dot`/`\ddot`,
+//!   `pmatrix`, `aligned` with `\\` and `&`, `\left( \right)`, `\text`, `\mathbb`, ...).
+//!   An unsupported command makes that formula appear as LaTeX source in the PDF (the run
+//!   still succeeds); call [`check_report_text`] in a test to catch it.
+//! - Figures: add a [`crate::results::Figure`] to the part and reference it by name with
+//!   `Block::Figure(name)` where it belongs; unreferenced figures go to "Further figures".
+//!   Names are file stems (`[A-Za-z0-9._-]`). Axis labels carry units in brackets (`t [s]`,
+//!   `[1]` if dimensionless); [`check_report_text`] checks that too.
 
 pub mod doc;
 pub mod evidence;
@@ -192,8 +208,46 @@ fn stage_and_move(files: &[OutputFile], tmp: &Path, out_dir: &Path) -> Result<()
     Ok(())
 }
 
-/// Checks the report text of a run strictly: every formula is in the supported LaTeX subset
-/// and every figure reference names a figure of the run. [`write_outputs`] is lenient (an
+/// Axis labels of a figure that lack a unit in brackets (`t [s]`, `eps [1]`).
+fn axis_problems(f: &crate::results::Figure) -> Vec<String> {
+    use crate::results::Plot;
+    let mut labels: Vec<(&str, &str)> = Vec::new();
+    match &f.plot {
+        Plot::Lines(p) => labels.extend([("x", p.x_label.as_str()), ("y", p.y_label.as_str())]),
+        Plot::Panels(ps) => {
+            for p in ps {
+                labels.extend([("x", p.x_label.as_str()), ("y", p.y_label.as_str())]);
+            }
+        }
+        Plot::Heatmap(h) => {
+            labels.extend([("x", h.x_label.as_str()), ("y", h.y_label.as_str())]);
+            if h.z_label.trim().is_empty() {
+                labels.push(("colour-bar", ""));
+            }
+        }
+        Plot::Regions(r) => labels.extend([("x", r.x_label.as_str()), ("y", r.y_label.as_str())]),
+    }
+    labels
+        .into_iter()
+        .filter(|(axis, l)| {
+            let unit = l
+                .find('[')
+                .zip(l.rfind(']'))
+                .is_some_and(|(a, b)| b > a + 1);
+            l.trim().is_empty() || (*axis != "colour-bar" && !unit)
+        })
+        .map(|(axis, l)| {
+            format!(
+                "figure {}: {axis} label `{l}` has no unit in brackets (e.g. `t [s]`)",
+                f.name
+            )
+        })
+        .collect()
+}
+
+/// Checks the report text of a run strictly: every formula is in the supported LaTeX subset,
+/// every figure reference names a figure of the run, and every axis label carries a unit in
+/// brackets (`t [s]`; `[1]` for dimensionless quantities). [`write_outputs`] is lenient (an
 /// unsupported formula is shown as LaTeX source); tests should call this on real runs.
 ///
 /// # Errors
@@ -236,6 +290,9 @@ pub fn check_report_text(results: &RunResults) -> Result<()> {
         }
     }
     problems.extend(missing);
+    for f in &results.figures {
+        problems.extend(axis_problems(f));
+    }
     if problems.is_empty() {
         Ok(())
     } else {

@@ -23,8 +23,11 @@ use crate::{Error, Result};
 pub const WIDTH: u32 = 960;
 /// Height of a single line plot.
 const HEIGHT_LINES: u32 = 560;
-/// Height of one panel of a stacked figure.
+/// Height of one panel of a stacked figure, and the total that many panels share (so that a
+/// stack of five still prints at a readable size).
 const HEIGHT_PANEL: u32 = 340;
+const HEIGHT_PANELS_MAX: u32 = 1250;
+const HEIGHT_PANEL_MIN: u32 = 230;
 /// Height of heat maps and region plots.
 const HEIGHT_MAP: u32 = 640;
 /// PNG resolution relative to the SVG (2 gives 1920 px across: 300 dpi at 16 cm).
@@ -34,6 +37,10 @@ const COLORBAR_WIDTH: u32 = 200;
 /// Lines with more points are thinned to min/max pairs per bucket (keeps the envelope of
 /// fast oscillations, bounds the SVG size).
 const MAX_LINE_POINTS: usize = 4000;
+
+/// Coordinates beyond this magnitude (and NaN) are left out of a plot: the axis arithmetic
+/// (range, padding, ticks) must stay finite, and no axis of a report spans such numbers.
+const MAX_PLOT_ABS: f64 = 1e100;
 
 const TITLE_PX: f64 = 22.0;
 const LABEL_PX: f64 = 18.0;
@@ -85,7 +92,13 @@ fn ensure_fonts() -> Result<()> {
 pub fn figure_size(fig: &Figure) -> (u32, u32) {
     match &fig.plot {
         Plot::Lines(_) => (WIDTH, HEIGHT_LINES),
-        Plot::Panels(p) => (WIDTH, HEIGHT_PANEL * (p.len().max(1) as u32)),
+        Plot::Panels(p) => {
+            let n = p.len().max(1) as u32;
+            (
+                WIDTH,
+                n * (HEIGHT_PANELS_MAX / n).clamp(HEIGHT_PANEL_MIN, HEIGHT_PANEL),
+            )
+        }
         Plot::Heatmap(_) | Plot::Regions(_) => (WIDTH, HEIGHT_MAP),
     }
 }
@@ -95,6 +108,21 @@ pub fn figure_size(fig: &Figure) -> (u32, u32) {
 /// # Errors
 /// [`Error::Internal`] if the font cannot be registered or drawing fails.
 pub fn render_figure_svg(fig: &Figure) -> Result<String> {
+    guarded(fig, || svg_of(fig))
+}
+
+/// Runs a drawing call, turning a panic inside plotters into [`Error::Internal`] (so one bad
+/// figure fails the run with a message instead of aborting it).
+fn guarded<T>(fig: &Figure, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
+        Err(Error::Internal(format!(
+            "drawing figure `{}` panicked",
+            fig.name
+        )))
+    })
+}
+
+fn svg_of(fig: &Figure) -> Result<String> {
     ensure_fonts()?;
     let (w, h) = figure_size(fig);
     let mut s = String::new();
@@ -111,6 +139,10 @@ pub fn render_figure_svg(fig: &Figure) -> Result<String> {
 /// # Errors
 /// [`Error::Internal`] if the font cannot be registered, drawing or PNG encoding fails.
 pub fn render_figure_png(fig: &Figure) -> Result<Vec<u8>> {
+    guarded(fig, || png_of(fig))
+}
+
+fn png_of(fig: &Figure) -> Result<Vec<u8>> {
     ensure_fonts()?;
     let (w, h) = figure_size(fig);
     let (w, h) = (w * PNG_SCALE, h * PNG_SCALE);
@@ -186,7 +218,15 @@ fn log_tick(v: f64) -> String {
     if (v - n).abs() < 1e-9 {
         format!("10{}", superscript(n as i64))
     } else {
-        format_number(10f64.powf(v))
+        // Between decades: the value to three significant digits (2.51, 0.631).
+        let x = 10f64.powf(v);
+        let digits = (2 - x.log10().floor() as i32).max(0) as usize;
+        let s = format!("{x:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
     }
 }
 
@@ -276,7 +316,7 @@ fn plotted(series: &Series, log_y: bool) -> Vec<(f64, f64)> {
     let pts: Vec<(f64, f64)> = series
         .points
         .iter()
-        .filter(|(x, y)| x.is_finite() && y.is_finite() && (!log_y || *y > 0.0))
+        .filter(|(x, y)| x.abs() < MAX_PLOT_ABS && y.abs() < MAX_PLOT_ABS && (!log_y || *y > 0.0))
         .map(|&(x, y)| if log_y { (x, y.log10()) } else { (x, y) })
         .collect();
     if series.style == SeriesStyle::Points {
@@ -307,6 +347,27 @@ fn legend_corner(all: &[(f64, f64)], r: Range2) -> SeriesLabelPosition {
         }
     }
     best.1
+}
+
+/// Draws the title centred at the top of `area` and returns the top margin for the chart
+/// (in backend pixels): the title row, then a row for the horizontal y-axis label.
+fn title_and_top<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    s: f64,
+) -> Result<f64> {
+    let label_row = (LABEL_PX + 16.0) * s;
+    if title.is_empty() {
+        return Ok(label_row);
+    }
+    let (w, _) = area.dim_in_pixel();
+    let st = font(TITLE_PX, s).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Top,
+    ));
+    area.draw_text(title, &st, ((w / 2) as i32, (8.0 * s) as i32))
+        .map_err(ierr)?;
+    Ok(TITLE_PX * 1.5 * s + label_row)
 }
 
 /// Writes the y-axis label horizontally above the top-left corner of the plotting area.
@@ -397,15 +458,11 @@ fn draw_lines<DB: DrawingBackend>(
     let (mut y0, mut y1) = padded(data.y0, data.y1, 0.06);
 
     let (w, h) = area.dim_in_pixel();
-    let title_h = if p.title.is_empty() {
-        0.0
-    } else {
-        TITLE_PX * 1.6 * s
-    };
-    let (left, bottom, top, right) = (80.0 * s, 60.0 * s, (LABEL_PX + 16.0) * s, 24.0 * s);
+    let top = title_and_top(area, &p.title, s)?;
+    let (left, bottom, right) = (80.0 * s, 60.0 * s, 24.0 * s);
     if p.equal_aspect {
         let pw = f64::from(w) - left - right;
-        let ph = f64::from(h) - bottom - top - title_h;
+        let ph = f64::from(h) - bottom - top;
         let upp = ((x1 - x0) / pw).max((y1 - y0) / ph);
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
         (x0, x1) = (cx - upp * pw / 2.0, cx + upp * pw / 2.0);
@@ -413,12 +470,8 @@ fn draw_lines<DB: DrawingBackend>(
     }
     let r = Range2 { x0, x1, y0, y1 };
 
-    let mut b = ChartBuilder::on(area);
-    if !p.title.is_empty() {
-        b.caption(&p.title, font(TITLE_PX, s));
-    }
-    let mut chart = b
-        .margin_top(px(top / s, s))
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(top.round() as u32)
         .margin_right(px(right / s, s))
         .margin_left(px(8.0, s))
         .margin_bottom(px(4.0, s))
@@ -642,12 +695,9 @@ fn draw_heatmap<DB: DrawingBackend>(
 
     let (x0, x1) = (xe[0], xe[xe.len() - 1]);
     let (y0, y1) = (ye[0], ye[ye.len() - 1]);
-    let mut b = ChartBuilder::on(&main);
-    if !h.title.is_empty() {
-        b.caption(&h.title, font(TITLE_PX, s));
-    }
-    let mut chart = b
-        .margin_top(px(LABEL_PX + 16.0, s))
+    let top = title_and_top(&main, &h.title, s)?;
+    let mut chart = ChartBuilder::on(&main)
+        .margin_top(top.round() as u32)
         .margin_right(px(16.0, s))
         .margin_left(px(8.0, s))
         .x_label_area_size(px(60.0, s))
@@ -669,18 +719,30 @@ fn draw_heatmap<DB: DrawingBackend>(
         .y_labels(7)
         .draw()
         .map_err(ierr)?;
+    // One rectangle per run of equal colour along a row: the same picture, a much smaller
+    // SVG for fine grids.
     let mut cells = Vec::new();
     for (iy, row) in h.z.iter().enumerate().take(h.y.len()) {
-        for (ix, &z) in row.iter().enumerate().take(h.x.len()) {
-            let color = if z.is_finite() {
-                colormap(norm(z))
-            } else {
-                RGBColor(220, 220, 220)
-            };
-            cells.push(Rectangle::new(
-                [(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])],
-                color.filled(),
-            ));
+        let colors: Vec<RGBColor> = row
+            .iter()
+            .take(h.x.len())
+            .map(|&z| {
+                if z.is_finite() {
+                    colormap(norm(z))
+                } else {
+                    RGBColor(220, 220, 220)
+                }
+            })
+            .collect();
+        let mut start = 0;
+        for ix in 1..=colors.len() {
+            if ix == colors.len() || colors[ix] != colors[start] {
+                cells.push(Rectangle::new(
+                    [(xe[start], ye[iy]), (xe[ix], ye[iy + 1])],
+                    colors[start].filled(),
+                ));
+                start = ix;
+            }
         }
     }
     chart.draw_series(cells).map_err(ierr)?;
@@ -792,12 +854,9 @@ fn draw_regions<DB: DrawingBackend>(
     });
     let (x0, x1) = padded(data.x0, data.x1, 0.02);
     let (y0, y1) = padded(data.y0, data.y1, 0.02);
-    let mut b = ChartBuilder::on(root);
-    if !r.title.is_empty() {
-        b.caption(&r.title, font(TITLE_PX, s));
-    }
-    let mut chart = b
-        .margin_top(px(LABEL_PX + 16.0, s))
+    let top = title_and_top(root, &r.title, s)?;
+    let mut chart = ChartBuilder::on(root)
+        .margin_top(top.round() as u32)
         .margin_right(px(24.0, s))
         .margin_left(px(8.0, s))
         .x_label_area_size(px(60.0, s))
@@ -936,5 +995,8 @@ mod tests {
     fn log_ticks_use_superscripts() {
         assert_eq!(log_tick(-3.0), "10\u{207b}\u{b3}");
         assert_eq!(log_tick(2.0), "10\u{b2}");
+        assert_eq!(log_tick(0.4), "2.51");
+        assert_eq!(log_tick(-0.2), "0.631");
+        assert_eq!(log_tick(2.5), "316");
     }
 }
