@@ -380,3 +380,31 @@ fn non_polynomial_dynamics_are_refused() {
     let err = nlcheck::model_file::parse(src, "p.toml").unwrap_err();
     assert_eq!(err.exit_code(), 2);
 }
+
+#[test]
+fn falsifier_solver_level_above_the_truth_never_validates() {
+    // For x' = -x + x^3, V = x^2 the true limit is exactly 1, and Clarabel's optimum lands a
+    // little above it (1.0000000007 with 0.11.1): taken as a certificate it would be wrong.
+    // Forcing exact validation at that level (rounded up to a dyadic) must fail; a level just
+    // below 1 validates.
+    let f = vec![poly(1, &[(&[1], -1), (&[3], 1)])];
+    let v = poly(1, &[(&[2], 1)]);
+    let c = match roa::max_level(&f, &v, 2).unwrap() {
+        LevelOutcome::Validated(c) => c,
+        LevelOutcome::Inconclusive(w) => panic!("{w}"),
+    };
+    let above = Q::one() + Q::new(num_bigint::BigInt::one(), num_bigint::BigInt::one() << 30);
+    let raw = nlcheck::lyapunov::exact::round_dyadic(c.solver_level, 30).unwrap();
+    let forced = if raw > Q::one() { raw } else { above };
+    assert!(roa::certify_level(&f, &v, 2, &forced).unwrap().is_err());
+    let below = Q::new(999.into(), 1000.into());
+    assert!(roa::certify_level(&f, &v, 2, &below).unwrap().is_ok());
+    // Same for reversed Van der Pol: a level 1e-6 above the ray computation's limit fails.
+    let truth = ray_level(&vdp_reversed(), &vdp_v());
+    let over = nlcheck::lyapunov::exact::round_dyadic(truth + 1e-6, 30).unwrap();
+    assert!(
+        roa::certify_level(&vdp_reversed(), &vdp_v(), 4, &over)
+            .unwrap()
+            .is_err()
+    );
+}

@@ -285,6 +285,34 @@ pub fn max_level(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<LevelOutc
     )))
 }
 
+/// Try to certify one given level `rho` exactly (no back-off): the centring SDP at `rho`,
+/// then the exact validation of [`max_level`]. `Ok(Err(why))` when it does not validate; a
+/// level above the true limit can never validate, whatever the solver says.
+///
+/// # Errors
+/// Only internal failures of the solver setup.
+pub fn certify_level(
+    f: &[Poly],
+    v: &Poly,
+    mult_deg: u32,
+    rho: &Q,
+) -> crate::Result<Result<Poly, String>> {
+    let mult_deg = mult_deg - mult_deg % 2;
+    let vd = v.lie(f);
+    let m = choose_m(v, &vd, mult_deg);
+    let rho_f = rho.to_f64().unwrap_or(f64::NAN);
+    let centre = match build_level_sdp(v, &vd, mult_deg, m, Rho::Centre(rho_f)) {
+        Ok(c) => c,
+        Err(why) => return Ok(Err(why)),
+    };
+    let sol = centre.sdp.solve().map_err(crate::Error::Internal)?;
+    if sol.status != SdpStatus::Solved {
+        return Ok(Err(format!("centring SDP status {:?}", sol.status)));
+    }
+    let w = xxm(v.n_vars(), m);
+    Ok(validate_level(v, &vd, &w, rho, &centre, &sol.x).map(|(s, _)| s))
+}
+
 fn validate_level(
     v: &Poly,
     vd: &Poly,
@@ -590,6 +618,40 @@ fn shifted_names(states: &[String], eq: &[f64]) -> Vec<String> {
         .collect()
 }
 
+/// Volume of `{x^T P x < level}` for a quadratic form `v = x^T P x` (`None` otherwise):
+/// `omega_n level^(n/2) / sqrt(det P)`, `omega_n` the volume of the unit ball.
+pub fn quadratic_volume(v: &Poly, level: f64) -> Option<f64> {
+    let n = v.n_vars();
+    if v.is_zero() || v.terms().keys().any(|e| e.iter().sum::<u32>() != 2) {
+        return None;
+    }
+    let mut p = DMatrix::<f64>::zeros(n, n);
+    for (e, c) in v.terms() {
+        let idx: Vec<usize> = (0..n)
+            .flat_map(|i| std::iter::repeat_n(i, e[i] as usize))
+            .collect();
+        let c = c.to_f64()?;
+        if idx[0] == idx[1] {
+            p[(idx[0], idx[0])] += c;
+        } else {
+            p[(idx[0], idx[1])] += 0.5 * c;
+            p[(idx[1], idx[0])] += 0.5 * c;
+        }
+    }
+    let det = p.determinant();
+    if det <= 0.0 {
+        return None;
+    }
+    let even = n.is_multiple_of(2);
+    let mut omega = if even { 1.0 } else { 2.0 };
+    let mut k = if even { 2 } else { 3 };
+    while k <= n {
+        omega *= 2.0 * std::f64::consts::PI / k as f64;
+        k += 2;
+    }
+    Some(omega * level.powf(n as f64 / 2.0) / det.sqrt())
+}
+
 /// The generic claim `lyapunov.roa` for a polynomial model.
 ///
 /// # Errors
@@ -627,6 +689,9 @@ pub fn roa_claim(
     let (verdict, method, details) = match &rep.outcome {
         LevelOutcome::Validated(c) => {
             evidence["level"] = json!(c.level_f64);
+            if let Some(vol) = quadratic_volume(&rep.v, c.level_f64) {
+                evidence["region_volume"] = json!(vol);
+            }
             evidence["level_exact"] = json!(c.level.to_string());
             evidence["solver_level"] = json!(c.solver_level);
             evidence["backoff"] = json!(c.backoff);

@@ -189,6 +189,8 @@ fn averaged_certificate(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::
     } else {
         None
     };
+    // The printed (9) itself (integer matrix, exact), for comparison.
+    let printed_cert = linear::certify(&a9, 0.0)?;
     let mut evidence = json!({
         "A_derived": matrix_json(&a),
         "A_printed_9": matrix_json(&a9),
@@ -197,7 +199,11 @@ fn averaged_certificate(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::
         "linearity_max_deviation": lin_dev,
         "spectral_abscissa_numeric": abscissa,
         "validation": "P rounded to multiples of 2^-30; P > 0 and -(A^T P + P A + 2 a P) > 0 proved by exact rational LDL^T",
+        "printed_9_certified": printed_cert.certificate().is_some(),
     });
+    if let Some(pc) = printed_cert.certificate() {
+        evidence["P_printed_9"] = matrix_json(&pc.p);
+    }
     let mut details = vec![
         para(
             "The averaged system is derived from model (3): alpha = alpha_d, beta to first order at 0 \
