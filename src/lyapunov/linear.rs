@@ -30,7 +30,7 @@ pub struct QuadraticCertificate {
     /// Smallest pivot of the exact LDL^T of `P` and of `-(A^T P + P A + 2 alpha P)`.
     pub min_pivot_p: f64,
     pub min_pivot_lyap: f64,
-    /// Solver and validation times [s], solver iterations.
+    /// Solver and validation times (s), solver iterations.
     pub solve_time: f64,
     pub validate_time: f64,
     pub iterations: u32,

@@ -81,7 +81,7 @@ pub struct LevelCertificate {
     pub timing: Timing,
 }
 
-/// Wall-clock times [s] (for benchmarks; never in `results.json`).
+/// Wall-clock times (s) (for benchmarks; never in `results.json`).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Timing {
     pub solve: f64,

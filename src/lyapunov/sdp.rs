@@ -231,7 +231,7 @@ pub struct SdpSolution {
     pub x: Vec<f64>,
     pub objective: f64,
     pub iterations: u32,
-    /// Clarabel's own solve time [s].
+    /// Clarabel's own solve time (s).
     pub solve_time: f64,
 }
 
