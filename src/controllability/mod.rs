@@ -41,8 +41,22 @@ fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |a, b| a.max(b.abs()))
 }
 
-fn fmt_vec(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|a| format!("{a:.6e}")).collect();
+/// A number for report text: plain for moderate magnitudes, scientific otherwise.
+pub fn fmt_num(a: f64) -> String {
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e4).contains(&a.abs()) {
+        let s = format!("{a:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        format!("{a:.6e}")
+    }
+}
+
+/// A vector for report text.
+pub fn fmt_vec(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|&a| fmt_num(a)).collect();
     format!("({})", parts.join(", "))
 }
 
@@ -156,7 +170,14 @@ pub fn linear_claim(t: &LinearTest, n: usize) -> Claim {
         verdict,
         method,
         evidence,
-        correction: None,
+        correction: (!t.controllable).then(|| {
+            format!(
+                "The linearization at the equilibrium has Kalman rank {} < {n}: its uncontrollable subspace has \
+                 dimension {}.",
+                t.kalman.rank,
+                n - t.kalman.rank
+            )
+        }),
         details,
     }
 }
@@ -241,9 +262,27 @@ pub struct StlcOutcome {
     pub brackets: Vec<BracketValue>,
 }
 
-fn rank_of(vals: &[Vec<f64>], idx: impl Iterator<Item = usize>, n: usize, scale: f64) -> usize {
-    let vs: Vec<&[f64]> = idx.map(|k| vals[k].as_slice()).collect();
-    stlc::span_basis(&vs, n, scale).0.len()
+/// A bracket value with norm below `ZERO_COLUMN_RTOL` times the largest at that state counts
+/// as zero in the closure test; the others are normalized to unit length, so that a direction
+/// that is small but present near `x_e` (e.g. `7 x^6` next to `1`) still raises the rank. The
+/// brackets are exact formulas evaluated in `f64`: a column that vanishes identically evaluates
+/// to exactly zero or to rounding (~1e-16 relative), three orders below the cut.
+pub const ZERO_COLUMN_RTOL: f64 = 1e-13;
+
+/// Rank of the normalized, non-negligible columns `idx` of `vals` (used by the closure test,
+/// where sensitivity makes the test more conservative).
+fn rank_normalized(vals: &[Vec<f64>], idx: impl Iterator<Item = usize>, n: usize) -> usize {
+    let norms: Vec<f64> = vals
+        .iter()
+        .map(|w| w.iter().map(|a| a * a).sum::<f64>().sqrt())
+        .collect();
+    let top = norms.iter().copied().fold(0.0, f64::max);
+    let cols: Vec<Vec<f64>> = idx
+        .filter(|&k| norms[k] > ZERO_COLUMN_RTOL * top && norms[k] > 0.0)
+        .map(|k| vals[k].iter().map(|a| a / norms[k]).collect())
+        .collect();
+    let vs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+    stlc::span_basis(&vs, n, 1.0).0.len()
 }
 
 /// Decide STLC at `x_e` in the order of the issue: accessibility, linear test, Chow, Sussmann,
@@ -326,13 +365,8 @@ pub fn decide_stlc(
         let mut ranks_full = Vec::new();
         for p in std::iter::once(x_e.to_vec()).chain(b.probes.iter().cloned()) {
             let v = (b.eval)(&p);
-            let sc = v
-                .iter()
-                .map(|w| w.iter().map(|a| a * a).sum::<f64>().sqrt())
-                .fold(0.0, f64::max)
-                .max(scale);
-            ranks_lower.push(rank_of(&v, lower.iter().copied(), n, sc));
-            ranks_full.push(rank_of(&v, all.iter().copied(), n, sc));
+            ranks_lower.push(rank_normalized(&v, lower.iter().copied(), n));
+            ranks_full.push(rank_normalized(&v, all.iter().copied(), n));
         }
         let closed = b.max_degree >= 2 && ranks_lower.iter().chain(&ranks_full).all(|&r| r == rank);
         out.closure = Some(ClosureTest {
@@ -341,7 +375,13 @@ pub fn decide_stlc(
             ranks_full,
             closed,
         });
-        if closed {
+        if b.m == 0 {
+            out.verdict = Verdict::Fails;
+            out.method = StlcMethod::NotAccessible;
+            out.reason = format!(
+                "the system has no inputs: from x_e, where f vanishes, only x_e itself is reachable (n = {n} > 0)"
+            );
+        } else if closed {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::NotAccessible;
             out.reason = format!(
@@ -427,10 +467,41 @@ pub fn decide_stlc(
         ),
         None => format!(
             "every enumerated bad bracket is neutralized, but the good brackets of weighted degree below the first \
-             unenumerated bad level span only {} of {} dimensions; raise the basis degree above {}",
+             unenumerated bad level span only {} of {} dimensions, so the bad brackets beyond degree {} are not covered \
+             by the finite check (Sussmann's condition may still hold; it is not established)",
             s.at_one.good_rank_below_level, n, b.max_degree
         ),
     };
+    // Higher even orders (Stefani 1986): if STLC, ad_f1^(2k) f0 (x_e) lies in the span of the
+    // brackets with at most 2k - 1 occurrences of f1 (any number of f0). That span is only
+    // enumerated up to the basis degree, so a violation here is reported, not concluded.
+    if b.m == 1 {
+        for k in 2..=(b.max_degree.saturating_sub(1) / 2) {
+            let Some(j) = brackets.iter().position(|bv| bv.degree == [1, 2 * k]) else {
+                continue;
+            };
+            let lower: Vec<&[f64]> = brackets
+                .iter()
+                .filter(|bv| bv.degree[1] < 2 * k)
+                .map(|bv| bv.value.as_slice())
+                .collect();
+            let (basis, _, _) = stlc::span_basis(&lower, n, scale);
+            let t = stlc::in_span(&basis, &brackets[j].value, scale);
+            if !t.in_span {
+                out.reason.push_str(&format!(
+                    ". Note: {}(x_e) is not in the span of the enumerated brackets (degree <= {}) with at most {} \
+                     occurrences of f1 (relative residual {:.3e}); by Stefani's necessary condition this indicates that \
+                     the system is not STLC, but the span of all such brackets (any number of f0) was not enumerated, \
+                     so the verdict stays inconclusive",
+                    brackets[j].label,
+                    b.max_degree,
+                    2 * k - 1,
+                    t.residual_rel
+                ));
+                break;
+            }
+        }
+    }
     if let Some(c) = first {
         out.obstruction = Some((c.label, c.test));
     }
@@ -439,9 +510,40 @@ pub fn decide_stlc(
 }
 
 /// The `stlc` claim from an outcome.
+/// A spanning set chosen greedily in basis order (lowest degree first) from the good brackets
+/// at `x_e` (from all brackets when `good_only` is false): the brackets an expert would cite.
+pub fn greedy_spanning(
+    brackets: &[BracketValue],
+    n: usize,
+    scale: f64,
+    good_only: bool,
+) -> Vec<usize> {
+    let mut chosen: Vec<usize> = Vec::new();
+    for (k, b) in brackets.iter().enumerate() {
+        if (good_only && b.is_bad()) || chosen.len() == n {
+            continue;
+        }
+        let vs: Vec<&[f64]> = chosen
+            .iter()
+            .map(|&j| brackets[j].value.as_slice())
+            .collect();
+        let (basis, _, _) = stlc::span_basis(&vs, n, scale);
+        if !stlc::in_span(&basis, &b.value, scale).in_span {
+            chosen.push(k);
+        }
+    }
+    chosen
+}
+
 pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
     let sus = o.sussmann.as_ref();
+    let spanning: Vec<String> =
+        greedy_spanning(&o.brackets, n, o.scale, o.method == StlcMethod::Sussmann)
+            .into_iter()
+            .map(|k| o.brackets[k].label.clone())
+            .collect();
     let evidence = json!({
+        "spanning_brackets": spanning,
         "method": o.method.as_str(),
         "max_degree": o.max_degree,
         "lie_rank": o.lie_rank,
@@ -466,6 +568,17 @@ pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
         o.verdict.as_str(),
         o.reason
     ))];
+    if !spanning.is_empty() {
+        details.push(para(format!(
+            "{} brackets chosen in order of degree that are independent at x_e: {}.",
+            if o.method == StlcMethod::Sussmann {
+                "Good"
+            } else {
+                "Lie"
+            },
+            spanning.join(", ")
+        )));
+    }
     if let Some(s) = sus {
         let at = s.success.as_ref().unwrap_or(&s.at_one);
         let rows: Vec<Vec<Vec<crate::results::Inline>>> = at
@@ -516,7 +629,12 @@ pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
         verdict: o.verdict,
         method: format!("{}: {}.", o.method.as_str(), o.reason),
         evidence,
-        correction: None,
+        correction: (o.verdict == Verdict::Fails).then(|| {
+            format!(
+                "The system is not small-time locally controllable at the equilibrium ({}).",
+                o.reason
+            )
+        }),
         details,
     }
 }
@@ -729,7 +847,14 @@ pub fn brockett_claim(o: &BrockettOutcome) -> Claim {
             o.options.starts, o.reason
         ),
         evidence: brockett_evidence(o),
-        correction: None,
+        correction: match (o.verdict, o.search.as_ref().and_then(|s| s.witness.map(|w| &s.directions[w]))) {
+            (Verdict::Fails, Some(d)) => Some(format!(
+                "Brockett's condition fails: small multiples of w = {} are not in the image of small neighbourhoods of \
+                 the equilibrium, so no continuous static feedback makes it asymptotically stable.",
+                fmt_vec(&d.w)
+            )),
+            _ => None,
+        },
         details,
     }
 }
@@ -748,22 +873,35 @@ pub const HALL_BUDGET: usize = 400;
 /// demanding and therefore still sound.
 pub const MAX_SYMMETRIZED_INPUTS: usize = 4;
 
-/// Probes for the closure test are at distance `PROBE_REL` times the half-width of the
-/// sampling box from `x_e` (small enough to be "near x_e", large enough that a rank change of
-/// a polynomial distribution shows well above the span threshold).
-pub const PROBE_REL: f64 = 1e-2;
-/// Number of probe states for the closure test.
+/// Probes for the closure test are at these distances, relative to the half-width of the
+/// sampling box, from `x_e`: near `x_e`, and far enough that a rank change of a polynomial
+/// distribution of high order (`x^k`, whose brackets vanish like `x^(k-D)`) shows above the
+/// zero-column cut. More probes can only make the test more conservative.
+pub const PROBE_REL: [f64; 3] = [1e-2, 1e-1, 5e-1];
+/// Number of probe directions (each at every distance of [`PROBE_REL`]).
 pub const PROBES: usize = 8;
 
-/// The degree of the P. Hall basis used for `n_gens` generators.
-pub fn choose_max_degree(n_gens: usize) -> usize {
+/// When the decision at the default degree is undecided, the degree is raised one step at a
+/// time up to this (within [`HALL_BUDGET`]): e.g. `x' = u, y' = x^k` needs degree `k + 1`.
+pub const MAX_DEGREE_CAP: usize = 8;
+
+/// The largest degree `<= cap` whose P. Hall basis on `n_gens` generators fits [`HALL_BUDGET`]
+/// (at least 1).
+pub fn degree_within_budget(n_gens: usize, cap: usize) -> usize {
     let mut d = 1;
-    for cand in 2..=DEFAULT_MAX_DEGREE {
+    for cand in 2..=cap {
         if hall_basis(n_gens, cand).len() <= HALL_BUDGET {
             d = cand;
+        } else {
+            break;
         }
     }
     d
+}
+
+/// The default degree of the P. Hall basis for `n_gens` generators.
+pub fn choose_max_degree(n_gens: usize) -> usize {
+    degree_within_budget(n_gens, DEFAULT_MAX_DEGREE)
 }
 
 fn permute_word(w: &Word, perm: &[usize]) -> Word {
@@ -857,21 +995,49 @@ pub fn system_brackets(
 pub fn probes(sys: &System, x_e: &[f64], seed: u64) -> Vec<Vec<f64>> {
     let n = sys.n();
     let mut rng = crate::rng::Rng::new(seed, 0x9B0E);
-    (0..PROBES)
-        .map(|_| {
-            let d = rng.unit_vector(n);
-            (0..n)
-                .map(|i| x_e[i] + PROBE_REL * 0.5 * (sys.sample_high[i] - sys.sample_low[i]) * d[i])
-                .collect()
-        })
-        .collect()
+    let mut out = Vec::new();
+    for _ in 0..PROBES {
+        let d = rng.unit_vector(n);
+        for rel in PROBE_REL {
+            out.push(
+                (0..n)
+                    .map(|i| x_e[i] + rel * 0.5 * (sys.sample_high[i] - sys.sample_low[i]) * d[i])
+                    .collect(),
+            );
+        }
+    }
+    out
 }
 
 /// Decide STLC for a [`System`] at `(x_e, u_e)` (the control-affine split is taken about the
 /// system's `u_eq`, which must be `u_e`).
 pub fn stlc_for_system(sys: &System, x_e: &[f64], linear: &LinearTest, seed: u64) -> StlcOutcome {
+    let d0 = choose_max_degree(sys.m() + 1);
+    let cap = degree_within_budget(sys.m() + 1, MAX_DEGREE_CAP);
+    let mut out = stlc_at_degree(sys, x_e, linear, seed, d0);
+    let mut d = d0;
+    while d < cap
+        && matches!(
+            out.method,
+            StlcMethod::Undecided | StlcMethod::AccessibilityUndecided
+        )
+    {
+        d += 1;
+        out = stlc_at_degree(sys, x_e, linear, seed, d);
+    }
+    out
+}
+
+/// [`stlc_for_system`] with the P. Hall basis up to `max_degree`.
+pub fn stlc_at_degree(
+    sys: &System,
+    x_e: &[f64],
+    linear: &LinearTest,
+    seed: u64,
+    max_degree: usize,
+) -> StlcOutcome {
     let n = sys.n();
-    match system_brackets(sys, None) {
+    match system_brackets(sys, Some(max_degree)) {
         Err(e) => decide_stlc(
             n,
             x_e,
