@@ -1861,10 +1861,18 @@ mod tests {
         let cfg = RunConfig::default();
         let part = part(&cfg).expect("part");
         eprintln!("full part: {:?}, {} claims", t.elapsed(), part.claims.len());
-        let quick = super::part(&RunConfig { quick: true, ..Default::default() }).expect("quick part");
+        let quick = super::part(&RunConfig {
+            quick: true,
+            ..Default::default()
+        })
+        .expect("quick part");
         for (a, b) in part.claims.iter().zip(&quick.claims) {
             eprintln!("{}: full {:?}, quick {:?}", a.id, a.verdict, b.verdict);
-            assert_eq!(a.verdict, b.verdict, "{}: --quick must not change the verdict", a.id);
+            assert_eq!(
+                a.verdict, b.verdict,
+                "{}: --quick must not change the verdict",
+                a.id
+            );
         }
     }
 }
