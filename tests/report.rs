@@ -1,8 +1,9 @@
 //! The report as a product: a realistic example run (claims of every verdict, the paper's
 //! formulas in the details, one figure of every plot kind) rendered to every format.
 //!
-//! `example_report_is_complete` leaves its output in `target/tmp/report-example/` for
-//! inspection (`pdftoppm -png report.pdf page`).
+//! With `NLCHECK_KEEP_REPORT=1`, `example_report_is_complete` leaves its output in
+//! `target/tmp/report-example-PID/` for inspection (`pdftoppm -png report.pdf page`); every
+//! other folder a test writes is removed when it passes.
 
 use std::path::{Path, PathBuf};
 
@@ -367,8 +368,10 @@ pub fn example() -> RunResults {
     }
 }
 
+/// A fresh folder under the target's tmp dir, unique per process (worktrees that share a
+/// target directory may run this suite at the same time).
 fn tmp_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
     if d.exists() {
         std::fs::remove_dir_all(&d).unwrap();
     }
@@ -540,6 +543,9 @@ fn example_report_is_complete() {
     assert_eq!(json["claims"].as_array().unwrap().len(), r.claims.len());
     assert_eq!(json["claims"][0]["verdict"], "fails");
     assert!(json["claims"][0].get("details").is_none());
+    if std::env::var_os("NLCHECK_KEEP_REPORT").is_none() {
+        remove(&dir);
+    }
 }
 
 #[test]
@@ -574,6 +580,7 @@ fn unsupported_formulas_fall_back_to_latex_source() {
         report::typst_source(&r)
             .contains("raw(\"\\\\unknowncommand{x} + \\\\frac{1}{2}\", block: true)")
     );
+    remove(&dir);
 }
 
 #[test]
@@ -596,6 +603,11 @@ fn same_results_give_identical_bytes() {
         .unwrap()
         .bytes;
     assert!(json.ends_with(b"}\n"));
+}
+
+fn remove(dir: &Path) {
+    // Best effort: a leftover folder under target/tmp is harmless.
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 fn siblings(dir: &Path) -> Vec<String> {
@@ -645,6 +657,7 @@ fn outputs_are_replaced_and_no_temporary_folder_remains() {
     write_outputs(&r, &fresh).unwrap();
     assert!(fresh.join("report.pdf").is_file());
     assert_eq!(siblings(&fresh), vec!["deeper".to_string()]);
+    remove(&base);
 }
 
 #[test]
@@ -662,6 +675,7 @@ fn a_failed_run_changes_nothing() {
         "old"
     );
     assert_eq!(siblings(&out), vec!["out".to_string()]);
+    remove(&base);
 }
 
 #[test]

@@ -165,7 +165,10 @@ pub fn write_outputs(results: &RunResults, out_dir: &Path) -> Result<()> {
         _ => PathBuf::from("."),
     };
     std::fs::create_dir_all(&parent)?;
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    // Unique per process and call, so concurrent runs never share a staging folder.
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = parent.join(format!(".{name}.tmp-{}-{n}", std::process::id()));
     let result = stage_and_move(&files, &tmp, out_dir);
     if tmp.exists() {
         // Best effort: the result below already says whether the run succeeded.
