@@ -852,7 +852,13 @@ proptest! {
     fn printing_a_random_tree_parses_back_to_it(t in tree_strategy(), pt in proptest::array::uniform3(-3.0f64..3.0)) {
         let names = vars(&XYZ);
         let src = tree_to_source(&t, &names);
-        let back = parse_tree(&src, &Scope::of_vars(&names)).map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
+        let parsed = parse_tree(&src, &Scope::of_vars(&names));
+        // A random constant exponent such as -3/1e-7 folds to an integer beyond the parser's
+        // documented cap on nested integer exponents (MAX_COMBINED_EXPONENT): a correct refusal.
+        if let Err(e) = &parsed {
+            prop_assume!(!e.to_string().contains("integer exponents multiply"), "{}", src);
+        }
+        let back = parsed.map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
         prop_assert_eq!(&back, &normal(&t), "{}", src);
         prop_assert_eq!(tree_to_source(&back, &names), src.clone());
         prop_assert!(same(back.eval::<f64>(&pt), t.eval::<f64>(&pt)), "{}", src);

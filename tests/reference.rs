@@ -10,8 +10,18 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The text up to the first full stop that ends a sentence (not the one of an initial such as
+/// "P. Hall", nor of an ellipsis), table-safe.
 fn first_sentence(s: &str) -> String {
-    let end = s.find(". ").map_or(s.len(), |i| i + 1);
+    let b = s.as_bytes();
+    let end = (1..b.len().saturating_sub(1))
+        .find(|&i| {
+            b[i] == b'.'
+                && b[i + 1] == b' '
+                && b[i - 1] != b'.'
+                && !(b[i - 1].is_ascii_uppercase() && (i < 2 || b[i - 2] == b' '))
+        })
+        .map_or(s.len(), |i| i + 1);
     s[..end].replace('|', "\\|").replace('\n', " ")
 }
 
@@ -19,12 +29,9 @@ fn first_sentence(s: &str) -> String {
 fn verdict_table(results: &serde_json::Value) -> String {
     let mut t = String::from("| claim | source | verdict | why |\n|---|---|---|---|\n");
     for c in results["claims"].as_array().into_iter().flatten() {
+        // a failed claim: its correction; otherwise how it was decided
         let why = match c["correction"].as_str() {
-            Some(corr) => format!(
-                "{} Corrected: {}",
-                first_sentence(c["method"].as_str().unwrap_or("")),
-                first_sentence(corr)
-            ),
+            Some(corr) => format!("Corrected: {}", first_sentence(corr)),
             None => first_sentence(c["method"].as_str().unwrap_or("")),
         };
         t += &format!(

@@ -9,6 +9,9 @@ use std::process::ExitCode;
 use clap::Parser;
 use nlcheck::config::RunConfig;
 
+/// Where the report goes unless `--out` says otherwise.
+const DEFAULT_OUT: &str = "reports";
+
 /// Checks the claims of a nonlinear-control paper by computation (Lie brackets, STLC,
 /// Brockett's condition, averaging, SDP Lyapunov certificates, flatness) and writes
 /// results.json, report.md, report.pdf and figures.
@@ -16,7 +19,7 @@ use nlcheck::config::RunConfig;
 #[command(name = "verify", version, about, long_about = None)]
 struct Cli {
     /// Output folder.
-    #[arg(long, value_name = "DIR", default_value = "reports")]
+    #[arg(long, value_name = "DIR", default_value = DEFAULT_OUT)]
     out: PathBuf,
     /// CI-sized sample counts and grids (the verdicts do not change, the evidence thins).
     #[arg(long)]
@@ -44,7 +47,9 @@ fn command_line(cli: &Cli) -> String {
     if let Some(n) = cli.samples {
         s += &format!(" --samples {n}");
     }
-    s += &format!(" --out {}", cli.out.display());
+    if cli.out != std::path::Path::new(DEFAULT_OUT) {
+        s += &format!(" --out {}", cli.out.display());
+    }
     s
 }
 
