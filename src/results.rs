@@ -240,3 +240,118 @@ impl Part {
         self.figures.extend(other.figures);
     }
 }
+
+/// Numbers and lists formatted for report prose (4 significant digits, compact), instead of
+/// Rust's `Debug` forms (`Some(0.5)`, `[1.0, 2.0]`).
+pub mod pretty {
+    /// Types that read well in report text.
+    pub trait Pretty {
+        fn pretty(&self) -> String;
+    }
+
+    /// A number with 4 significant digits, in plain or exponent notation, whichever is shorter.
+    pub fn num(x: f64) -> String {
+        if !x.is_finite() {
+            return "n/a".into();
+        }
+        if x == 0.0 {
+            return "0".into();
+        }
+        let a = x.abs();
+        let s = if (1e-3..1e5).contains(&a) {
+            let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+            let s = format!("{x:.digits$}");
+            if s.contains('.') {
+                s.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                s
+            }
+        } else {
+            format!("{x:.3e}")
+                .replace(".000e", "e")
+                .replace("00e", "e")
+                .replace("0e", "e")
+        };
+        if s == "-0" { "0".into() } else { s }
+    }
+
+    impl Pretty for f64 {
+        fn pretty(&self) -> String {
+            num(*self)
+        }
+    }
+    impl Pretty for usize {
+        fn pretty(&self) -> String {
+            self.to_string()
+        }
+    }
+    impl Pretty for str {
+        fn pretty(&self) -> String {
+            self.to_string()
+        }
+    }
+    impl Pretty for String {
+        fn pretty(&self) -> String {
+            self.clone()
+        }
+    }
+    impl<T: Pretty + ?Sized> Pretty for &T {
+        fn pretty(&self) -> String {
+            (**self).pretty()
+        }
+    }
+    impl<T: Pretty> Pretty for Option<T> {
+        fn pretty(&self) -> String {
+            self.as_ref().map_or_else(|| "n/a".into(), |v| v.pretty())
+        }
+    }
+    impl<T: Pretty> Pretty for [T] {
+        fn pretty(&self) -> String {
+            format!(
+                "({})",
+                self.iter()
+                    .map(|v| v.pretty())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    }
+    impl<T: Pretty> Pretty for Vec<T> {
+        fn pretty(&self) -> String {
+            self.as_slice().pretty()
+        }
+    }
+    impl<T: Pretty, const N: usize> Pretty for [T; N] {
+        fn pretty(&self) -> String {
+            self.as_slice().pretty()
+        }
+    }
+    impl<A: Pretty, B: Pretty> Pretty for (A, B) {
+        fn pretty(&self) -> String {
+            format!("({}, {})", self.0.pretty(), self.1.pretty())
+        }
+    }
+
+    /// Shorthand: `p(&x)` is `x.pretty()`.
+    pub fn p<T: Pretty + ?Sized>(x: &T) -> String {
+        x.pretty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pretty::{Pretty, num};
+
+    #[test]
+    fn numbers_read_like_prose() {
+        assert_eq!(num(0.588), "0.588");
+        assert_eq!(num(2.0), "2");
+        assert_eq!(num(-1.0), "-1");
+        assert_eq!(num(1.8e-15), "1.8e-15");
+        assert_eq!(num(123456.0), "1.235e5");
+        assert_eq!(num(f64::NAN), "n/a");
+        assert_eq!(Some(0.5).pretty(), "0.5");
+        assert_eq!(vec![vec![1.0, 0.0]].pretty(), "((1, 0))");
+        assert_eq!(None::<f64>.pretty(), "n/a");
+    }
+}

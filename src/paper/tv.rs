@@ -13,6 +13,8 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 use num_dual::Dual64;
 use serde_json::{Value, json};
 
+use crate::results::pretty::p;
+
 use crate::averaging::{
     self, check_decomposition, find_weights, homogeneity_degree, hurwitz_report,
 };
@@ -613,13 +615,13 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
          delta_lambda(X,t) = (lambda x, lambda x1, lambda y, lambda y1, t).",
         verdict,
         format!(
-            "h_i(delta_lambda X, t) compared with lambda^(0 + 1) h_i(X, t) at {} states in [-2,2]^4, {} times and lambda in {:?}; \
+            "h_i(delta_lambda X, t) compared with lambda^(0 + 1) h_i(X, t) at {} states in [-2,2]^4, {} times and lambda in {}; \
              the degree is estimated from log ratios (median) and the residual checked at it (tolerance {HOMOG_TOL:e}). \
              Weights of the full 6-state loop and of the exact (true sin/cos) reduced loop are found by searching \
              {{0,1,2}}^n with the x weight 1.",
             states.len(),
             times.len(),
-            lambdas
+            p(&lambdas)
         ),
         json!({
             "states": states.len(), "times": times.len(), "lambdas": lambdas,
@@ -638,11 +640,11 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
         ));
     }
     c.details = vec![para(format!(
-        "Degree found for (7): {:?} (residual {worst:.1e}). Full loop (x, x1, y, y1, alpha, beta): weights found {:?} \
+        "Degree found for (7): {} (residual {worst:.1e}). Full loop (x, x1, y, y1, alpha, beta): weights found {} \
          (beta has weight 0: it is not scaled, and beta_d is of degree 0). The printed decomposition with 2/rho in h1 gives \
          degree estimates spreading over {:.3}: it is not homogeneous.",
-        degrees.first(),
-        found6,
+        p(&degrees.first().copied()),
+        p(&found6),
         pr.as_ref().map_or(f64::NAN, |r| r.spread)
     ))];
     c
@@ -742,13 +744,16 @@ fn averaged(cfg: &RunConfig) -> crate::Result<Claim> {
     );
     if !ok {
         c.correction = Some(format!(
-            "The computed average of the field of (7) differs from (9) by up to {diff:?} (per component x, x1, y, y1)."
+            "The computed average of the field of (7) differs from (9) by up to {} (per component x, x1, y, y1).",
+            p(&diff)
         ));
     }
     c.details = vec![para(format!(
-        "Largest difference from (9): {:?}. The exact reduced loop with the true sin(beta_d), cos(beta_d) averages to a \
-         different, nonlinear (Bessel-function) field: differences up to {:?}. Trapezoid convergence on it (nodes, error): {:?}.",
-        diff, diff_true, conv
+        "Largest difference from (9): {}. The exact reduced loop with the true sin(beta_d), cos(beta_d) averages to a \
+         different, nonlinear (Bessel-function) field: differences up to {}. Trapezoid convergence on it (nodes, error): {}.",
+        p(&diff),
+        p(&diff_true),
+        p(&conv)
     ))];
     Ok(c)
 }
@@ -794,8 +799,9 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
     let lyap = rep.lyapunov.as_ref();
     let correction = (verdict == Verdict::Fails).then(|| {
         format!(
-            "The averaged matrix is not Hurwitz: eigenvalues {:?}, Hurwitz minors {:?}.",
-            rep.eigenvalues, rep.hurwitz_minors
+            "The averaged matrix is not Hurwitz: eigenvalues {}, Hurwitz minors {}.",
+            p(&rep.eigenvalues),
+            p(&rep.hurwitz_minors)
         )
     });
     let mut c = claim(
@@ -823,10 +829,10 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
     c.correction = correction;
     c.details = vec![
         para(format!(
-            "Eigenvalues {:?}; characteristic polynomial {:?}; Hurwitz minors {:?}; Lyapunov residual {:.1e}.",
-            rep.eigenvalues,
-            rep.char_poly,
-            rep.hurwitz_minors,
+            "Eigenvalues {}; characteristic polynomial {}; Hurwitz minors {}; Lyapunov residual {:.1e}.",
+            p(&rep.eigenvalues),
+            p(&rep.char_poly),
+            p(&rep.hurwitz_minors),
             lyap.map_or(f64::NAN, |l| l.residual)
         )),
         para(
@@ -1048,14 +1054,15 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     if verdict == Verdict::Fails {
         c.correction = Some(format!(
             "With k1 = k2 = {K1}: for eps below about {:.3} (bisection) the components (x, x1, y, y1, alpha) converge to 0 \
-             exponentially (worst factor {:.3} per period at eps = {EPS}), but {not_converging:?} do(es) not converge: beta \
+             exponentially (worst factor {:.3} per period at eps = {EPS}), but {} do(es) not converge: beta \
              tracks beta_d = -2 sin(t/eps)(x + x1)/rho, of degree 0, which keeps an amplitude of order 1 however small the \
              state (largest |beta| over the last period {:.3} from an initial state of size {size0:.1e}); beta vanishes only at the \
              stroboscopic times t = k 2 pi eps (from a 1000 times smaller state: {:.3}). So (5) does not stabilize the origin of (3); \
              it stabilizes the position-velocity part and alpha. The gains enter only through e' = -k e of the tracking errors \
-             (alpha - alpha_d, beta - beta_d); at eps = {EPS} {} (k1 = k2 in {:?}), so large gains are {}needed there; see gain-region.tv.",
+             (alpha - alpha_d, beta - beta_d); at eps = {EPS} {} (k1 = k2 in {}), so large gains are {}needed there; see gain-region.tv.",
             eps0.unwrap_or(f64::NAN),
             nominal_factor.unwrap_or(f64::NAN),
+            not_converging.join(", "),
             amp[5],
             amp_small[5],
             if all_gains_contract {
@@ -1063,7 +1070,7 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             } else {
                 "some sampled gains do not contract"
             },
-            gain_scan.iter().map(|g| g.0).collect::<Vec<_>>(),
+            p(&gain_scan.iter().map(|g| g.0).collect::<Vec<_>>()),
             if all_gains_contract { "not " } else { "" }
         ));
     }
@@ -1105,10 +1112,10 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     };
     c.details = vec![
         para(format!(
-            "eps0 estimate {:?}; worst factor per period at eps = {EPS}: {:?}, worst sphere point {:?}.",
-            eps0,
-            nominal_factor,
-            nominal.as_ref().map(|r| r.worst_point.clone())
+            "eps0 estimate {}; worst factor per period at eps = {EPS}: {}, worst sphere point {}.",
+            p(&eps0),
+            p(&nominal_factor),
+            p(&nominal.as_ref().map(|r| r.worst_point.clone()))
         )),
         Block::Para(vec![
             text("Per-component check over the last period: largest |x_i| "),
@@ -1261,9 +1268,9 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
         summary: format!(
             "Contraction of the one-period map of the full loop (3)+(5) over gains and eps: {stable1} of {n_plane1} (k, eps) cells \
              and {stable2} of {} (k1, k2) cells at eps = {eps_fixed} contract; largest contracting eps of the grid per k \
-             (k = {:?}): {}.",
+             (k = {}): {}.",
             ks.len() * ks.len(),
-            ks,
+            p(&ks),
             eps_max_by_k
                 .iter()
                 .map(|v| v.to_string())
