@@ -10,19 +10,11 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The text up to the first full stop that ends a sentence (not the one of an initial such as
-/// "P. Hall", nor of an ellipsis), table-safe.
+/// The report's one-line reason (its first sentence), made table-safe.
 fn first_sentence(s: &str) -> String {
-    let b = s.as_bytes();
-    let end = (1..b.len().saturating_sub(1))
-        .find(|&i| {
-            b[i] == b'.'
-                && b[i + 1] == b' '
-                && b[i - 1] != b'.'
-                && !(b[i - 1].is_ascii_uppercase() && (i < 2 || b[i - 2] == b' '))
-        })
-        .map_or(s.len(), |i| i + 1);
-    s[..end].replace('|', "\\|").replace('\n', " ")
+    nlcheck::report::doc::first_sentence(s)
+        .replace('|', "\\|")
+        .replace('\n', " ")
 }
 
 /// The README's verdict table, generated from a results.json.

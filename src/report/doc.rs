@@ -26,6 +26,12 @@ pub fn first_sentence(s: &str) -> String {
             if chars[i] == '.' && ABBREVIATIONS.iter().any(|a| before.ends_with(a)) {
                 continue;
             }
+            // an initial ("P. Hall basis") or an ellipsis ("1e-2 ... 1e-8") ends no sentence
+            let initial =
+                i >= 1 && chars[i - 1].is_uppercase() && (i < 2 || !chars[i - 2].is_alphanumeric());
+            if chars[i] == '.' && (initial || (i >= 1 && chars[i - 1] == '.')) {
+                continue;
+            }
             end = i + 1;
             break;
         }
@@ -174,6 +180,10 @@ mod tests {
             "Value 0.5 was found."
         );
         assert_eq!(first_sentence("no period"), "no period");
+        assert_eq!(
+            first_sentence("Brackets of a P. Hall basis at r = 1e-2 ... 1e-8. Next."),
+            "Brackets of a P. Hall basis at r = 1e-2 ... 1e-8."
+        );
         let long = "word ".repeat(100);
         let s = first_sentence(&long);
         assert!(s.chars().count() <= REASON_MAX_CHARS + 1 && s.ends_with('…'));
