@@ -1485,7 +1485,7 @@ fn corrected_analysis<R: Reference>(
     });
     let details = vec![
         para(format!(
-            "Numbers used: m = {} kg, p_d = {P_D} m, T_f = {T_F} s, gains k1 = {K1}, k2 = {K2} on both axes, regularization delta = {DELTA} N (the corrected law's inverse is the damped inverse M^T (M M^T + delta^2 I)^-1, which equals M^-1 where |u^r| >> delta and caps the gain on Delta psi at 1/(2 delta) where u^r = 0), yaw-loop gains k1 = {}, k2 = {}. Initial errors (Dx, Dx', Dy, Dy') are listed in the table.",
+            "Numbers used: m = {} kg, p_d = {P_D} m, T_f = {T_F} s, gains k1 = {K1}, k2 = {K2} on both axes, regularization delta = {DELTA} N (the corrected law's inverse is the damped inverse M^T (M M^T + delta^2 I)^-1, which equals M^-1 where |u^r| >> delta; its gain on Delta psi, sigma/(sigma^2 + delta^2) for the singular value sigma ~ |u^r|, is at most 1/(2 delta), reached where |u^r| = delta, and falls to 0 where u^r = 0), yaw-loop gains k1 = {}, k2 = {}. Initial errors (Dx, Dx', Dy, Dy') are listed in the table.",
             p.mass_kg, YAW.k1, YAW.k2
         )),
         para(

@@ -257,7 +257,7 @@ fn rank_claim(cfg: &RunConfig) -> crate::Result<Claim> {
                 .join(r" \\ "),
         ),
         Block::Para(vec![text(format!(
-            "Over {} states the smallest rank is {} and the smallest singular value of the 6x6 matrix is {:.6} (largest {:.6}).",
+            "Over {} states the smallest rank is {}; the smallest singular value of the 6x6 matrix is {:.6} at worst and {:.6} at best.",
             r.samples, r.min_rank, r.min_sigma_min, r.max_sigma_min
         ))]),
     ];

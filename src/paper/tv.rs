@@ -265,26 +265,77 @@ fn linearization() -> Claim {
             "samples": 200,
         }),
     );
+    // the linearization as equations, read off the computed A, B
+    const INPUTS: [&str; 2] = ["u", "psi"];
+    const INPUTS_TEX: [&str; 2] = ["u", r"\psi"];
+    const STATES_TEX: [&str; 6] = ["x", "x_1", "y", "y_1", r"\alpha", r"\beta"];
+    let equation = |i: usize, tex: bool| -> String {
+        let mut terms = Vec::new();
+        let names = |j: usize| {
+            if tex {
+                if j < 6 {
+                    STATES_TEX[j]
+                } else {
+                    INPUTS_TEX[j - 6]
+                }
+            } else if j < 6 {
+                FULL[j]
+            } else {
+                INPUTS[j - 6]
+            }
+        };
+        for j in 0..8 {
+            let c = if j < 6 { a[(i, j)] } else { b[(i, j - 6)] };
+            if c.abs() > FORMULA_TOL {
+                let coef = if (c - 1.0).abs() <= FORMULA_TOL {
+                    String::new()
+                } else if (c + 1.0).abs() <= FORMULA_TOL {
+                    "-".into()
+                } else {
+                    format!("{} ", p(&c))
+                };
+                terms.push(format!("{coef}{}", names(j)));
+            }
+        }
+        let rhs = if terms.is_empty() {
+            "0".to_string()
+        } else {
+            terms.join(" + ").replace("+ -", "- ")
+        };
+        if tex {
+            format!(r"\dot {} = {rhs}", STATES_TEX[i])
+        } else {
+            format!("{}' = {rhs}", FULL[i])
+        }
+    };
+    let linear_text: Vec<String> = (0..6).map(|i| equation(i, false)).collect();
+    let linear_tex: Vec<String> = (0..6).map(|i| equation(i, true)).collect();
     if verdict == Verdict::Fails {
         c.correction = Some(format!(
-            "The Jacobian linearization of (3) at the origin is x' = x1, x1' = 0, y' = y1, y1' = alpha/m, alpha' = u, \
-             beta' = psi (Kalman rank {rank} < 6: x and x1 are not reachable). The printed (6) differs in the \
-             component(s) {differing:?}: it keeps the bilinear term alpha beta / m, so (6) is the small-angle \
-             approximation sin beta ~ beta, cos beta ~ 1 of (3), not its linearization."
+            "The Jacobian linearization of (3) at the origin (m = {m} kg) is {} (Kalman rank {rank} of 6). \
+             The printed (6) differs in the component(s) {}: there it is not the linear field A X + B U (largest \
+             deviation over the samples {}).",
+            linear_text.join(", "),
+            differing.join(", "),
+            p(&differing
+                .iter()
+                .map(|d| max_diff[FULL.iter().position(|f| f == d).unwrap_or(0)])
+                .fold(0.0_f64, f64::max)),
         ));
     }
     c.details = vec![
-        para("The Jacobian of (3) at the origin, by forward AD, gives the linear system"),
-        display(
-            r"\dot x = x_1,\quad \dot x_1 = 0,\quad \dot y = y_1,\quad \dot y_1 = \frac{1}{m}\alpha,\quad \dot\alpha = u,\quad \dot\beta = \psi",
-        ),
-        Block::Para(vec![
-            text("The printed (6) has "),
-            math(r"\dot x_1 = \frac{1}{m}\alpha\beta"),
-            text(format!(
-                ", which is not linear; the components that differ from the linearization: {differing:?}. Kalman rank of (A, B): {rank}."
-            )),
-        ]),
+        para(format!(
+            "The Jacobian of (3) at the origin, by forward AD (m = {m} kg), gives the linear system"
+        )),
+        display(linear_tex.join(r",\quad ")),
+        para(format!(
+            "Components where the printed (6) differs from it: {}. Kalman rank of (A, B): {rank}.",
+            if differing.is_empty() {
+                "none".to_string()
+            } else {
+                differing.join(", ")
+            }
+        )),
     ];
     c
 }
@@ -376,7 +427,7 @@ fn continuous(cfg: &RunConfig) -> Claim {
     );
     if verdict == Verdict::Fails {
         c.correction = Some(format!(
-            "alpha_d and u are continuous (|alpha_d| <= {max_alpha_d_over_r:.2} |X| near 0), but beta_d = -2 sin(t/eps)(x+x1)/rho \
+            "alpha_d and u are continuous (|alpha_d| / |X| is at most {max_alpha_d_over_r:.2} over the sampled directions near 0; 2 m (1 + sqrt 2) bounds it by the triangle inequality), but beta_d = -2 sin(t/eps)(x+x1)/rho \
              has direction-dependent limits at rho = 0 (range {:.3} .. {:.3} at sin = 1, bounded by 2 sqrt 2), and psi has \
              direction-dependent limits at every t (range {:.3} .. {:.3} at t = 0) and is unbounded near the origin \
              (along (r^3,0,0,0,r,r): |psi| = {:.3e} at r = 1e-4). (5) is continuous on rho > 0 only; no value at rho = 0 \
@@ -1054,7 +1105,7 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     if verdict == Verdict::Fails {
         c.correction = Some(format!(
             "With k1 = k2 = {K1}: for eps below about {:.3} (bisection) the components (x, x1, y, y1, alpha) converge to 0 \
-             exponentially (worst factor {:.3} per period at eps = {EPS}), but {} do(es) not converge: beta \
+             exponentially (worst factor {:.3} per period at eps = {EPS}), but {} does not converge: beta \
              tracks beta_d = -2 sin(t/eps)(x + x1)/rho, of degree 0, which keeps an amplitude of order 1 however small the \
              state (largest |beta| over the last period {:.3} from an initial state of size {size0:.1e}); beta vanishes only at the \
              stroboscopic times t = k 2 pi eps (from a 1000 times smaller state: {:.3}). So (5) does not stabilize the origin of (3); \
@@ -1126,7 +1177,12 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
                     .join(", "),
             ),
             text(format!(
-                " from an initial state of size {size0:.1e}; not converging: {not_converging:?}."
+                " from an initial state of size {size0:.1e}; not converging: {}.",
+                if not_converging.is_empty() {
+                    "none".to_string()
+                } else {
+                    not_converging.join(", ")
+                }
             )),
         ]),
         para(format!(
