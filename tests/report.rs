@@ -535,8 +535,11 @@ fn example_report_is_complete() {
         md.contains("`brackets`:\n\n| `bracket` | `agrees` | `max_abs_diff` |"),
         "{md}"
     );
-    // The summary reason is the first sentence of the method.
-    assert!(md.contains("| Brackets derived symbolically from (4) and compared with the printed vectors at 1000 sampled states (tolerance 1e-12). |"));
+    // The summary reason of a failed claim is the first sentence of its correction.
+    assert!(
+        md.contains("with the sign of the third entry reversed. |"),
+        "{md}"
+    );
 
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("results.json")).unwrap()).unwrap();

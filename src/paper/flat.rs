@@ -1093,7 +1093,7 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
         dep.push(json!({"p_d": pd, "t_f": tf, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "singular_times_printed": sp.iter().map(|x| num(x.t)).collect::<Vec<_>>()}));
         let show = |v: &[Root]| {
             v.iter()
-                .map(|x| format!("{} (x{})", fmt(x.t), x.multiplicity / 2))
+                .map(|x| format!("{} (multiplicity {})", fmt(x.t), x.multiplicity / 2))
                 .collect::<Vec<_>>()
                 .join(", ")
         };
@@ -1184,7 +1184,7 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
             "none".to_string()
         } else {
             v.iter()
-                .map(|x| format!("{} (x{})", fmt(x.t), x.multiplicity / 2))
+                .map(|x| format!("{} (multiplicity {})", fmt(x.t), x.multiplicity / 2))
                 .collect::<Vec<_>>()
                 .join(", ")
         }

@@ -851,7 +851,20 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
     let correction = (verdict == Verdict::Fails).then(|| {
         format!(
             "The averaged matrix is not Hurwitz: eigenvalues {}, Hurwitz minors {}.",
-            p(&rep.eigenvalues),
+            rep.eigenvalues
+                .iter()
+                .map(|&(re, im)| if im.abs() <= FORMULA_TOL {
+                    p(&re)
+                } else {
+                    format!(
+                        "{} {} {}i",
+                        p(&re),
+                        if im < 0.0 { "-" } else { "+" },
+                        p(&im.abs())
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", "),
             p(&rep.hurwitz_minors)
         )
     });
@@ -881,7 +894,20 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
     c.details = vec![
         para(format!(
             "Eigenvalues {}; characteristic polynomial {}; Hurwitz minors {}; Lyapunov residual {:.1e}.",
-            p(&rep.eigenvalues),
+            rep.eigenvalues
+                .iter()
+                .map(|&(re, im)| if im.abs() <= FORMULA_TOL {
+                    p(&re)
+                } else {
+                    format!(
+                        "{} {} {}i",
+                        p(&re),
+                        if im < 0.0 { "-" } else { "+" },
+                        p(&im.abs())
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", "),
             p(&rep.char_poly),
             p(&rep.hurwitz_minors),
             lyap.map_or(f64::NAN, |l| l.residual)

@@ -12,6 +12,15 @@ pub const REASON_MAX_CHARS: usize = 220;
 /// Abbreviations after which a period does not end a sentence.
 const ABBREVIATIONS: [&str; 8] = ["e.g", "i.e", "cf", "Sec", "Eq", "Fig", "resp", "vs"];
 
+/// The summary table's one-line reason of a claim: for a failed claim the first sentence of
+/// its correction (what is true instead), otherwise the first sentence of its method.
+pub fn reason(c: &Claim) -> String {
+    match &c.correction {
+        Some(corr) if c.verdict == Verdict::Fails => first_sentence(corr),
+        _ => first_sentence(&c.method),
+    }
+}
+
 /// The first sentence of `s`, shortened to [`REASON_MAX_CHARS`] characters at a word boundary.
 pub fn first_sentence(s: &str) -> String {
     let s = s.trim();

@@ -295,7 +295,7 @@ pub fn render(r: &RunResults) -> String {
             doc::slug(&c.id),
             cell(&c.source),
             verdict_badge(c.verdict),
-            cell(&doc::first_sentence(&c.method))
+            cell(&doc::reason(c))
         );
     }
     out.push('\n');

@@ -387,7 +387,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
             raw(&breakable(&c.id)),
             t(&c.source),
             s(c.verdict.as_str()),
-            t(&doc::first_sentence(&c.method))
+            t(&doc::reason(c))
         );
     }
     tb.push_str("))\n");
