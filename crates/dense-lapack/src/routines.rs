@@ -60,6 +60,17 @@ fn check_ld(ld: usize, rows: usize) -> bool {
     ld >= rows.max(1)
 }
 
+/// The BLAS update `c := alpha s + beta c`, where `beta = 0` overwrites `c` without reading it
+/// (so NaN or garbage in an output buffer does not propagate, as the reference BLAS specifies).
+#[inline]
+fn blas_update<T: Real>(c: &mut T, alpha: T, s: T, beta: T) {
+    *c = if beta == T::zero() {
+        alpha * s
+    } else {
+        alpha * s + beta * *c
+    };
+}
+
 /// `C := alpha op(A) op(B) + beta C`, `op(A)` m x k, `op(B)` k x n.
 pub fn gemm<T: Real>(
     transa: u8,
@@ -101,11 +112,7 @@ pub fn gemm<T: Real>(
                 }
             }
             let cij = &mut c[i + j * ldc];
-            *cij = if beta == T::zero() {
-                alpha * s
-            } else {
-                alpha * s + beta * *cij
-            };
+            blas_update(cij, alpha, s, beta);
         }
     }
     Ok(())
@@ -146,11 +153,7 @@ pub fn gemv<T: Real>(
             s += aij * x[vidx(l, lenx, incx)];
         }
         let yi = &mut y[vidx(i, leny, incy)];
-        *yi = if beta == T::zero() {
-            alpha * s
-        } else {
-            alpha * s + beta * *yi
-        };
+        blas_update(yi, alpha, s, beta);
     }
     Ok(())
 }
@@ -190,11 +193,7 @@ pub fn symv<T: Real>(
             s += sym(a, lda, up, i, l) * x[vidx(l, n, incx)];
         }
         let yi = &mut y[vidx(i, n, incy)];
-        *yi = if beta == T::zero() {
-            alpha * s
-        } else {
-            alpha * s + beta * *yi
-        };
+        blas_update(yi, alpha, s, beta);
     }
     Ok(())
 }
@@ -237,11 +236,7 @@ pub fn syrk<T: Real>(
                 s += at(i, l) * at(j, l);
             }
             let cij = &mut c[i + j * ldc];
-            *cij = if beta == T::zero() {
-                alpha * s
-            } else {
-                alpha * s + beta * *cij
-            };
+            blas_update(cij, alpha, s, beta);
         }
     }
     Ok(())
@@ -287,11 +282,7 @@ pub fn syr2k<T: Real>(
                 s += at(i, l) * bt(j, l) + bt(i, l) * at(j, l);
             }
             let cij = &mut c[i + j * ldc];
-            *cij = if beta == T::zero() {
-                alpha * s
-            } else {
-                alpha * s + beta * *cij
-            };
+            blas_update(cij, alpha, s, beta);
         }
     }
     Ok(())
