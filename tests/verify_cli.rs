@@ -45,6 +45,22 @@ fn verdict(r: &serde_json::Value, id: &str) -> String {
         .1
 }
 
+/// `verify --model FILE --quick` into a fresh folder: exit 0, then its results.json (the folder
+/// is removed).
+fn run_model(model: &str, name: &str) -> serde_json::Value {
+    let out = tmp(name);
+    let o = verify(&["--model", model, "--quick", "--out", out.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{model}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = results(&out);
+    let _ = std::fs::remove_dir_all(&out);
+    r
+}
+
 #[test]
 fn help_exits_zero_and_unknown_option_exits_two() {
     let h = verify(&["--help"]);
@@ -58,21 +74,7 @@ fn help_exits_zero_and_unknown_option_exits_two() {
 
 #[test]
 fn unicycle_gets_its_textbook_verdicts() {
-    let out = tmp("unicycle");
-    let o = verify(&[
-        "--model",
-        "models/unicycle.toml",
-        "--quick",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let r = results(&out);
+    let r = run_model("models/unicycle.toml", "unicycle");
     assert_eq!(r["subject"], "unicycle");
     assert_eq!(r["schema"], 1);
     // Bloch, Nonholonomic Mechanics and Control: accessible everywhere, STLC (driftless, Chow),
@@ -86,25 +88,14 @@ fn unicycle_gets_its_textbook_verdicts() {
     for key in ["samples", "min_rank", "full_rank_fraction", "max_depth"] {
         assert!(acc.get(key).is_some(), "accessibility evidence lacks {key}");
     }
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
 fn double_integrator_is_linearly_controllable() {
-    let out = tmp("dint");
-    let o = verify(&[
-        "--model",
-        "models/double-integrator.toml",
-        "--quick",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(0));
-    let r = results(&out);
+    let r = run_model("models/double-integrator.toml", "dint");
     assert_eq!(verdict(&r, "linearization.controllable"), "holds");
     assert_eq!(verdict(&r, "stlc"), "holds");
     assert_eq!(verdict(&r, "brockett"), "holds");
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
