@@ -1128,7 +1128,23 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             "bisection_error": bis.as_ref().err().cloned().unwrap_or_default(),
         }),
     );
-    if verdict == Verdict::Fails {
+    // The worded explanation below is the one for the case computed on the paper's loop (only beta
+    // fails to converge while the rest contracts); any other failure gets the plain numbers.
+    let only_beta = not_converging == ["beta"] && nominal_factor.is_some_and(|f| f < 1.0);
+    if verdict == Verdict::Fails && !only_beta {
+        c.correction = Some(format!(
+            "Not as stated: components not converging: {}; worst factor per period of (x, x1, y, y1, alpha) at eps = {EPS}: {}; \
+             eps0 estimate {} (k1 = k2 = {K1}).",
+            if not_converging.is_empty() {
+                "none".to_string()
+            } else {
+                not_converging.join(", ")
+            },
+            p(&nominal_factor),
+            p(&eps0),
+        ));
+    }
+    if verdict == Verdict::Fails && only_beta {
         c.correction = Some(format!(
             "With k1 = k2 = {K1}: for eps below about {:.3} (bisection) the components (x, x1, y, y1, alpha) converge to 0 \
              exponentially (worst factor {:.3} per period at eps = {EPS}), but {} does not converge: beta \
