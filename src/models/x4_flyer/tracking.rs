@@ -416,6 +416,44 @@ fn position_error<R: Reference>(tr: &Tracker<'_, R>, t: f64, s: &[f64]) -> f64 {
     ((s[0] - r.state[0]).powi(2) + (s[2] - r.state[2]).powi(2)).sqrt()
 }
 
+/// A [`Run`] from simulated states at `times` (possibly cut short by an escape): positions,
+/// tracking error, yaw `psi_of(t, state)` against `psi^r`, and the escape time.
+fn collect_run<R: Reference>(
+    tr: &Tracker<'_, R>,
+    label: &str,
+    times: &[f64],
+    xs: &[Vec<f64>],
+    psi_of: impl Fn(f64, &[f64]) -> f64,
+) -> Run {
+    let mut run = Run {
+        label: label.into(),
+        times: times.to_vec(),
+        states: Vec::new(),
+        psi: Vec::new(),
+        psi_ref: Vec::new(),
+        error: Vec::new(),
+        max_dpsi: 0.0,
+        escaped_at: None,
+    };
+    let (mut psi, mut psir) = (Vec::new(), Vec::new());
+    for (t, s) in times.iter().zip(xs) {
+        let r = tr.inputs.at(*t);
+        let p = psi_of(*t, s);
+        run.states.push([s[0], s[1], s[2], s[3]]);
+        run.error.push(position_error(tr, *t, s));
+        run.max_dpsi = run.max_dpsi.max(wrap_angle(p - r.psi).abs());
+        psi.push(p);
+        psir.push(r.psi);
+    }
+    run.psi = unwrap(&psi);
+    run.psi_ref = unwrap(&psir);
+    run.times.truncate(run.states.len());
+    if run.error.last().is_some_and(|e| *e > ESCAPE_ERROR_M) {
+        run.escaped_at = run.times.last().copied();
+    }
+    run
+}
+
 /// Unwrap a sequence of angles (remove 2 pi jumps).
 pub fn unwrap(a: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(a.len());
@@ -449,34 +487,9 @@ pub fn simulate_tracker<R: Reference>(
     let rhs = |t: f64, s: &[f64]| tr.rhs(t, s);
     let stop = |t: f64, s: &[f64]| position_error(tr, t, s) > ESCAPE_ERROR_M;
     let xs = simulate::<4>(&rhs, &x0, &times, h_max, &stop)?;
-    let mut run = Run {
-        label: label.into(),
-        times: times.clone(),
-        states: Vec::new(),
-        psi: Vec::new(),
-        psi_ref: Vec::new(),
-        error: Vec::new(),
-        max_dpsi: 0.0,
-        escaped_at: None,
-    };
-    let (mut psi, mut psir) = (Vec::new(), Vec::new());
-    for (t, s) in times.iter().zip(&xs) {
-        let r = tr.inputs.at(*t);
-        let (_, p) = tr.control(*t, s);
-        run.states.push([s[0], s[1], s[2], s[3]]);
-        run.error
-            .push(((s[0] - r.state[0]).powi(2) + (s[2] - r.state[2]).powi(2)).sqrt());
-        run.max_dpsi = run.max_dpsi.max(wrap_angle(p - r.psi).abs());
-        psi.push(p);
-        psir.push(r.psi);
-    }
-    run.psi = unwrap(&psi);
-    run.psi_ref = unwrap(&psir);
-    run.times.truncate(run.states.len());
-    if run.error.last().is_some_and(|e| *e > ESCAPE_ERROR_M) {
-        run.escaped_at = run.times.last().copied();
-    }
-    Ok(run)
+    Ok(collect_run(tr, label, &times, &xs, |t, s| {
+        tr.control(t, s).1
+    }))
 }
 
 /// The Remark's yaw-torque loop on model (2) (yaw as a state, `psi'' = tau_psi`): thrust
@@ -510,33 +523,7 @@ pub fn simulate_yaw_loop<R: Reference>(
     };
     let stop = |t: f64, s: &[f64]| position_error(tr, t, s) > ESCAPE_ERROR_M;
     let xs = simulate::<6>(&rhs, &x0, &times, h_max, &stop)?;
-    let mut run = Run {
-        label: label.into(),
-        times: times.clone(),
-        states: Vec::new(),
-        psi: Vec::new(),
-        psi_ref: Vec::new(),
-        error: Vec::new(),
-        max_dpsi: 0.0,
-        escaped_at: None,
-    };
-    let (mut psi, mut psir) = (Vec::new(), Vec::new());
-    for (t, s) in times.iter().zip(&xs) {
-        let r = tr.inputs.at(*t);
-        run.states.push([s[0], s[1], s[2], s[3]]);
-        run.error
-            .push(((s[0] - r.state[0]).powi(2) + (s[2] - r.state[2]).powi(2)).sqrt());
-        run.max_dpsi = run.max_dpsi.max(wrap_angle(s[4] - r.psi).abs());
-        psi.push(s[4]);
-        psir.push(r.psi);
-    }
-    run.psi = unwrap(&psi);
-    run.psi_ref = unwrap(&psir);
-    run.times.truncate(run.states.len());
-    if run.error.last().is_some_and(|e| *e > ESCAPE_ERROR_M) {
-        run.escaped_at = run.times.last().copied();
-    }
-    Ok(run)
+    Ok(collect_run(tr, label, &times, &xs, |_, s| s[4]))
 }
 
 /// A point-to-point reference from `(0, 0)` to `(p_d, p_d)` in `T_f`, at rest at both ends,
