@@ -156,7 +156,7 @@ fn png_of(fig: &Figure) -> Result<Vec<u8>> {
     {
         use image::ImageEncoder;
         image::codecs::png::PngEncoder::new(&mut out)
-            .write_image(&buf, w, h, image::ColorType::Rgb8)
+            .write_image(&buf, w, h, image::ExtendedColorType::Rgb8)
             .map_err(ierr)?;
     }
     Ok(out)
