@@ -16,7 +16,8 @@
 //! (Hairer's; scipy's `solve_ivp` uses the same), a step is accepted when it is `<= 1`.
 //! Integration runs forward only (`t1 >= t0`).
 //!
-//! Submodules: [`poincare`] (period maps, dilations, contraction over the unit sphere of a
+//! Submodules: [`growth`] (asymptotic growth rate of a homogeneous period map by renormalised
+//! iteration), [`poincare`] (period maps, dilations, contraction over the unit sphere of a
 //! dilation), [`floquet`] (Floquet multipliers of linear periodic systems by short-interval
 //! factors and periodic QR, with Liouville's check), [`tableau`] (the coefficients).
 //!
@@ -51,6 +52,7 @@
 //! ```
 
 pub mod floquet;
+pub mod growth;
 pub mod poincare;
 pub mod tableau;
 
