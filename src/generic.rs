@@ -2,19 +2,44 @@
 
 use crate::config::RunConfig;
 use crate::model_file::ModelFile;
-use crate::results::{Part, RunResults, Tool};
+use crate::results::{Analysis, Part, RunResults, Tool, para};
+
+/// Why the open-loop checks are absent for a system whose dynamics depend on time.
+fn frozen_time_note() -> Analysis {
+    let s = "The open-loop dynamics depend on time, so the checks of a time-invariant system x' = f(x, u) \
+             (accessibility, linear controllability, STLC, Brockett, region of attraction) are not run: \
+             their conclusions do not carry over to a time-varying system. The closed-loop checks below are.";
+    Analysis {
+        id: "time-varying.scope".into(),
+        summary: s.into(),
+        evidence: serde_json::json!({ "skipped": ["accessibility", "accessibility.equilibrium", "linearization.controllable", "stlc", "brockett", "lyapunov.roa"] }),
+        details: vec![para(s)],
+    }
+}
 
 /// Run every generic check on a loaded model file.
 pub fn verify_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<RunResults> {
     let sys = &model.system;
-    crate::controllability::check_equilibrium(sys, &sys.x_eq, &sys.u_eq)?;
     let mut part = Part::default();
-    part.claims
-        .extend(crate::lie::checks::accessibility_claims(sys, cfg));
-    part.claims
-        .extend(crate::controllability::generic_checks(sys, cfg)?);
-    part.claims
-        .extend(crate::lyapunov::model::roa_claim_for_model(model, cfg)?);
+    // The checks of x' = f(x, u) assume a time-invariant open loop.
+    let time_varying = model
+        .loop_spec
+        .as_ref()
+        .is_some_and(|l| l.open_loop_time_varying);
+    if time_varying {
+        part.analyses.push(frozen_time_note());
+    } else {
+        crate::controllability::check_equilibrium(sys, &sys.x_eq, &sys.u_eq)?;
+        part.claims
+            .extend(crate::lie::checks::accessibility_claims(sys, cfg));
+        part.claims
+            .extend(crate::controllability::generic_checks(sys, cfg)?);
+        part.claims
+            .extend(crate::lyapunov::model::roa_claim_for_model(model, cfg)?);
+    }
+    if let Some(cl) = crate::closed_loop::ClosedLoop::from_model(model) {
+        part.extend(crate::claims::periodic::closed_loop_part(&cl, cfg)?);
+    }
     Ok(RunResults {
         schema: 1,
         tool: Tool::default(),

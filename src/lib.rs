@@ -10,7 +10,10 @@
 //! [`results::Claim`] with a computed [`results::Verdict`] and its evidence; [`report`] writes
 //! `results.json`, `report.md`, `report.pdf` and the figures.
 
+pub mod analyses;
 pub mod averaging;
+pub mod claims;
+pub mod closed_loop;
 pub mod config;
 pub mod controllability;
 pub mod error;
@@ -28,6 +31,7 @@ pub mod results;
 pub mod rng;
 pub mod scalar;
 pub mod sim;
+pub mod sweep;
 pub mod system;
 
 pub use error::{Error, Result};

@@ -10,6 +10,8 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use num_dual::DualNum;
 
+use crate::expr::CmpOp;
+
 /// Arithmetic and elementary functions shared by `f64`, dual numbers and expression trees.
 pub trait Scalar:
     Clone
@@ -43,6 +45,27 @@ pub trait Scalar:
     fn powi(&self, n: i32) -> Self;
     /// `self^p` for a general exponent.
     fn pow(&self, p: &Self) -> Self;
+    /// `a op b` as 1 or 0, decided on the values (the real parts of duals and jets: a
+    /// comparison is piecewise constant, so its derivatives are 0).
+    fn compare(op: CmpOp, a: &Self, b: &Self) -> Self {
+        Self::cst(if op.holds(a.value(), b.value()) {
+            1.0
+        } else {
+            0.0
+        })
+    }
+    /// `if(c, a, b)`: `a` where the value of `c` is nonzero, else `b` (NaN for a NaN
+    /// condition); the derivatives are those of the branch taken.
+    fn select(c: &Self, a: Self, b: Self) -> Self {
+        let v = c.value();
+        if v.is_nan() {
+            Self::cst(f64::NAN)
+        } else if v != 0.0 {
+            a
+        } else {
+            b
+        }
+    }
 }
 
 impl<T> Scalar for T

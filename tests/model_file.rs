@@ -321,7 +321,12 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 12] = [
+const ALL_MODELS: [&str; 17] = [
+    "markus-yamabe",
+    "mathieu",
+    "linear-gains",
+    "backstepping",
+    "x4-tv-loop",
     "x4-augmented",
     "unicycle",
     "brockett-integrator",
@@ -1045,4 +1050,143 @@ fn the_spec_example_is_accepted_except_roa_on_a_non_polynomial_system() {
     assert_eq!((roa.lyapunov_degree, roa.multiplier_degree), (2, 2));
     let v = roa.lyapunov.unwrap();
     assert!((v.eval::<f64>(&[3.0, 4.0, 9.0]) - 25.0).abs() < 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Format version 2: time, [definitions] with der(...), if(...) and comparisons, [feedback],
+// [periodic], [gains].
+// ---------------------------------------------------------------------------------------------
+
+const V2_BASE: &str = r#"name = "v2"
+states = ["x1", "x2"]
+inputs = ["u"]
+parameters = { eps = 0.5, k = 2.0 }
+time = "t"
+dynamics = ["x2", "u"]
+"#;
+
+/// `V2_BASE` with `edit` applied (a (from, to) replacement) and `tail` appended.
+fn v2_file(edit: (&str, &str), tail: &str) -> String {
+    let mut s = V2_BASE.replace(edit.0, edit.1);
+    s.push_str(tail);
+    s
+}
+
+fn v2_err(src: &str) -> String {
+    match parse(src, "v2.toml") {
+        Ok(_) => panic!("accepted:\n{src}"),
+        Err(e) => {
+            assert_eq!(e.exit_code(), 2, "{e}");
+            let m = e.to_string();
+            assert!(!m.contains('\n'), "{m}");
+            m
+        }
+    }
+}
+
+#[test]
+fn version_2_errors_name_file_key_line_and_column() {
+    let law = "[feedback]\nlaw = [\"-x1 - k*x2\"]\n";
+    let cases: Vec<(String, &str, &[&str])> = vec![
+        // time used without `time`
+        (v2_file(("time = \"t\"\n", ""), "[feedback]\nlaw = [\"-x1 + sin(t)\"]\n"), "v2.toml:7:", &["feedback.law[0]", "unknown name 't'", "declares it"]),
+        // unknown name in a law, with a suggestion
+        (v2_file(("", ""), "[feedback]\nlaw = [\"-x1 - kk*x2\"]\n"), "v2.toml:8:13:", &["feedback.law[0]", "unknown name 'kk'"]),
+        // wrong number of laws
+        (v2_file(("", ""), "[feedback]\nlaw = [\"-x1\", \"x2\"]\n"), "v2.toml:8:7:", &["feedback.law", "expected 1 expressions", "found 2"]),
+        // unknown key in [feedback]
+        (v2_file(("", ""), "[feedback]\nlaws = [\"-x1\"]\n"), "v2.toml:8:1:", &["unknown key 'laws'", "did you mean 'law'"]),
+        // [periodic] without time
+        (v2_file(("time = \"t\"\n", ""), &format!("{law}[periodic]\nperiod = \"2*pi\"\n")), "v2.toml:", &["periodic", "needs the file to declare time"]),
+        // period using a state
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*x1\"\n")), "v2.toml:10:", &["periodic.period", "unknown name 'x1'"]),
+        // non-positive period
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"eps - 0.5\"\n")), "v2.toml:10:", &["periodic.period", "finite and positive"]),
+        // small not a parameter
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"epsilon\"\n")), "v2.toml:11:9:", &["periodic.small", "'epsilon' is not a parameter"]),
+        // nominal outside range
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [0.01, 0.1]\n")), "v2.toml:12:9:", &["periodic.range", "outside range"]),
+        // low > high in range
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [1.0, 0.1]\n")), "v2.toml:12:9:", &["periodic.range", "0 < low <= high"]),
+        // weights of the wrong length and negative
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nweights = [1]\n")), "v2.toml:11:11:", &["periodic.weights", "expected 2 numbers"]),
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nweights = [1, -1]\n")), "v2.toml:11:11:", &["periodic.weights[1]", ">= 0"]),
+        // non-finite numbers
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\ninitial = [[1.0, nan]]\n")), "v2.toml:11:", &["periodic.initial[0][1]", "not finite"]),
+        // [gains] naming a non-parameter, low > high
+        (v2_file(("", ""), &format!("{law}[gains]\nkk = [0.0, 1.0]\n")), "v2.toml:10:1:", &["gains.kk", "'kk' is not a parameter", "did you mean 'k'"]),
+        (v2_file(("", ""), &format!("{law}[gains]\nk = [2.0, 1.0]\n")), "v2.toml:10:5:", &["gains.k", "low = 2 is above high = 1"]),
+        (v2_file(("", ""), &format!("{law}[gains]\nk = [0.0, inf]\n")), "v2.toml:10:", &["gains.k[1]", "not finite"]),
+        // definitions: unknown names, later definitions, duplicates, der outside
+        (v2_file(("", ""), "[definitions]\nr = \"x1 + s\"\ns = \"x2\"\n"), "v2.toml:8:", &["definitions.r", "unknown name 's'"]),
+        (v2_file(("", ""), "[definitions]\nx1 = \"x2\"\n"), "v2.toml:8:1:", &["definitions.x1", "already used by states[0]"]),
+        (v2_file(("", ""), "[definitions]\nt = \"x2\"\n"), "v2.toml:8:1:", &["definitions.t", "already used by time"]),
+        (v2_file(("time = \"t\"", "time = \"k\""), ""), "v2.toml:5:8:", &["time", "already used by parameters.k"]),
+        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"der(eps)\"\n")), "v2.toml:10:", &["periodic.period", "der(...) is not allowed here"]),
+        // an algebraic loop through der
+        (v2_file(("", ""), "[definitions]\nv = \"x2\"\n[feedback]\nlaw = [\"-x1 - der(v)\"]\n"), "v2.toml:11:", &["algebraic loop", "feedback.law[0]", "dynamics[1]"]),
+        // a law that needs its own value
+        (v2_file(("", ""), "[feedback]\nlaw = [\"-x1 - u\"]\n"), "v2.toml:8:", &["algebraic loop", "feedback.law[0] (the input 'u') needs feedback.law[0]"]),
+        // comparisons do not chain; '=' is not a comparison
+        (v2_file(("", ""), "[feedback]\nlaw = [\"if(0 < x1 < 1, 1, 0)\"]\n"), "v2.toml:8:", &["comparisons do not chain"]),
+        (v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 == 0, 1, 0)\"]\n"), "v2.toml:8:", &["unexpected character '='"]),
+        (v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 > 0, 1)\"]\n"), "v2.toml:8:", &["if takes 3, got 2"]),
+    ];
+    for (src, pos, phrases) in &cases {
+        let m = v2_err(src);
+        assert!(m.starts_with(pos), "expected position {pos}: {m}\n{src}");
+        for ph in *phrases {
+            assert!(m.contains(ph), "missing '{ph}' in: {m}\n{src}");
+        }
+    }
+}
+
+#[test]
+fn version_2_sections_parse_and_resolve() {
+    let src = v2_file(
+        ("", ""),
+        "[definitions]\nr = \"x1^2\"\ndr = \"der(r)\"\n[feedback]\nlaw = [\"if(x1 >= 0, -x1 - k*x2, -2*x1 - k*x2) + 0*dr\"]\n[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [0.1, 1.0]\nweights = [1, 1]\ninitial = [[1.0, 0.0], [0.0, 1.0]]\n[gains]\nk = [0.0, 4.0]\n[flat]\nnames = [\"X\"]\n",
+    );
+    let mf = parse(&src, "v2.toml").unwrap();
+    assert_eq!(mf.time.as_deref(), Some("t"));
+    let l = mf.loop_spec.as_ref().unwrap();
+    assert_eq!(l.params, ["eps", "k"]);
+    // der(r) = 2 x1 x1' = 2 x1 x2 along the loop
+    let dr = &l.definitions[1].1;
+    let v = dr.eval::<f64>(&[0.3, -0.5, 0.0, 0.5, 2.0]);
+    assert!((v - 2.0 * 0.3 * -0.5).abs() < 1e-15, "{v}");
+    // the piecewise law: the branch by the sign of x1
+    let f = &l.field[1];
+    assert!((f.eval::<f64>(&[0.5, 1.0, 0.0, 0.5, 2.0]) - (-0.5 - 2.0)).abs() < 1e-15);
+    assert!((f.eval::<f64>(&[-0.5, 1.0, 0.0, 0.5, 2.0]) - (1.0 - 2.0)).abs() < 1e-15);
+    let p = l.periodic.as_ref().unwrap();
+    assert_eq!(p.small, Some(0));
+    assert_eq!(p.range, Some((0.1, 1.0)));
+    assert_eq!(p.initial.len(), 2);
+    assert_eq!(l.gains[0].name, "k");
+    // the System of the open loop is what it was: inputs as variables
+    assert_eq!(mf.system.f[1].eval::<f64>(&[0.0, 0.0, 3.0]), 3.0);
+}
+
+#[test]
+fn comparisons_and_if_differentiate_piecewise() {
+    let names = vars(&["x"]);
+    let e = parse_expression("if(x > 1, x^2, 3*x)", &names).unwrap();
+    let d = e.diff(0);
+    assert_eq!(d.eval::<f64>(&[2.0]), 4.0);
+    assert_eq!(d.eval::<f64>(&[0.5]), 3.0);
+    let c = parse_expression("(x <= 1) + (x >= 1) + (x < 1)", &names).unwrap();
+    assert_eq!(c.eval::<f64>(&[1.0]), 2.0);
+    assert!(c.diff(0).is_zero());
+    // duals take the branch of the real part
+    let dual = num_dual::Dual64::new(2.0, 1.0);
+    let v: num_dual::Dual64 = e.eval(&[dual]);
+    assert_eq!((v.re, v.eps), (4.0, 4.0));
+    // printing round trips
+    let src = to_source(&e, &names);
+    let back = parse_expression(&src, &names).unwrap();
+    for x in [-1.0, 0.5, 1.0, 3.0] {
+        assert_eq!(back.eval::<f64>(&[x]), e.eval::<f64>(&[x]), "{src}");
+    }
+    assert!(e.to_latex(&names).contains("cases"));
 }

@@ -5,6 +5,7 @@ use super::{Expr, Func, Node};
 /// Precedence: 1 sum, 2 product/negation, 3 power, 4 atom.
 fn prec(e: &Expr) -> u8 {
     match e.node() {
+        Node::Cmp(..) => 0,
         Node::Add(..) | Node::Sub(..) => 1,
         Node::Mul(..) | Node::Div(..) | Node::Neg(_) => 2,
         Node::Const(c) if *c < 0.0 => 2,
@@ -57,6 +58,13 @@ pub(crate) fn plain(e: &Expr, names: &[String]) -> String {
         Node::Pow(a, b) => format!("{}^({})", wrap(a, 4), plain(b, names)),
         Node::Func(f, a) => format!("{}({})", f.name(), plain(a, names)),
         Node::Atan2(y, x) => format!("atan2({}, {})", plain(y, names), plain(x, names)),
+        Node::Cmp(op, a, b) => format!("{} {} {}", plain(a, names), op.symbol(), plain(b, names)),
+        Node::If(c, a, b) => format!(
+            "if({}, {}, {})",
+            plain(c, names),
+            plain(a, names),
+            plain(b, names)
+        ),
     }
 }
 
@@ -123,6 +131,15 @@ pub(crate) fn latex(e: &Expr, names: &[String]) -> String {
                 latex(x, names)
             )
         }
+        Node::Cmp(op, a, b) => {
+            format!("{} {} {}", latex(a, names), op.latex(), latex(b, names))
+        }
+        Node::If(c, a, b) => format!(
+            "\\begin{{cases}} {} & \\text{{if }} {} \\\\ {} & \\text{{otherwise}} \\end{{cases}}",
+            latex(a, names),
+            latex(c, names),
+            latex(b, names)
+        ),
     }
 }
 

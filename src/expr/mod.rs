@@ -28,6 +28,7 @@ mod tape;
 
 pub use tape::Tape;
 
+
 /// Elementary functions of one argument.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Func {
@@ -86,6 +87,45 @@ impl Func {
     }
 }
 
+/// A comparison of the expression language; its value is 1 (true) or 0 (false).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CmpOp {
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+impl CmpOp {
+    /// The operator as written in the model-file language.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            CmpOp::Lt => "<",
+            CmpOp::Le => "<=",
+            CmpOp::Gt => ">",
+            CmpOp::Ge => ">=",
+        }
+    }
+    /// LaTeX form.
+    pub fn latex(self) -> &'static str {
+        match self {
+            CmpOp::Lt => "<",
+            CmpOp::Le => "\\le",
+            CmpOp::Gt => ">",
+            CmpOp::Ge => "\\ge",
+        }
+    }
+    /// Whether `a op b` holds (false if either is NaN).
+    pub fn holds(self, a: f64, b: f64) -> bool {
+        match self {
+            CmpOp::Lt => a < b,
+            CmpOp::Le => a <= b,
+            CmpOp::Gt => a > b,
+            CmpOp::Ge => a >= b,
+        }
+    }
+}
+
 /// A node of an expression graph.
 #[derive(Clone, Debug)]
 pub enum Node {
@@ -103,6 +143,10 @@ pub enum Node {
     Func(Func, Expr),
     /// `atan2(y, x)`.
     Atan2(Expr, Expr),
+    /// `a op b`: 1 where it holds, 0 elsewhere (piecewise constant: derivative 0).
+    Cmp(CmpOp, Expr, Expr),
+    /// `if(c, a, b)`: `a` where `c != 0`, else `b` (derivative: `if(c, a', b')`).
+    If(Expr, Expr, Expr),
 }
 
 /// A symbolic expression (see the module docs).
@@ -267,6 +311,31 @@ impl Expr {
             _ => Expr::mk(Node::Atan2(y, x)),
         }
     }
+    /// `a op b` (1 or 0).
+    pub fn cmp(op: CmpOp, a: Expr, b: Expr) -> Expr {
+        match (a.as_const(), b.as_const()) {
+            (Some(x), Some(y)) => Expr::cst(if op.holds(x, y) { 1.0 } else { 0.0 }),
+            _ => Expr::mk(Node::Cmp(op, a, b)),
+        }
+    }
+    /// `if(c, a, b)`; a constant condition selects its branch, equal branches fold.
+    pub fn if_(c: Expr, a: Expr, b: Expr) -> Expr {
+        match c.as_const() {
+            Some(v) if v.is_nan() => Expr::cst(f64::NAN),
+            Some(v) => {
+                if v != 0.0 {
+                    a
+                } else {
+                    b
+                }
+            }
+            None if a.ptr_eq(&b) => a,
+            None => match (a.as_const(), b.as_const()) {
+                (Some(x), Some(y)) if x == y => a,
+                _ => Expr::mk(Node::If(c, a, b)),
+            },
+        }
+    }
 
     /// Evaluate at `vars` (compiles a one-off [`Tape`]; compile once yourself for many points).
     pub fn eval<S: Scalar>(&self, vars: &[S]) -> S {
@@ -291,7 +360,9 @@ impl Expr {
                 | Node::Mul(a, b)
                 | Node::Div(a, b)
                 | Node::Pow(a, b)
-                | Node::Atan2(a, b) => go(a, seen).max(go(b, seen)),
+                | Node::Atan2(a, b)
+                | Node::Cmp(_, a, b) => go(a, seen).max(go(b, seen)),
+                Node::If(c, a, b) => go(c, seen).max(go(a, seen)).max(go(b, seen)),
             };
             seen.insert(e.id(), v);
             v
@@ -315,7 +386,9 @@ impl Expr {
                 | Node::Mul(a, b)
                 | Node::Div(a, b)
                 | Node::Pow(a, b)
-                | Node::Atan2(a, b) => go(a, v, memo) || go(b, v, memo),
+                | Node::Atan2(a, b)
+                | Node::Cmp(_, a, b) => go(a, v, memo) || go(b, v, memo),
+                Node::If(c, a, b) => go(c, v, memo) || go(a, v, memo) || go(b, v, memo),
             };
             memo.insert(e.id(), r);
             r
@@ -349,6 +422,14 @@ impl Expr {
             Node::Neg(a) => Expr::neg(a.subst_memo(subs, memo)),
             Node::Powi(a, n) => Expr::powi(a.subst_memo(subs, memo), *n),
             Node::Func(f, a) => Expr::func(*f, a.subst_memo(subs, memo)),
+            Node::Cmp(op, a, b) => {
+                Expr::cmp(*op, a.subst_memo(subs, memo), b.subst_memo(subs, memo))
+            }
+            Node::If(c, a, b) => Expr::if_(
+                c.subst_memo(subs, memo),
+                a.subst_memo(subs, memo),
+                b.subst_memo(subs, memo),
+            ),
         };
         memo.insert(self.id(), r.clone());
         r
@@ -389,6 +470,12 @@ impl Expr {
                 }
             }
             Node::Neg(a) => Expr::neg(a.diff_memo(v, memo)),
+            // comparisons are piecewise constant
+            Node::Cmp(..) => Expr::zero(),
+            Node::If(cond, a, b) => {
+                let (da, db) = (a.diff_memo(v, memo), b.diff_memo(v, memo));
+                Expr::if_(cond.clone(), da, db)
+            }
             Node::Powi(a, n) => {
                 let da = a.diff_memo(v, memo);
                 Expr::mul(Expr::mul(c(*n as f64), Expr::powi(a.clone(), n - 1)), da)
@@ -545,5 +632,11 @@ impl Scalar for Expr {
     }
     fn pow(&self, p: &Self) -> Self {
         Expr::pow(self.clone(), p.clone())
+    }
+    fn compare(op: CmpOp, a: &Self, b: &Self) -> Self {
+        Expr::cmp(op, a.clone(), b.clone())
+    }
+    fn select(c: &Self, a: Self, b: Self) -> Self {
+        Expr::if_(c.clone(), a, b)
     }
 }

@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use super::{Expr, Func, Node};
+use super::{CmpOp, Expr, Func, Node};
 use crate::scalar::Scalar;
 
 #[derive(Clone, Copy, Debug)]
@@ -19,6 +19,8 @@ enum Op {
     Pow(u32, u32),
     Func(Func, u32),
     Atan2(u32, u32),
+    Cmp(CmpOp, u32, u32),
+    If(u32, u32, u32),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -29,6 +31,8 @@ enum Key {
     Neg(u32),
     Powi(u32, i32),
     Func(Func, u32),
+    Cmp(CmpOp, u32, u32),
+    If(u32, u32, u32),
 }
 
 /// A compiled set of expressions (see the module docs of [`crate::expr`]).
@@ -97,6 +101,14 @@ impl Builder {
             Node::Atan2(a, b) => {
                 let (x, y) = (self.build(a), self.build(b));
                 self.push(Key::Bin(5, x, y), Op::Atan2(x, y))
+            }
+            Node::Cmp(op, a, b) => {
+                let (x, y) = (self.build(a), self.build(b));
+                self.push(Key::Cmp(*op, x, y), Op::Cmp(*op, x, y))
+            }
+            Node::If(c, a, b) => {
+                let (z, x, y) = (self.build(c), self.build(a), self.build(b));
+                self.push(Key::If(z, x, y), Op::If(z, x, y))
             }
             Node::Neg(a) => {
                 let x = self.build(a);
@@ -179,6 +191,8 @@ impl Tape {
                 Op::Pow(a, b) => r(a).pow(&r(b)),
                 Op::Func(f, a) => f.apply(&r(a)),
                 Op::Atan2(a, b) => r(a).atan2(&r(b)),
+                Op::Cmp(op, a, b) => S::compare(*op, &regs[*a as usize], &regs[*b as usize]),
+                Op::If(c, a, b) => S::select(&regs[*c as usize], r(a), r(b)),
             };
             regs.push(v);
         }
@@ -211,6 +225,23 @@ impl Tape {
                 Op::Pow(a, b) => regs[a as usize].powf(regs[b as usize]),
                 Op::Func(f, a) => f.apply(&regs[a as usize]),
                 Op::Atan2(a, b) => regs[a as usize].atan2(regs[b as usize]),
+                Op::Cmp(op, a, b) => {
+                    if op.holds(regs[a as usize], regs[b as usize]) {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                }
+                Op::If(c, a, b) => {
+                    let v = regs[c as usize];
+                    if v.is_nan() {
+                        f64::NAN
+                    } else if v != 0.0 {
+                        regs[a as usize]
+                    } else {
+                        regs[b as usize]
+                    }
+                }
             };
             regs.push(v);
         }

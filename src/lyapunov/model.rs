@@ -79,6 +79,9 @@ pub fn poly_from_expr(e: &Expr, n_states: usize, inputs: &[f64]) -> Result<Poly,
         }
         Node::Func(f, _) => return Err(NotPolynomial(format!("function {}", f.name()))),
         Node::Atan2(_, _) => return Err(NotPolynomial("atan2".into())),
+        Node::Cmp(..) | Node::If(..) => {
+            return Err(NotPolynomial("comparison or if(...)".into()));
+        }
     })
 }
 

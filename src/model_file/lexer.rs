@@ -17,6 +17,8 @@ pub(crate) enum Tok {
     LParen,
     RParen,
     Comma,
+    /// A comparison operator.
+    Cmp(crate::expr::CmpOp),
     End,
 }
 
@@ -34,6 +36,7 @@ impl Tok {
             Tok::LParen => "'('".into(),
             Tok::RParen => "')'".into(),
             Tok::Comma => "','".into(),
+            Tok::Cmp(op) => format!("'{}'", op.symbol()),
             Tok::End => "the end of the expression".into(),
         }
     }
@@ -69,6 +72,21 @@ pub(crate) fn lex(src: &str) -> Result<Vec<Token>, ExprError> {
             b',' => Some(Tok::Comma),
             _ => None,
         };
+        if c == b'<' || c == b'>' {
+            let eq = bytes.get(i + 1) == Some(&b'=');
+            let op = match (c, eq) {
+                (b'<', false) => crate::expr::CmpOp::Lt,
+                (b'<', true) => crate::expr::CmpOp::Le,
+                (_, false) => crate::expr::CmpOp::Gt,
+                (_, true) => crate::expr::CmpOp::Ge,
+            };
+            i += if eq { 2 } else { 1 };
+            out.push(Token {
+                tok: Tok::Cmp(op),
+                span: start..i,
+            });
+            continue;
+        }
         if let Some(tok) = single {
             i += 1;
             out.push(Token {
@@ -111,7 +129,7 @@ pub(crate) fn lex(src: &str) -> Result<Vec<Token>, ExprError> {
         let end = start + ch.len_utf8();
         let hint = match ch {
             '[' | ']' | '{' | '}' => " (only round parentheses group)",
-            '=' | '<' | '>' | '!' => " (an expression has no comparisons or assignments)",
+            '=' | '!' => " (comparisons are < <= > >=; there is no equality test or assignment)",
             _ => "",
         };
         return Err(ExprError::new(

@@ -48,6 +48,7 @@ mod lexer;
 pub mod parser;
 pub mod print;
 pub mod tree;
+pub mod v2;
 
 use std::fmt::Display;
 use std::ops::Range;
@@ -61,11 +62,12 @@ use crate::system::System;
 use crate::{Error, Result};
 pub use parser::{
     ExprError, MAX_COMBINED_EXPONENT, MAX_DEPTH, MAX_NESTING, Scope, is_identifier, is_reserved,
-    parse_tree,
+    parse_tree, parse_tree_v2,
 };
 pub use print::tree_to_source;
+pub use v2::{GainRange, LoopSpec, MAX_GAINS, PeriodicSpec};
 pub use tree::{
-    FUNCS, Tree, func_from_name, is_polynomial, non_polynomial_part, polynomial_degree,
+    FUNCS, Leaf, Tree, func_from_name, is_polynomial, non_polynomial_part, polynomial_degree,
     tree_polynomial_degree,
 };
 
@@ -89,6 +91,11 @@ pub struct ModelFile {
     pub roa: Option<RoaSpec>,
     /// The file name as given (used in messages and reports).
     pub path: String,
+    /// The name of time, if the file declares `time` (format version 2).
+    pub time: Option<String>,
+    /// The format-version-2 sections (`time`, `[definitions]`, `[feedback]`, `[periodic]`,
+    /// `[gains]`), if the file has any of them.
+    pub loop_spec: Option<LoopSpec>,
 }
 
 /// Default degree of a searched Lyapunov function: quadratic, the classical choice, and the
@@ -161,7 +168,7 @@ pub fn to_source(e: &Expr, names: &[String]) -> String {
     tree_to_source(&Tree::from_expr(e), names)
 }
 
-const TOP_KEYS: [&str; 9] = [
+const TOP_KEYS: [&str; 17] = [
     "name",
     "description",
     "states",
@@ -171,6 +178,14 @@ const TOP_KEYS: [&str; 9] = [
     "equilibrium",
     "sampling",
     "roa",
+    v2::V2_KEYS[0],
+    v2::V2_KEYS[1],
+    v2::V2_KEYS[2],
+    v2::V2_KEYS[3],
+    v2::V2_KEYS[4],
+    v2::FLAT_KEYS[0],
+    v2::FLAT_KEYS[1],
+    v2::FLAT_KEYS[2],
 ];
 const EQUILIBRIUM_KEYS: [&str; 2] = ["state", "input"];
 const SAMPLING_KEYS: [&str; 2] = ["low", "high"];
@@ -368,8 +383,20 @@ impl Ctx<'_> {
 
     /// Parse the expression in the string value `v`, mapping an error to file positions.
     fn expression(&self, v: &Value<'_>, key: &str, what: &str, scope: &Scope) -> Result<Tree> {
+        self.expression_in(v, key, what, scope, false)
+    }
+
+    /// [`Ctx::expression`], optionally accepting `der(...)`.
+    fn expression_in(
+        &self,
+        v: &Value<'_>,
+        key: &str,
+        what: &str,
+        scope: &Scope,
+        allow_der: bool,
+    ) -> Result<Tree> {
         let text = self.string(v, key)?;
-        parse_tree(&text, scope).map_err(|e| {
+        parse_tree_v2(&text, scope, allow_der).map_err(|e| {
             let span = v.span();
             let file_pos = self
                 .content_offset(&span, &text)
@@ -527,10 +554,13 @@ impl Ctx<'_> {
                 ),
             ));
         }
+        let is_v2 = v2::is_v2(doc);
         let mut f = Vec::with_capacity(n);
-        for (i, item) in dyn_items.iter().enumerate() {
-            let what = format!(" (the equation of {}')", state_names[i]);
-            f.push(self.expression(item, &format!("dynamics[{i}]"), &what, &scope)?);
+        if !is_v2 {
+            for (i, item) in dyn_items.iter().enumerate() {
+                let what = format!(" (the equation of {}')", state_names[i]);
+                f.push(self.expression(item, &format!("dynamics[{i}]"), &what, &scope)?);
+            }
         }
 
         let (mut x_eq, mut u_eq) = (vec![0.0; n], vec![0.0; m]);
@@ -572,19 +602,52 @@ impl Ctx<'_> {
             }
         }
 
+        let mut loop_spec = None;
+        let mut v2_f: Option<Vec<Expr>> = None;
+        if is_v2 {
+            let base = v2::Base {
+                states: &state_names,
+                inputs: &input_names,
+                params: &params,
+                dyn_items,
+                u_eq: &u_eq,
+                taken: all.iter().map(|(s, k, _)| (s.to_string(), k.clone())).collect(),
+            };
+            let (spec, sys_f) = self.v2(doc, &base)?;
+            if doc.contains_key("roa") {
+                f = sys_f.iter().map(Tree::from_expr).collect();
+            }
+            v2_f = Some(sys_f);
+            loop_spec = Some(spec);
+        }
+
         let roa = match doc.get("roa") {
             Some(rv) => Some(self.roa(rv, &f, &state_names, &input_names, &param_values)?),
             None => None,
         };
 
-        self.check_equilibrium(&f, &state_names, &x_eq, &u_eq, eq_span.as_ref(), dyn_items)?;
+        // A time-varying open loop is checked through `closed-loop.equilibrium` instead (its
+        // equilibrium at the frozen time 0 says nothing about other times).
+        let mut point = x_eq.clone();
+        point.extend_from_slice(&u_eq);
+        match &v2_f {
+            None => {
+                let residual: Vec<f64> = f.iter().map(|fi| fi.eval::<f64>(&point)).collect();
+                let scale: Vec<f64> = f.iter().map(|fi| fi.magnitude(&point)).collect();
+                self.check_equilibrium(&residual, &scale, &state_names, &x_eq, &u_eq, eq_span.as_ref(), dyn_items)?;
+            }
+            Some(_) if loop_spec.as_ref().is_some_and(|l| l.open_loop_time_varying) => {}
+            Some(fe) => {
+                let (residual, scale) = expr_residuals(fe, &point);
+                self.check_equilibrium(&residual, &scale, &state_names, &x_eq, &u_eq, eq_span.as_ref(), dyn_items)?;
+            }
+        }
 
-        let mut system = System::new(
-            name,
-            state_names,
-            input_names,
-            f.iter().map(Tree::to_expr).collect(),
-        );
+        let sys_f = match v2_f {
+            Some(e) => e,
+            None => f.iter().map(Tree::to_expr).collect(),
+        };
+        let mut system = System::new(name, state_names, input_names, sys_f);
         system.description = description;
         system.x_eq = x_eq;
         system.u_eq = u_eq;
@@ -594,6 +657,8 @@ impl Ctx<'_> {
             system,
             roa,
             path: self.file.to_string(),
+            time: loop_spec.as_ref().and_then(|l| l.time.clone()),
+            loop_spec,
         })
     }
 
@@ -690,23 +755,22 @@ impl Ctx<'_> {
         u32::try_from(d).map_err(|_| self.err(&v.span(), key, "out of range"))
     }
 
+    #[allow(clippy::too_many_arguments, reason = "the residual and where to report it")]
     fn check_equilibrium(
         &self,
-        f: &[Tree],
+        residual: &[f64],
+        scale: &[f64],
         states: &[String],
         x_eq: &[f64],
         u_eq: &[f64],
         eq_span: Option<&Range<usize>>,
         dyn_items: &[Value<'_>],
     ) -> Result<()> {
-        let mut point = x_eq.to_vec();
-        point.extend_from_slice(u_eq);
-        let residual: Vec<f64> = f.iter().map(|fi| fi.eval::<f64>(&point)).collect();
-        let scale: Vec<f64> = f.iter().map(|fi| fi.magnitude(&point)).collect();
+        let f = residual;
         // A non-finite residual or scale fails the check (f is not defined there).
         let ok: Vec<bool> = residual
             .iter()
-            .zip(&scale)
+            .zip(scale)
             .map(|(r, s)| r.is_finite() && s.is_finite() && r.abs() <= EQUILIBRIUM_REL_TOL * s)
             .collect();
         let bad: Vec<String> = (0..f.len())
@@ -755,6 +819,25 @@ impl Ctx<'_> {
             ),
         ))
     }
+}
+
+/// `f_i(point)` and the largest magnitude of any operation of its compiled tape (the scale of
+/// the rounding error, as [`Tree::magnitude`] for trees).
+pub(crate) fn expr_residuals(f: &[Expr], point: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut regs = Vec::new();
+    let mut out = [0.0];
+    f.iter()
+        .map(|fi| {
+            let tape = crate::expr::Tape::compile(std::slice::from_ref(fi));
+            let mut vars = point.to_vec();
+            vars.resize(tape.n_vars().max(point.len()), 0.0);
+            tape.eval_f64(&vars, &mut regs, &mut out);
+            let scale = regs
+                .iter()
+                .fold(0.0_f64, |m, r| if m.is_nan() || r.is_nan() { f64::NAN } else { m.max(r.abs()) });
+            (out[0], scale)
+        })
+        .unzip()
 }
 
 fn qualify(section: &str, key: &str) -> String {

@@ -4,12 +4,17 @@
 //! and is right-associative, so `a^b^c = a^(b^c)`; its exponent may carry a sign, `x^-1`):
 //!
 //! ```text
+//! expr    := sum (('<' | '<=' | '>' | '>=') sum)?     (comparisons do not chain)
 //! sum     := product (('+' | '-') product)*
 //! product := unary (('*' | '/') unary)*
 //! unary   := '-' unary | power
 //! power   := primary ('^' unary)?
-//! primary := number | name | function '(' sum (',' sum)* ')' | '(' sum ')'
+//! primary := number | name | function '(' expr (',' expr)* ')' | '(' expr ')'
 //! ```
+//!
+//! A comparison is 1 where it holds and 0 elsewhere; `if(c, a, b)` is `a` where `c != 0`, else
+//! `b` (format version 2). `der(e)` (the total time derivative along a closed loop) is only
+//! accepted by [`parse_tree_v2`] with `allow_der`.
 
 use std::fmt;
 use std::ops::Range;
@@ -124,6 +129,8 @@ pub fn is_reserved(name: &str) -> bool {
         || name == "e"
         || name == "pow"
         || name == "atan2"
+        || name == "if"
+        || name == "der"
         || func_from_name(name).is_some()
 }
 
@@ -140,6 +147,14 @@ pub fn is_identifier(name: &str) -> bool {
 /// # Errors
 /// Any lexical, syntax or name error, with its column.
 pub fn parse_tree(src: &str, scope: &Scope) -> Result<Tree, ExprError> {
+    parse_tree_v2(src, scope, false)
+}
+
+/// Parse `src` in `scope`; with `allow_der`, `der(e)` is accepted (a [`Tree::Der`] node).
+///
+/// # Errors
+/// Any lexical, syntax or name error, with its column.
+pub fn parse_tree_v2(src: &str, scope: &Scope, allow_der: bool) -> Result<Tree, ExprError> {
     let tokens = lex(src)?;
     let mut p = Parser {
         src,
@@ -147,6 +162,7 @@ pub fn parse_tree(src: &str, scope: &Scope) -> Result<Tree, ExprError> {
         pos: 0,
         scope,
         nesting: 0,
+        allow_der,
     };
     if matches!(p.peek().tok, Tok::End) {
         return Err(ExprError::new(
@@ -155,7 +171,7 @@ pub fn parse_tree(src: &str, scope: &Scope) -> Result<Tree, ExprError> {
             "the expression is empty".into(),
         ));
     }
-    let (tree, _) = p.sum()?;
+    let (tree, _) = p.comparison()?;
     let t = p.peek().clone();
     match t.tok {
         Tok::End => {
@@ -214,6 +230,8 @@ struct Parser<'a> {
     scope: &'a Scope,
     /// Current recursion depth of the descent, bounded by [`MAX_NESTING`] before recursing.
     nesting: usize,
+    /// Whether `der(...)` is allowed.
+    allow_der: bool,
 }
 
 type Parsed = Result<(Tree, usize), ExprError>;
@@ -259,6 +277,30 @@ impl Parser<'_> {
         let r = f(self);
         self.nesting -= 1;
         r
+    }
+
+    fn comparison(&mut self) -> Parsed {
+        let start = self.peek().span.start;
+        let (lhs, dl) = self.sum()?;
+        let Tok::Cmp(op) = self.peek().tok.clone() else {
+            return Ok((lhs, dl));
+        };
+        let op_tok = self.bump();
+        self.expect_operand(&op_tok)?;
+        let (rhs, dr) = self.sum()?;
+        if let Tok::Cmp(_) = self.peek().tok {
+            let t = self.peek().clone();
+            return Err(self.err(
+                t.span,
+                "comparisons do not chain: write if(a < b, if(b < c, 1, 0), 0) or split the condition".into(),
+            ));
+        }
+        let end = self.peek().span.start;
+        self.node(
+            1 + dl.max(dr),
+            start..end,
+            Tree::Cmp(op, lhs.into(), rhs.into()),
+        )
     }
 
     fn sum(&mut self) -> Parsed {
@@ -314,7 +356,13 @@ impl Parser<'_> {
                     op.tok.describe()
                 ),
             )),
-            Tok::Plus | Tok::Star | Tok::Slash | Tok::Caret | Tok::RParen | Tok::Comma => Err(self
+            Tok::Plus
+            | Tok::Star
+            | Tok::Slash
+            | Tok::Caret
+            | Tok::RParen
+            | Tok::Comma
+            | Tok::Cmp(_) => Err(self
                 .err(
                     next.span.clone(),
                     format!(
@@ -360,7 +408,7 @@ impl Parser<'_> {
         match t.tok {
             Tok::Num(v) => Ok((Tree::Const(v), 1)),
             Tok::LParen => {
-                let (inner, d) = self.deeper(t.span.clone(), Self::sum)?;
+                let (inner, d) = self.deeper(t.span.clone(), Self::comparison)?;
                 let close = self.peek().clone();
                 match close.tok {
                     Tok::RParen => {
@@ -422,10 +470,21 @@ impl Parser<'_> {
     fn call(&mut self, name: &str, name_span: Range<usize>) -> Parsed {
         let arity = match name {
             "atan2" | "pow" => 2,
+            "if" => 3,
+            "der" if self.allow_der => 1,
+            "der" => {
+                return Err(self.err(
+                    name_span,
+                    "der(...) is not allowed here (only in [definitions], dynamics and [feedback] laws of a file with format version 2 sections)".into(),
+                ));
+            }
             _ if func_from_name(name).is_some() => 1,
             _ => {
                 let mut funcs: Vec<&str> = FUNCS.iter().map(|f| f.name()).collect();
-                funcs.extend(["atan2", "pow"]);
+                funcs.extend(["atan2", "pow", "if"]);
+                if self.allow_der {
+                    funcs.push("der");
+                }
                 let hint = match closest(name, &funcs) {
                     Some(c) => format!("; did you mean '{c}'?"),
                     None => String::new(),
@@ -458,7 +517,7 @@ impl Parser<'_> {
             ));
         }
         loop {
-            let (a, d) = self.deeper(name_span.clone(), Self::sum)?;
+            let (a, d) = self.deeper(name_span.clone(), Self::comparison)?;
             depth = depth.max(d);
             args.push(a);
             let t = self.peek().clone();
@@ -479,7 +538,14 @@ impl Parser<'_> {
                     }
                     let end = t.span.end;
                     let mut it = args.into_iter();
-                    let (a, b) = (it.next(), it.next());
+                    let (a, b, c) = (it.next(), it.next(), it.next());
+                    if let ("if", Some(a), Some(b), Some(c)) = (name, a.clone(), b.clone(), c) {
+                        let tree = Tree::If(a.into(), b.into(), c.into());
+                        return self.node(depth + 1, name_span.start..end, tree);
+                    }
+                    if let ("der", Some(a)) = (name, a.clone()) {
+                        return self.node(depth + 1, name_span.start..end, Tree::Der(a.into()));
+                    }
                     let tree = match (name, a, b) {
                         ("atan2", Some(a), Some(b)) => Tree::Atan2(a.into(), b.into()),
                         ("pow", Some(a), Some(b)) => Tree::Pow(a.into(), b.into()),
@@ -520,7 +586,7 @@ impl Parser<'_> {
 }
 
 fn is_function_name(name: &str) -> bool {
-    name == "atan2" || name == "pow" || func_from_name(name).is_some()
+    matches!(name, "atan2" | "pow" | "if" | "der") || func_from_name(name).is_some()
 }
 
 /// The value of a variable-free tree, if it is an integer in `i32` range (then `^` becomes

@@ -5,6 +5,7 @@ use super::parser::integer_constant;
 use super::tree::Tree;
 
 /// Binding strength of how a subtree is printed (higher binds tighter).
+const CMP: u8 = 0;
 const SUM: u8 = 1;
 const PRODUCT: u8 = 2;
 const UNARY: u8 = 3;
@@ -82,5 +83,11 @@ fn print(t: &Tree, names: &[String]) -> (String, u8) {
         }
         Tree::Func(f, a) => (format!("{}({})", f.name(), p(a, SUM)), PRIMARY),
         Tree::Atan2(a, b) => (format!("atan2({}, {})", p(a, SUM), p(b, SUM)), PRIMARY),
+        Tree::Cmp(op, a, b) => (format!("{} {} {}", p(a, SUM), op.symbol(), p(b, SUM)), CMP),
+        Tree::If(c, a, b) => (
+            format!("if({}, {}, {})", p(c, CMP), p(a, CMP), p(b, CMP)),
+            PRIMARY,
+        ),
+        Tree::Der(a) => (format!("der({})", p(a, CMP)), PRIMARY),
     }
 }

@@ -2,7 +2,7 @@
 //! simplification, so that printing and error reporting see exactly what was written),
 //! evaluated over any [`Scalar`] and converted to the symbolic [`Expr`].
 
-use crate::expr::{Expr, Func, Node};
+use crate::expr::{CmpOp, Expr, Func, Node};
 use crate::scalar::Scalar;
 
 /// Every one-argument function of the language, in the order of the spec.
@@ -27,6 +27,14 @@ pub fn func_from_name(name: &str) -> Option<Func> {
     FUNCS.into_iter().find(|f| f.name() == name)
 }
 
+/// A leaf handed to the callback of [`Tree::to_expr_map`].
+#[derive(Clone, Copy, Debug)]
+pub enum Leaf<'t> {
+    Var(usize),
+    /// The argument of `der(...)`.
+    Der(&'t Tree),
+}
+
 /// A parsed expression. Parameters, `pi` and `e` are already constants; `Var(i)` indexes the
 /// variables of the scope it was parsed in (states, then inputs, in a model file).
 ///
@@ -46,6 +54,15 @@ pub enum Tree {
     Func(Func, Box<Tree>),
     /// `atan2(y, x)`.
     Atan2(Box<Tree>, Box<Tree>),
+    /// `a < b`, `a <= b`, `a > b`, `a >= b` (1 or 0).
+    Cmp(CmpOp, Box<Tree>, Box<Tree>),
+    /// `if(c, a, b)`.
+    If(Box<Tree>, Box<Tree>, Box<Tree>),
+    /// `der(e)`: the total time derivative along a closed loop (format version 2). Only
+    /// [`super::parser::parse_tree_v2`] produces it; its meaning needs the closed loop, so
+    /// [`Tree::eval`] and [`Tree::to_expr`] give NaN for it (use
+    /// [`Tree::to_expr_with`]).
+    Der(Box<Tree>),
 }
 
 impl Tree {
@@ -63,25 +80,54 @@ impl Tree {
             Tree::Pow(a, b) => a.eval(vars).pow(&b.eval(vars)),
             Tree::Func(f, a) => f.apply(&a.eval(vars)),
             Tree::Atan2(a, b) => a.eval(vars).atan2(&b.eval(vars)),
+            Tree::Cmp(op, a, b) => S::compare(*op, &a.eval(vars), &b.eval(vars)),
+            Tree::If(c, a, b) => S::select(&c.eval(vars), a.eval(vars), b.eval(vars)),
+            Tree::Der(_) => S::cst(f64::NAN),
         }
     }
 
-    /// The symbolic expression (built with [`Expr`]'s folding constructors).
+    /// The symbolic expression (built with [`Expr`]'s folding constructors); `der(e)` becomes
+    /// NaN (see [`Tree::Der`]).
     pub fn to_expr(&self) -> Expr {
-        let b = |t: &Tree| t.to_expr();
-        match self {
-            Tree::Const(c) => Expr::cst(*c),
-            Tree::Var(i) => Expr::var(*i),
-            Tree::Add(x, y) => Expr::add(b(x), b(y)),
-            Tree::Sub(x, y) => Expr::sub(b(x), b(y)),
-            Tree::Mul(x, y) => Expr::mul(b(x), b(y)),
-            Tree::Div(x, y) => Expr::div(b(x), b(y)),
-            Tree::Neg(x) => Expr::neg(b(x)),
-            Tree::Powi(x, n) => Expr::powi(b(x), *n),
-            Tree::Pow(x, y) => Expr::pow(b(x), b(y)),
-            Tree::Func(f, x) => Expr::func(*f, b(x)),
-            Tree::Atan2(y, x) => Expr::atan2(b(y), b(x)),
+        self.to_expr_map(&mut |leaf| {
+            Ok::<_, ()>(match leaf {
+                Leaf::Var(i) => Expr::var(i),
+                Leaf::Der(_) => Expr::cst(f64::NAN),
+            })
+        })
+        .unwrap_or_else(|()| Expr::cst(f64::NAN))
+    }
+
+    /// The symbolic expression, with `leaf(Leaf::Var(i))` for `Var(i)` and
+    /// `leaf(Leaf::Der(e))` for `der(e)` (either may fail, e.g. on an algebraic loop).
+    ///
+    /// # Errors
+    /// The first error of `leaf`.
+    pub fn to_expr_map<E>(
+        &self,
+        leaf: &mut dyn FnMut(Leaf<'_>) -> Result<Expr, E>,
+    ) -> Result<Expr, E> {
+        macro_rules! b {
+            ($t:expr) => {
+                $t.to_expr_map(leaf)?
+            };
         }
+        Ok(match self {
+            Tree::Const(c) => Expr::cst(*c),
+            Tree::Var(i) => leaf(Leaf::Var(*i))?,
+            Tree::Add(x, y) => Expr::add(b!(x), b!(y)),
+            Tree::Sub(x, y) => Expr::sub(b!(x), b!(y)),
+            Tree::Mul(x, y) => Expr::mul(b!(x), b!(y)),
+            Tree::Div(x, y) => Expr::div(b!(x), b!(y)),
+            Tree::Neg(x) => Expr::neg(b!(x)),
+            Tree::Powi(x, n) => Expr::powi(b!(x), *n),
+            Tree::Pow(x, y) => Expr::pow(b!(x), b!(y)),
+            Tree::Func(f, x) => Expr::func(*f, b!(x)),
+            Tree::Atan2(y, x) => Expr::atan2(b!(y), b!(x)),
+            Tree::Cmp(op, x, y) => Expr::cmp(*op, b!(x), b!(y)),
+            Tree::If(c, x, y) => Expr::if_(b!(c), b!(x), b!(y)),
+            Tree::Der(x) => leaf(Leaf::Der(x.as_ref()))?,
+        })
     }
 
     /// The tree of a symbolic expression (shared sub-graphs are expanded).
@@ -99,6 +145,8 @@ impl Tree {
             Node::Pow(x, y) => Tree::Pow(b(x), b(y)),
             Node::Func(f, x) => Tree::Func(*f, b(x)),
             Node::Atan2(y, x) => Tree::Atan2(b(y), b(x)),
+            Node::Cmp(op, x, y) => Tree::Cmp(*op, b(x), b(y)),
+            Node::If(c, x, y) => Tree::If(b(c), b(x), b(y)),
         }
     }
 
@@ -106,13 +154,15 @@ impl Tree {
     pub fn children(&self) -> Vec<&Tree> {
         match self {
             Tree::Const(_) | Tree::Var(_) => vec![],
-            Tree::Neg(a) | Tree::Powi(a, _) | Tree::Func(_, a) => vec![a],
+            Tree::Neg(a) | Tree::Powi(a, _) | Tree::Func(_, a) | Tree::Der(a) => vec![a],
             Tree::Add(a, b)
             | Tree::Sub(a, b)
             | Tree::Mul(a, b)
             | Tree::Div(a, b)
             | Tree::Pow(a, b)
+            | Tree::Cmp(_, a, b)
             | Tree::Atan2(a, b) => vec![a, b],
+            Tree::If(c, a, b) => vec![c, a, b],
         }
     }
 

@@ -1,0 +1,3 @@
+//! Claims, evidence and prose written from the typed outcomes of [`crate::analyses`].
+
+pub mod periodic;

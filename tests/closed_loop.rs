@@ -1,0 +1,316 @@
+//! Closed loops from model files (format version 2): known answers derived independently of
+//! the code (closed-form Floquet exponents, Liouville, Routh-Hurwitz regions), and the paper's
+//! loop from its model file against the Rust law.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use nalgebra::{DMatrix, SMatrix};
+use nlcheck::analyses::periodic::{
+    self as an, GainFamily, UNIT_CIRCLE_TOL, averaged, equilibrium, floquet_at, gain_region,
+    linearization,
+};
+use nlcheck::closed_loop::ClosedLoop;
+use nlcheck::config::RunConfig;
+use nlcheck::expr::Expr;
+use nlcheck::model_file::load;
+use nlcheck::results::Verdict;
+use proptest::prelude::*;
+
+fn model(name: &str) -> ClosedLoop {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(format!("{name}.toml"));
+    let m = load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+    ClosedLoop::from_model(&m).expect("a version-2 model")
+}
+
+fn quick() -> RunConfig {
+    RunConfig {
+        quick: true,
+        ..Default::default()
+    }
+}
+
+/// `x' = A(t) x` for a constant-coefficient builder `a(t_expr)` of expression entries.
+fn linear_loop(n: usize, a: impl Fn(&Expr) -> Vec<Vec<Expr>>, period: f64) -> ClosedLoop {
+    let t = Expr::var(n);
+    let m = a(&t);
+    let field: Vec<Expr> = (0..n)
+        .map(|i| {
+            (0..n).fold(Expr::zero(), |acc, j| {
+                Expr::add(acc, Expr::mul(m[i][j].clone(), Expr::var(j)))
+            })
+        })
+        .collect();
+    let mut cl = ClosedLoop::new(
+        "linear",
+        (0..n).map(|i| format!("x{i}")).collect(),
+        vec![],
+        vec![],
+        field,
+        vec![0.0; n],
+    );
+    cl.period = Some(Expr::cst(period));
+    cl
+}
+
+fn sorted_logs(z: &[[f64; 2]]) -> Vec<f64> {
+    let mut v: Vec<f64> = z.iter().map(|m| m[0]).collect();
+    v.sort_by(|a, b| b.total_cmp(a));
+    v
+}
+
+#[test]
+fn markus_yamabe_multipliers_are_the_closed_form_ones() {
+    let cl = model("markus-yamabe");
+    assert!(equilibrium(&cl).holds);
+    let f = floquet_at(&cl, &cl.nominal).unwrap();
+    // x(t) = e^{t/2}(-cos t, sin t): multiplier -e^{pi/2}; Liouville gives -e^{-pi} for the other.
+    let logs = sorted_logs(&f.log_multipliers);
+    assert!((logs[0] - PI / 2.0).abs() < 1e-8, "{logs:?}");
+    assert!((logs[1] + PI).abs() < 1e-8, "{logs:?}");
+    assert!((f.multipliers[0][0] + (PI / 2.0).exp()).abs() < 1e-6, "{:?}", f.multipliers);
+    // the frozen matrix is Hurwitz at every time, and so is the average ...
+    let a = averaged(&cl, &cl.nominal).unwrap();
+    let want = [[-0.25, 1.0], [-1.0, -0.25]];
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!((a.spectrum.a[i][j] - want[i][j]).abs() < 1e-12, "{:?}", a.spectrum.a);
+        }
+    }
+    assert!(a.spectrum.hurwitz);
+    // ... yet the loop is unstable at eps = 1, stable for small eps: a threshold in range.
+    let t = an::threshold(&cl, &quick()).unwrap();
+    let e0 = t.eps0_estimate.expect("stability is lost in range");
+    assert!(e0 > 0.05 && e0 <= 1.0, "{e0}");
+    let [lo, hi] = t.bracket.unwrap();
+    let rate = |e: f64| floquet_at(&cl, &cl.params_with(0, e)).unwrap().log_spectral_radius;
+    assert!(rate(lo) < 0.0 && rate(hi) >= -UNIT_CIRCLE_TOL, "{lo} {hi}");
+}
+
+#[test]
+fn periodic_change_of_coordinates_gives_exp_t_eig_b() {
+    // x = R(w t) y with y' = B y: x' = (R B R^T + w J) x, J = [[0, -1], [1, 0]]; over
+    // T = 2 pi / w, R(T) = I so the monodromy is exp(T B).
+    let b = [[-0.3, 2.0], [-0.5, -0.7]];
+    let w = 1.7;
+    let tp = 2.0 * PI / w;
+    let cl = linear_loop(
+        2,
+        |t| {
+            let c = Expr::func(nlcheck::expr::Func::Cos, Expr::mul(Expr::cst(w), t.clone()));
+            let s = Expr::func(nlcheck::expr::Func::Sin, Expr::mul(Expr::cst(w), t.clone()));
+            let r = [[c.clone(), Expr::neg(s.clone())], [s.clone(), c.clone()]];
+            let mut m = vec![vec![Expr::zero(); 2]; 2];
+            for i in 0..2 {
+                for j in 0..2 {
+                    // (R B R^T)_ij = sum_kl R_ik B_kl R_jl
+                    let mut acc = Expr::zero();
+                    for k in 0..2 {
+                        for l in 0..2 {
+                            acc = Expr::add(
+                                acc,
+                                Expr::mul(
+                                    Expr::mul(r[i][k].clone(), Expr::cst(b[k][l])),
+                                    r[j][l].clone(),
+                                ),
+                            );
+                        }
+                    }
+                    m[i][j] = acc;
+                }
+            }
+            m[0][1] = Expr::sub(m[0][1].clone(), Expr::cst(w));
+            m[1][0] = Expr::add(m[1][0].clone(), Expr::cst(w));
+            m
+        },
+        tp,
+    );
+    let f = floquet_at(&cl, &[]).unwrap();
+    let bm = DMatrix::from_row_slice(2, 2, &[b[0][0], b[0][1], b[1][0], b[1][1]]);
+    let mut want: Vec<f64> = bm.complex_eigenvalues().iter().map(|z| tp * z.re).collect();
+    want.sort_by(|a, b| b.total_cmp(a));
+    let got = sorted_logs(&f.log_multipliers);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() < 1e-8, "{got:?} vs {want:?}");
+    }
+}
+
+#[test]
+fn mathieu_chart_points() {
+    let cl = model("mathieu");
+    let at = |delta: f64, q: f64, c: f64| {
+        let p = vec![delta, q, c];
+        floquet_at(&cl, &p).unwrap()
+    };
+    // Inside the first resonance tongue (|delta - 1/4| < q/2, first order): unstable.
+    assert!(at(0.25, 0.5, 0.05).log_spectral_radius > 0.05);
+    // Undamped, inside a stability region: multipliers on the unit circle (not asymptotic).
+    let f = at(0.5, 0.1, 0.0);
+    assert!(f.log_spectral_radius.abs() < 1e-8, "{}", f.log_spectral_radius);
+    // Damped there: a complex pair whose moduli are both exp(-pi c) (Liouville: product
+    // exp(-2 pi c)).
+    let f = at(0.5, 0.1, 0.1);
+    for m in &f.log_multipliers {
+        assert!((m[0] + PI * 0.1).abs() < 1e-8, "{:?}", f.log_multipliers);
+    }
+}
+
+#[test]
+fn mathieu_periodic_stable_verdicts() {
+    let mut cl = model("mathieu");
+    let part = nlcheck::claims::periodic::closed_loop_part(&cl, &quick()).unwrap();
+    let stable = part.claims.iter().find(|c| c.id == "periodic.stable").unwrap();
+    assert_eq!(stable.verdict, Verdict::Fails, "{}", stable.method);
+    // multipliers on the unit circle are not asymptotic stability
+    cl.nominal = vec![0.5, 0.1, 0.0];
+    cl.gains.clear();
+    let part = nlcheck::claims::periodic::closed_loop_part(&cl, &quick()).unwrap();
+    let stable = part.claims.iter().find(|c| c.id == "periodic.stable").unwrap();
+    assert_eq!(stable.verdict, Verdict::Fails);
+    cl.nominal = vec![0.5, 0.1, 0.1];
+    let part = nlcheck::claims::periodic::closed_loop_part(&cl, &quick()).unwrap();
+    let stable = part.claims.iter().find(|c| c.id == "periodic.stable").unwrap();
+    assert_eq!(stable.verdict, Verdict::Holds);
+}
+
+#[test]
+fn routh_hurwitz_region_of_the_linear_loop() {
+    let cl = model("linear-gains");
+    let g = gain_region(&cl, GainFamily::TimeInvariant, &quick())
+        .unwrap()
+        .unwrap();
+    assert!(g.certified, "{}", g.method);
+    // closed form: k0 > 0 and k1 > k0
+    let inside = |k0: f64, k1: f64| k0 > 0.0 && k1 > k0;
+    for b in &g.boxes {
+        let (l0, l1, h0, h1) = (b.low["k0"], b.low["k1"], b.high["k0"], b.high["k1"]);
+        for (k0, k1) in [(l0, l1), (l0, h1), (h0, l1), (h0, h1)] {
+            assert!(k0 >= 0.0 && k1 >= k0, "box {b:?} leaves the region");
+        }
+        assert!(inside(0.5 * (l0 + h0), 0.5 * (l1 + h1)));
+    }
+    // the region is half of [0, 4]^2; the certified boxes cover most of it
+    assert!(g.certified_fraction > 0.3 && g.certified_fraction < 0.5, "{}", g.certified_fraction);
+    // the exact grid agrees with the closed form away from the boundary
+    let pts: Vec<(f64, f64)> = g.axes[0]
+        .iter()
+        .flat_map(|&a| g.axes[1].iter().map(move |&b| (a, b)))
+        .collect();
+    for ((k0, k1), c) in pts.iter().zip(&g.cells) {
+        if *k0 != 0.0 && k0 != k1 {
+            assert_eq!(c.stable, Some(inside(*k0, *k1)), "({k0}, {k1})");
+        }
+    }
+}
+
+#[test]
+fn backstepping_law_with_der_and_its_linearization() {
+    let cl = model("backstepping");
+    // F2 = u = -k (x2 + x1 + x1^2) + (-1 - 2 x1)(x2 + x1^2), derived by der(phi)
+    for &(x1, x2) in &[(0.3, -0.2), (-1.1, 0.7), (2.0, 0.5)] {
+        let f = cl.eval(&[x1, x2], 0.0, &cl.nominal);
+        let k = cl.nominal[0];
+        let want = -k * (x2 + x1 + x1 * x1) + (-1.0 - 2.0 * x1) * (x2 + x1 * x1);
+        assert!((f[1] - want).abs() < 1e-12, "{} vs {want}", f[1]);
+    }
+    let s = linearization(&cl, &cl.nominal).unwrap();
+    let mut re: Vec<f64> = s.eigenvalues.iter().map(|z| z[0]).collect();
+    re.sort_by(f64::total_cmp);
+    assert!((re[0] + 3.0).abs() < 1e-12 && (re[1] + 1.0).abs() < 1e-12, "{re:?}");
+    assert!(s.hurwitz);
+    // the gain region: Hurwitz iff k > 0 (eigenvalues -1, -k)
+    let g = gain_region(&cl, GainFamily::TimeInvariant, &quick()).unwrap().unwrap();
+    assert!(g.certified);
+    for b in &g.boxes {
+        assert!(b.low["k"] >= 0.0, "{b:?}");
+    }
+    assert!(g.certified_fraction > 0.6 && g.certified_fraction <= 5.0 / 6.0 + 1e-12);
+}
+
+#[test]
+fn algebraic_loop_is_an_error_naming_it() {
+    let src = r#"
+name = "loop"
+states = ["x"]
+inputs = ["u"]
+dynamics = ["u"]
+[definitions]
+r = "x^2"
+[feedback]
+law = ["-x - der(r)"]
+"#;
+    let e = nlcheck::model_file::parse(src, "loop.toml").unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    let m = e.to_string();
+    assert!(m.starts_with("loop.toml:9:"), "{m}");
+    assert!(m.contains("algebraic loop") && m.contains("feedback.law[0]") && m.contains("dynamics[0]"), "{m}");
+}
+
+#[test]
+fn x4_loop_from_the_file_equals_the_rust_law() {
+    use nlcheck::models::x4_flyer::X4Params;
+    use nlcheck::models::x4_flyer::tv_law::TvLaw;
+    let cl = model("x4-tv-loop");
+    let law = TvLaw {
+        params: X4Params::default(),
+        k1: 2.0,
+        k2: 2.0,
+        eps: 0.1,
+    };
+    let pts: [[f64; 6]; 4] = [
+        [0.3, -0.2, 0.5, 0.1, 0.4, -0.3],
+        [-1.0, 0.7, 0.2, -0.4, -0.2, 1.1],
+        [0.0, 0.0, 0.0, 0.0, 0.3, 0.2],
+        [1e-3, 0.0, -2e-3, 1e-3, 0.0, 0.0],
+    ];
+    for x in pts {
+        for t in [0.0, 0.037, 0.2, 1.3] {
+            let f = cl.eval(&x, t, &cl.nominal);
+            let r = law.closed_loop(t, &SMatrix::<f64, 6, 1>::from_column_slice(&x));
+            for i in 0..6 {
+                assert!(
+                    (f[i] - r[i]).abs() <= 1e-12 * (1.0 + r[i].abs()),
+                    "x = {x:?}, t = {t}, component {i}: file {} vs Rust {}",
+                    f[i],
+                    r[i]
+                );
+            }
+        }
+    }
+    assert!(equilibrium(&cl).holds);
+    // not differentiable at the origin (beta_d has no limit there): no Floquet multipliers
+    assert!(an::differentiable_at_eq(&cl, &cl.nominal).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn constant_hurwitz_matrix_gives_exp_t_eig(
+        e in proptest::array::uniform4(-2.0f64..2.0), shift in 0.1f64..2.0, tp in 0.3f64..4.0, c in 0.2f64..5.0,
+    ) {
+        // A = M - (|M| + shift) I is Hurwitz
+        let m = DMatrix::from_row_slice(2, 2, &e);
+        let a = &m - DMatrix::identity(2, 2) * (m.norm() + shift);
+        let cl = linear_loop(2, |_| (0..2).map(|i| (0..2).map(|j| Expr::cst(a[(i, j)])).collect()).collect(), tp);
+        let f = floquet_at(&cl, &[]).unwrap();
+        let mut want: Vec<f64> = a.complex_eigenvalues().iter().map(|z| tp * z.re).collect();
+        want.sort_by(|x, y| y.total_cmp(x));
+        let got = sorted_logs(&f.log_multipliers);
+        for (g, w) in got.iter().zip(&want) {
+            prop_assert!((g - w).abs() < 1e-8 * (1.0 + w.abs()), "{:?} vs {:?}", got, want);
+        }
+        // rescaling time: x' = c A x over T / c has the same multipliers, exponents times c
+        let ac = &a * c;
+        let cl2 = linear_loop(2, |_| (0..2).map(|i| (0..2).map(|j| Expr::cst(ac[(i, j)])).collect()).collect(), tp / c);
+        let f2 = floquet_at(&cl2, &[]).unwrap();
+        let got2 = sorted_logs(&f2.log_multipliers);
+        for (g, g2) in got.iter().zip(&got2) {
+            prop_assert!((g - g2).abs() < 1e-8 * (1.0 + g.abs()));
+            // exponent = log|mu| / T: the second is c times the first
+            prop_assert!((g2 / (tp / c) - c * g / tp).abs() < 1e-7 * (1.0 + (c * g / tp).abs()));
+        }
+    }
+}
