@@ -573,3 +573,97 @@ fn flat_inverse_gives_exactly_linear_error_dynamics_through_the_singular_time() 
         }
     }
 }
+
+/// The paper's Sections 5-6 through `nlcheck::paper::flat`, against values derived by hand from
+/// model (1)-(2)/(15): the model's M is (11) with its rows swapped; (12) on the model gives the
+/// exchange matrix; psi'' = tau_psi gives tau_psi^r = psi^r'', so the Remark's residual is
+/// max |psi^r'' - psi^r'| (recomputed here from the reference's jets); the exact inverse gives
+/// Delta'' = -k1 Delta' - k2 Delta; (17) has x''(0) = 2 p_d / T_f^2 and, by its symmetry about
+/// T_f / 2, x''(T_f / 2) = 0 as its only singular time.
+#[test]
+fn paper_flat_claims_match_hand_derivations() {
+    let cfg = nlcheck::config::RunConfig {
+        quick: true,
+        samples: 200,
+        ..Default::default()
+    };
+    let part = nlcheck::paper::flat::part(&cfg).expect("part");
+    let claim = |id: &str| {
+        part.claims
+            .iter()
+            .find(|c| c.id == id)
+            .unwrap_or_else(|| panic!("{id} missing"))
+    };
+    let ev = |id: &str, key: &str| {
+        claim(id).evidence[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{id}.{key}"))
+    };
+    assert!(ev("flat.jacobian", "max_abs_diff_rows_swapped") <= AD_TOL);
+    assert!(ev("flat.jacobian", "max_abs_symbolic_minus_ad") <= AD_TOL);
+    assert!(ev("flat.jacobian", "max_abs_diff") >= 1.0);
+    let prod = &claim("flat.inverse").evidence["model_times_12"];
+    for (i, j, want) in [(0, 0, 0.0), (0, 1, 1.0), (1, 0, 1.0), (1, 1, 0.0)] {
+        let got = prod[i][j].as_f64().expect("entry");
+        assert!((got - want).abs() <= AD_TOL, "M (12) [{i}][{j}] = {got}");
+    }
+    assert!(ev("flat.inverse", "corrected_law_residual") <= AD_TOL);
+
+    // the Remark's residual against max |psi^r'' - psi^r'| along the same curved reference
+    let h = part.analyses[0].evidence["bump_height"]
+        .as_f64()
+        .expect("bump height");
+    let p = X4Params::default();
+    let bump = lateral_bump_reference(2.0, 10.0, h).expect("reference");
+    let inputs = ReferenceInputs::new(p, &bump, &[]);
+    let n = 100; // the quick run's sample count
+    let want = (0..=n)
+        .map(|i| {
+            let r = inputs.at(10.0 * i as f64 / n as f64);
+            (r.psi_ddot - r.psi_dot).abs()
+        })
+        .fold(0.0, f64::max);
+    let got = ev("flat.yaw-reference", "max_residual_printed_bump");
+    assert!(close(got, want, 1e-9), "{got} vs {want}");
+    assert!(
+        want > 0.1,
+        "the curved reference must tell the torques apart"
+    );
+    assert!(ev("flat.yaw-reference", "sim_max_yaw_error_model") <= 1e-8);
+
+    for g in claim("flat.tracking-stable").evidence["gain_pairs"]
+        .as_array()
+        .expect("gain pairs")
+    {
+        assert!(g["corrected_minus_decoupled"].as_f64().expect("diff") <= 1e-9);
+    }
+    assert!(close(
+        ev("plan.boundary", "xddot_0"),
+        2.0 * 2.0 / 100.0,
+        AD_TOL
+    ));
+    assert!(close(
+        ev("plan.boundary", "xddot_tf"),
+        -2.0 * 2.0 / 100.0,
+        AD_TOL
+    ));
+    let sing = claim("plan.regular").evidence["singular_times"]
+        .as_array()
+        .expect("times")
+        .clone();
+    assert_eq!(sing.len(), 1);
+    assert!((sing[0].as_f64().expect("t") - 5.0).abs() <= 1e-9);
+    use nlcheck::results::Verdict::{Fails, Holds};
+    for (id, want) in [
+        ("flat.jacobian", Fails),
+        ("flat.invertible", Holds),
+        ("flat.inverse", Fails),
+        ("flat.reference-inputs", Fails),
+        ("flat.tracking-stable", Fails),
+        ("flat.yaw-reference", Fails),
+        ("plan.boundary", Fails),
+        ("plan.regular", Fails),
+    ] {
+        assert_eq!(claim(id).verdict, want, "{id}");
+    }
+}

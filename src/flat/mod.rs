@@ -6,6 +6,7 @@
 //! Nothing here knows a particular system; the flyer's laws live in
 //! `crate::models::x4_flyer::tracking`.
 
+pub mod compare;
 pub mod flatmap;
 pub mod jet;
 pub mod reference;

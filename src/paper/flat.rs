@@ -14,16 +14,21 @@ use nalgebra::DMatrix;
 use serde_json::{Value, json};
 
 use crate::config::RunConfig;
+use crate::expr::{Expr, Tape};
+use crate::flat::compare::{
+    CompiledMatrix, ExprMatrix, adjugate, inverse as symbolic_inverse, is_integrator_of,
+    latex_matrix, plain_matrix, second_order_error_matrix, solve_affine, symbolic_jacobian,
+};
 use crate::flat::flatmap::{check_flat_map, singular_points};
 use crate::flat::reference::{PolynomialReference, RationalPointToPoint, Reference, derivatives};
 use crate::flat::roots::Root;
 use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa, wrap_angle};
 use crate::models::x4_flyer::tracking::{
-    Branch, ESCAPE_ERROR_M, FlyerFlatMap, Gains, Law, PrintedFlatMap, ReferenceInputs, Run,
-    Tracker, YawGains, lateral_bump_reference, min_thrust, printed, root_options, simulate_tracker,
-    simulate_yaw_loop,
+    Branch, ESCAPE_ERROR_M, FlyerFlatMap, Gains, Law, PrintedFlatMap, RefPoint, ReferenceInputs,
+    Run, Tracker, YawGains, lateral_bump_reference, min_thrust, printed, root_options,
+    simulate_tracker, simulate_yaw_loop,
 };
-use crate::models::x4_flyer::{Translational, X4Params};
+use crate::models::x4_flyer::{Translational, X4Params, planar, translational};
 use crate::results::{
     Analysis, Block, Claim, Figure, Inline, LinePlot, Part, Plot, Series, SeriesStyle, Verdict,
     display, para, text,
@@ -50,8 +55,10 @@ const HURWITZ_MARGIN: f64 = 1e-8;
 const H_MAX: f64 = 0.02;
 const P_D: f64 = 2.0;
 const T_F: f64 = 10.0;
-const K1: f64 = 2.0;
-const K2: f64 = 1.0;
+/// The gain pair of [`GAIN_SET`] used for the simulations and figures.
+const CHOSEN: usize = 1;
+const K1: f64 = GAIN_SET[CHOSEN].0;
+const K2: f64 = GAIN_SET[CHOSEN].1;
 const DELTA: f64 = 0.02;
 const YAW: YawGains = YawGains { k1: 4.0, k2: 4.0 };
 /// Initial errors `(Dx, Dx', Dy, Dy')` (m, m/s).
@@ -164,23 +171,91 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     part.claims.push(stable);
     part.claims.push(yaw_claim(&p, &r17, &bump, cfg)?);
     part.claims.push(boundary_claim()?);
-    part.claims.push(regular_claim(&p, &sing17, &sing_printed)?);
-    let (analysis, figures) = corrected_analysis(
-        &p,
-        &r17,
-        &sing17,
-        &sing_printed,
-        &bump,
+    part.claims
+        .push(regular_claim(&p, &sing17, &sing_printed, &bump)?);
+    let tau = model_yaw_torque(&p).ok_or_else(|| {
+        crate::Error::Internal("the flyer's yaw rows cannot be solved for tau_psi".into())
+    })?;
+    let setup = Setup {
+        p,
+        r17: &r17,
+        sing: &sing17,
+        sing_printed: &sing_printed,
+        bump: &bump,
+        bump_sing: singular_points(&model_map, &bump, &root_options())?,
         bump_h,
-        &runs17,
-        cfg,
-    )?;
+        tau: Tape::compile(&[tau]),
+    };
+    let (analysis, figures) = corrected_analysis(&setup, &runs17, cfg)?;
     part.analyses.push(analysis);
     part.figures.extend(figures);
     Ok(part)
 }
 
+// ----- the model as expressions -------------------------------------------------------------
+
+/// Model (15) over symbols: states `(x, x', y, y')` = `Var(0..4)`, inputs `(u, psi)` =
+/// `Var(4)`, `Var(5)`.
+fn model15_expr(p: &X4Params) -> Vec<Expr> {
+    let v = Expr::vars(0, 6);
+    translational(p, &v[..4], &v[4..])
+}
+
+fn names15(latex: bool) -> Vec<String> {
+    let n: [&str; 6] = if latex {
+        ["x", r"\dot x", "y", r"\dot y", "u^r", r"\psi^r"]
+    } else {
+        ["x", "x'", "y", "y'", "u", "psi"]
+    };
+    n.iter().map(|s| s.to_string()).collect()
+}
+
+/// The model's `M` of `m (Dx'', Dy'') = M (Du, Dpsi)`, by the symbolic engine: the Jacobian of
+/// `(x'', y'')` of (15) in `(u, psi)` for unit mass (`m` times the Jacobian at mass `m`; the
+/// claims compare it with the AD matrix at the model's own mass, so a model where `M` depends on
+/// `m` would show up there).
+fn symbolic_m() -> ExprMatrix {
+    let unit = X4Params {
+        mass_kg: 1.0,
+        ..X4Params::default()
+    };
+    symbolic_jacobian(&model15_expr(&unit), &[1, 3], &[4, 5])
+}
+
+/// The variables `(x, x', y, y', u, psi)` at which the symbolic matrices are evaluated.
+fn at_inputs(u: f64, psi: f64) -> [f64; 6] {
+    [0.0, 0.0, 0.0, 0.0, u, psi]
+}
+
 // ----- flat.jacobian ------------------------------------------------------------------------
+
+/// Largest entrywise differences over the samples: printed (11) vs AD, printed vs AD with rows
+/// swapped, symbolic vs AD; and the largest AD entry.
+struct JacobianDiffs {
+    printed: f64,
+    printed_rows_swapped: f64,
+    symbolic: f64,
+    scale: f64,
+}
+
+fn jacobian_diffs(p: &X4Params, samples: &[(f64, f64)], sym: &CompiledMatrix) -> JacobianDiffs {
+    let swap = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 0.0]);
+    let mut d = JacobianDiffs {
+        printed: 0.0,
+        printed_rows_swapped: 0.0,
+        symbolic: 0.0,
+        scale: 0.0,
+    };
+    for &(u, psi) in samples {
+        let jm = model_matrix(p, u, psi);
+        let pm = arr2(printed::jacobian_11(u, psi));
+        d.printed = d.printed.max((&pm - &jm).amax());
+        d.printed_rows_swapped = d.printed_rows_swapped.max((&pm - &swap * &jm).amax());
+        d.symbolic = d.symbolic.max((sym.eval(&at_inputs(u, psi)) - &jm).amax());
+        d.scale = d.scale.max(jm.amax());
+    }
+    d
+}
 
 fn jacobian_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
     let mut c = claim(
@@ -188,58 +263,105 @@ fn jacobian_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
         "Sec. 5, (11)",
         "Near the reference, the deviations obey m (Delta x'', Delta y'') = M (Delta u, Delta psi) with M the 2x2 matrix printed in (11).",
     );
-    let swap = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 0.0]);
-    let (mut d, mut d_swap, mut scale) = (0.0_f64, 0.0_f64, 0.0_f64);
-    for &(u, psi) in samples {
-        let jm = model_matrix(p, u, psi);
-        let pm = arr2(printed::jacobian_11(u, psi));
-        d = d.max((&pm - &jm).amax());
-        d_swap = d_swap.max((&pm - &swap * &jm).amax());
-        scale = scale.max(jm.amax());
-    }
-    let tol = AD_TOL * scale.max(1.0);
-    let example = model_matrix(p, 1.0, 0.3);
-    c.verdict = if d <= tol {
+    let sym = symbolic_m();
+    let d = jacobian_diffs(p, samples, &CompiledMatrix::new(&sym));
+    let tol = AD_TOL * d.scale.max(1.0);
+    c.verdict = if d.printed <= tol {
         Verdict::Holds
     } else {
         Verdict::Fails
     };
     c.method = format!(
-        "Jacobian of m*(x'', y'') of model (15) in (u, psi) by forward AD at {} sampled (u, psi) (a 13x25 grid over u in [-3, 3] N, psi in [-pi, pi], plus seeded uniform points in [-5, 5] x [-pi, pi]), compared entrywise with the matrix printed in (11); tolerance {tol:.1e}.",
+        "Jacobian of m*(x'', y'') of model (15) in (u, psi) by forward AD at {} sampled (u, psi) (a 13x25 grid over u in [-3, 3] N, psi in [-pi, pi], plus seeded uniform points in [-5, 5] x [-pi, pi]), compared entrywise with the matrix printed in (11); tolerance {tol:.1e}. Second method: the symbolic engine's Jacobian of the same model, evaluated at the same samples.",
         samples.len()
     );
     c.evidence = json!({
         "samples": samples.len(),
-        "max_abs_diff": num(d),
-        "max_abs_diff_rows_swapped": num(d_swap),
+        "max_abs_diff": num(d.printed),
+        "max_abs_diff_rows_swapped": num(d.printed_rows_swapped),
+        "max_abs_symbolic_minus_ad": num(d.symbolic),
         "tolerance": tol,
-        "model_matrix_at_u1_psi0.3": mat_json(&example),
+        "model_matrix_at_u1_psi0.3": mat_json(&model_matrix(p, 1.0, 0.3)),
         "printed_matrix_at_u1_psi0.3": mat_json(&arr2(printed::jacobian_11(1.0, 0.3))),
+        "model_matrix_symbolic": plain_matrix(&sym, &names15(false)),
     });
-    if c.verdict == Verdict::Fails {
-        c.correction = Some(if d_swap <= tol {
-            "From m x'' = u sin psi, m y'' = u cos psi: M = [[sin psi, u cos psi], [cos psi, -u sin psi]], i.e. the printed matrix with its rows swapped (the printed matrix is the Jacobian of m x'' = u cos psi, m y'' = u sin psi).".into()
-        } else {
-            "From m x'' = u sin psi, m y'' = u cos psi: M = [[sin psi, u cos psi], [cos psi, -u sin psi]].".into()
-        });
+    if c.verdict == Verdict::Fails && d.symbolic <= tol {
+        c.correction = Some(format!(
+            "From model (15) (symbolic engine, equal to the AD matrix to {}): M = {}{}.",
+            fmt(d.symbolic),
+            plain_matrix(&sym, &names15(false)),
+            if d.printed_rows_swapped <= tol {
+                format!(
+                    ", the printed matrix with its rows swapped (they agree to {})",
+                    fmt(d.printed_rows_swapped)
+                )
+            } else {
+                String::new()
+            }
+        ));
     }
     c.details = vec![
-        para("The model (15) gives, by AD in (u, psi):"),
-        display(
-            r"m\begin{pmatrix} \ddot{\Delta x} \\ \ddot{\Delta y} \end{pmatrix} = \begin{pmatrix} \sin\psi^r & u^r\cos\psi^r \\ \cos\psi^r & -u^r\sin\psi^r \end{pmatrix}\begin{pmatrix} \Delta u \\ \Delta\psi \end{pmatrix}",
-        ),
-        Block::Para(vec![
-            text(format!(
-                "Largest entrywise difference from the printed (11) over the samples: {}; ",
-                fmt(d)
-            )),
-            text(format!("with the model's rows swapped: {}.", fmt(d_swap))),
-        ]),
+        para("The model (15) gives, by the symbolic engine (checked against AD):"),
+        display(format!(
+            r"m\begin{{pmatrix}} \ddot{{\Delta x}} \\ \ddot{{\Delta y}} \end{{pmatrix}} = {}\begin{{pmatrix}} \Delta u \\ \Delta\psi \end{{pmatrix}}",
+            latex_matrix(&sym, &names15(true))
+        )),
+        para(format!(
+            "Largest entrywise difference from the printed (11) over the samples: {}; with the model's rows swapped: {}; symbolic against AD: {}.",
+            fmt(d.printed),
+            fmt(d.printed_rows_swapped),
+            fmt(d.symbolic)
+        )),
     ];
     c
 }
 
 // ----- flat.invertible ----------------------------------------------------------------------
+
+/// Per matrix (printed, model): samples where "singular" (sigma_min <= AD_TOL sigma_max)
+/// disagrees with u = 0; the largest |det - u| (printed) and |det + u| (model); the smallest
+/// sigma_min / min(|u|, 1) over u != 0; the number of samples with u = 0.
+struct Invertibility {
+    bad_printed: usize,
+    bad_model: usize,
+    det_printed_minus_u: f64,
+    det_model_plus_u: f64,
+    min_ratio: f64,
+    zero_u: usize,
+}
+
+fn invertibility(p: &X4Params, samples: &[(f64, f64)]) -> Invertibility {
+    let mut r = Invertibility {
+        bad_printed: 0,
+        bad_model: 0,
+        det_printed_minus_u: 0.0,
+        det_model_plus_u: 0.0,
+        min_ratio: f64::INFINITY,
+        zero_u: 0,
+    };
+    for &(u, psi) in samples {
+        let pm = arr2(printed::jacobian_11(u, psi));
+        let jm = model_matrix(p, u, psi);
+        r.det_printed_minus_u = r.det_printed_minus_u.max((pm.determinant() - u).abs());
+        r.det_model_plus_u = r.det_model_plus_u.max((jm.determinant() + u).abs());
+        let u_zero = u.abs() <= 0.0;
+        r.zero_u += usize::from(u_zero);
+        for (m, printed) in [(&pm, true), (&jm, false)] {
+            let sv = m.singular_values();
+            if (sv.min() <= AD_TOL * sv.max()) != u_zero {
+                if printed {
+                    r.bad_printed += 1;
+                } else {
+                    r.bad_model += 1;
+                }
+            }
+            if !u_zero {
+                r.min_ratio = r.min_ratio.min(sv.min() / u.abs().min(1.0));
+            }
+        }
+    }
+    r
+}
 
 fn invertible_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
     let mut c = claim(
@@ -247,35 +369,9 @@ fn invertible_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
         "Sec. 5",
         "The matrix in (11) is invertible if and only if u^r != 0.",
     );
-    // For both matrices: singular value decomposition at every sample; "singular" means
-    // sigma_min <= AD_TOL * sigma_max.
-    let mut bad_printed = 0usize;
-    let mut bad_model = 0usize;
-    let (mut det_p_vs_u, mut det_m_vs_u) = (0.0_f64, 0.0_f64);
-    let mut min_ratio = f64::INFINITY;
-    let mut zero_u = 0usize;
-    for &(u, psi) in samples {
-        let pm = arr2(printed::jacobian_11(u, psi));
-        let jm = model_matrix(p, u, psi);
-        det_p_vs_u = det_p_vs_u.max((pm.determinant() - u).abs());
-        det_m_vs_u = det_m_vs_u.max((jm.determinant() + u).abs());
-        let u_zero = u.abs() <= 0.0;
-        if u_zero {
-            zero_u += 1;
-        }
-        for (m, bad) in [(&pm, &mut bad_printed), (&jm, &mut bad_model)] {
-            let sv = m.singular_values();
-            let (smax, smin) = (sv.max(), sv.min());
-            let singular = smin <= AD_TOL * smax;
-            if singular != u_zero {
-                *bad += 1;
-            }
-            if !u_zero {
-                min_ratio = min_ratio.min(smin / u.abs().min(1.0));
-            }
-        }
-    }
-    c.verdict = if bad_printed == 0 && bad_model == 0 && zero_u > 0 {
+    let r = invertibility(p, samples);
+    let coincide = r.bad_printed == 0 && r.bad_model == 0 && r.zero_u > 0;
+    c.verdict = if coincide {
         Verdict::Holds
     } else {
         Verdict::Fails
@@ -283,47 +379,71 @@ fn invertible_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
     c.method = format!(
         "Singular values of the printed matrix (11) and of the model's AD matrix at {} sampled (u, psi), {} of them with u = 0; singular means sigma_min <= {AD_TOL:.0e} sigma_max. The claim holds when singularity coincides with u = 0 at every sample, for both matrices.",
         samples.len(),
-        zero_u
+        r.zero_u
     );
     c.evidence = json!({
         "samples": samples.len(),
-        "samples_with_u_zero": zero_u,
-        "mismatches_printed": bad_printed,
-        "mismatches_model": bad_model,
-        "max_abs_det_printed_minus_u": num(det_p_vs_u),
-        "max_abs_det_model_plus_u": num(det_m_vs_u),
-        "min_sigma_min_over_min_abs_u_1": num(min_ratio),
+        "samples_with_u_zero": r.zero_u,
+        "mismatches_printed": r.bad_printed,
+        "mismatches_model": r.bad_model,
+        "max_abs_det_printed_minus_u": num(r.det_printed_minus_u),
+        "max_abs_det_model_plus_u": num(r.det_model_plus_u),
+        "min_sigma_min_over_min_abs_u_1": num(r.min_ratio),
     });
     c.details = vec![para(format!(
-        "det of the printed matrix = u (max deviation {}), det of the model's = -u (max deviation {}); the singular values are 1 and |u| (smallest sigma_min / min(|u|, 1) seen: {}). Both are singular exactly at u = 0.",
-        fmt(det_p_vs_u),
-        fmt(det_m_vs_u),
-        fmt(min_ratio)
+        "Largest |det - u| of the printed matrix: {}; largest |det + u| of the model's: {}; smallest sigma_min / min(|u|, 1) over the samples with u != 0: {}. Samples where singularity and u = 0 disagree: {} (printed), {} (model){}.",
+        fmt(r.det_printed_minus_u),
+        fmt(r.det_model_plus_u),
+        fmt(r.min_ratio),
+        r.bad_printed,
+        r.bad_model,
+        if coincide {
+            ": both matrices are singular exactly at the sampled u = 0"
+        } else {
+            ""
+        }
     ))];
     c
 }
 
 // ----- flat.inverse -------------------------------------------------------------------------
 
-fn inverse_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
-    let mut c = claim(
-        "flat.inverse",
-        "Sec. 5, (12)-(13)",
-        "Feedback (12) turns the deviation dynamics into Delta x'' = nu_x, Delta y'' = nu_y (13).",
-    );
+/// The products that decide (12)-(13), over the samples with |u| >= 1e-3.
+struct InverseProducts {
+    n: usize,
+    /// `|(12)(11) - I|`: is (12) the inverse of the printed (11)?
+    printed_inverse: f64,
+    /// `|(12) - m M^-1|` with the numeric inverse of the AD matrix.
+    vs_model_inverse: f64,
+    /// `|(1/m) M (12) - I|`: does (12) give (13) on the model?
+    to_13: f64,
+    /// `|(1/m) (11)(12) - I|`.
+    to_13_printed: f64,
+    /// `|(1/m) M L* - I|` with `L* = m M_sym^-1` from the symbolic engine and `M` by AD.
+    corrected: f64,
+    /// `M (12)` at the first sample, and its largest variation over the samples.
+    product: DMatrix<f64>,
+    product_variation: f64,
+}
+
+fn inverse_products(
+    p: &X4Params,
+    samples: &[(f64, f64)],
+    corrected: &CompiledMatrix,
+) -> InverseProducts {
     let m = p.mass_kg;
     let id = DMatrix::<f64>::identity(2, 2);
-    let (mut inv_printed, mut vs_model_inverse, mut to_13, mut to_13_printed) =
-        (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-    let mut corrected_res = 0.0_f64;
-    let mut product_first: Option<DMatrix<f64>> = None;
-    let mut product_var = 0.0_f64;
-    let mut n = 0usize;
-    for &(u, psi) in samples {
-        if u.abs() < 1e-3 {
-            continue;
-        }
-        n += 1;
+    let mut r = InverseProducts {
+        n: 0,
+        printed_inverse: 0.0,
+        vs_model_inverse: 0.0,
+        to_13: 0.0,
+        to_13_printed: 0.0,
+        corrected: 0.0,
+        product: DMatrix::zeros(2, 2),
+        product_variation: 0.0,
+    };
+    for &(u, psi) in samples.iter().filter(|s| s.0.abs() >= 1e-3) {
         let l = arr2(printed::law_12(1.0 / u, psi));
         let pm = arr2(printed::jacobian_11(u, psi));
         let jm = model_matrix(p, u, psi);
@@ -331,101 +451,227 @@ fn inverse_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
             .clone()
             .try_inverse()
             .unwrap_or_else(|| DMatrix::from_element(2, 2, f64::NAN));
-        inv_printed = inv_printed.max((&l * &pm - &id).amax());
-        vs_model_inverse = vs_model_inverse.max((&l - &jinv * m).amax());
-        // deviation dynamics under (12): Delta'' = (1/m) M L nu; (13) needs (1/m) M L = I
+        r.printed_inverse = r.printed_inverse.max((&l * &pm - &id).amax());
+        r.vs_model_inverse = r.vs_model_inverse.max((&l - &jinv * m).amax());
         let prod = &jm * &l;
-        to_13 = to_13.max((&prod / m - &id).amax());
-        to_13_printed = to_13_printed.max((&pm * &l / m - &id).amax());
-        corrected_res = corrected_res.max((&jm * (&jinv * m) / m - &id).amax());
-        match &product_first {
-            None => product_first = Some(prod),
-            Some(f) => product_var = product_var.max((&prod - f).amax()),
+        r.to_13 = r.to_13.max((&prod / m - &id).amax());
+        r.to_13_printed = r.to_13_printed.max((&pm * &l / m - &id).amax());
+        let lc = corrected.eval(&at_inputs(u, psi)) * m;
+        r.corrected = r.corrected.max((&jm * lc / m - &id).amax());
+        if r.n == 0 {
+            r.product = prod;
+        } else {
+            r.product_variation = r.product_variation.max((&prod - &r.product).amax());
         }
+        r.n += 1;
     }
-    let prod = product_first.unwrap_or_else(|| DMatrix::zeros(2, 2));
-    c.verdict = if to_13 <= AD_TOL {
+    r
+}
+
+fn inverse_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
+    let mut c = claim(
+        "flat.inverse",
+        "Sec. 5, (12)-(13)",
+        "Feedback (12) turns the deviation dynamics into Delta x'' = nu_x, Delta y'' = nu_y (13).",
+    );
+    let sym = symbolic_m();
+    let (inv, det) = symbolic_inverse(&sym);
+    let r = inverse_products(p, samples, &CompiledMatrix::new(&inv));
+    c.verdict = if r.to_13 <= AD_TOL {
         Verdict::Holds
     } else {
         Verdict::Fails
     };
     c.method = format!(
-        "At {n} sampled (u, psi) with |u| >= 1e-3: the product (1/m) M L of the model's AD matrix M with the printed (12) L must be the identity for (13); also compared: L against the inverse of the printed (11), against m times the inverse of the model's M, and (1/m) (11) L. Tolerance {AD_TOL:.0e}."
+        "At {} sampled (u, psi) with |u| >= 1e-3: the product (1/m) M L of the model's AD matrix M with the printed (12) L must be the identity for (13); also compared: L against the inverse of the printed (11), against m times the inverse of the model's M, and (1/m) (11) L. The corrected law m M^-1 is the symbolic engine's inverse of the symbolic M, checked against the AD M. Tolerance {AD_TOL:.0e}.",
+        r.n
     );
     c.evidence = json!({
-        "samples": n,
-        "max_abs_L_times_printed11_minus_I": num(inv_printed),
-        "max_abs_L_minus_m_model_inverse": num(vs_model_inverse),
-        "max_abs_model_product_over_m_minus_I": num(to_13),
-        "max_abs_printed_product_over_m_minus_I": num(to_13_printed),
-        "model_times_12": mat_json(&prod),
-        "model_times_12_max_variation": num(product_var),
-        "corrected_law_residual": num(corrected_res),
+        "samples": r.n,
+        "max_abs_L_times_printed11_minus_I": num(r.printed_inverse),
+        "max_abs_L_minus_m_model_inverse": num(r.vs_model_inverse),
+        "max_abs_model_product_over_m_minus_I": num(r.to_13),
+        "max_abs_printed_product_over_m_minus_I": num(r.to_13_printed),
+        "model_times_12": mat_json(&r.product),
+        "model_times_12_max_variation": num(r.product_variation),
+        "corrected_law_residual": num(r.corrected),
+        "corrected_law_symbolic": format!("m * {}", plain_matrix(&inv, &names15(false))),
     });
-    let swap_like = (prod.clone() - DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 0.0])).amax()
-        <= AD_TOL
-        && product_var <= AD_TOL;
+    let crossed = crossed_axes(&r);
     if c.verdict == Verdict::Fails {
-        c.correction = Some(format!(
-            "On the model, M (12) = {}{}; (13) needs M (12) = m I. The law (Delta u, Delta psi) = m M^-1 nu = m [[sin psi, cos psi], [cos psi / u, -sin psi / u]] nu does give (13) (residual {}). Against its own printed (11), (12) is {} (residual of (12)(11) - I: {}){}.",
-            if swap_like {
-                "[[0, 1], [1, 0]] at every sample (a constant matrix), so (12) gives m Delta x'' = nu_y, m Delta y'' = nu_x: the axes are crossed".to_string()
-            } else {
-                format!(
-                    "{:?} at the first sample (largest variation over the samples {})",
-                    prod.as_slice(),
-                    fmt(product_var)
-                )
-            },
-            "",
-            fmt(corrected_res),
-            if inv_printed <= AD_TOL {
-                "the inverse"
-            } else {
-                "not the inverse"
-            },
-            fmt(inv_printed),
-            if to_13_printed > AD_TOL {
-                format!(
-                    ", and (1/m) (11) (12) - I reaches {} (the factor m is missing: Delta'' = nu / m)",
-                    fmt(to_13_printed)
-                )
-            } else {
-                String::new()
-            }
-        ));
+        c.correction = Some(inverse_correction(&r, crossed, &det));
     }
-    c.details = Vec::new();
-    if swap_like {
-        c.details.extend(vec![
-        para("With M the model's matrix of flat.jacobian and L the printed (12):"),
-            display(
-                r"M\,L = \begin{pmatrix} \sin\psi & u\cos\psi \\ \cos\psi & -u\sin\psi \end{pmatrix}\frac{1}{u}\begin{pmatrix} u\cos\psi & u\sin\psi \\ -\sin\psi & \cos\psi \end{pmatrix} = \begin{pmatrix} 0 & 1 \\ 1 & 0 \end{pmatrix}",
-            ),
-            para(format!(
-                "computed by AD at {n} samples (largest deviation of (1/m) M L from I: {}, variation of M L over the samples: {}). The deviation dynamics under (12) are therefore m Delta x'' = nu_y, m Delta y'' = nu_x: with (14) the x error is driven by the y error and vice versa, and the characteristic polynomial s^4 - (k1x k1y s^2 + (k1x k2y + k1y k2x) s + k2x k2y)/m^2 has no s^3 term and a negative constant term, so it has a root with positive real part for every choice of positive gains (see flat.tracking-stable).",
-                fmt(to_13),
-                fmt(product_var)
-            )),
-        ]);
-    } else {
-        c.details.push(para(format!(
-            "M (12) computed by AD at {n} samples: {:?} at the first (largest deviation of (1/m) M L from I: {}, variation over the samples: {}).",
-            prod.as_slice(),
-            fmt(to_13),
-            fmt(product_var)
-        )));
-    }
-    c.details.extend(vec![
-        display(
-            r"\begin{pmatrix} \Delta u \\ \Delta\psi \end{pmatrix} = m\,M^{-1}\nu = m\begin{pmatrix} \sin\psi^r & \cos\psi^r \\ \frac{\cos\psi^r}{u^r} & -\frac{\sin\psi^r}{u^r} \end{pmatrix}\begin{pmatrix} \nu_x \\ \nu_y \end{pmatrix}",
-        ),
-        para("is the inverse that gives (13) on the model (used by the corrected law)."),
-    ]);
+    c.details = inverse_details(&r, crossed, &sym, &det);
     c
 }
 
+/// Whether `M (12)` is the constant exchange matrix (computed: deviation and variation within
+/// [`AD_TOL`]), so that (12) crosses the axes.
+fn crossed_axes(r: &InverseProducts) -> bool {
+    let exchange = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 0.0]);
+    (&r.product - exchange).amax() <= AD_TOL && r.product_variation <= AD_TOL
+}
+
+fn inverse_correction(r: &InverseProducts, crossed: bool, det: &Expr) -> String {
+    let product = if crossed {
+        format!(
+            "[[0, 1], [1, 0]] at every sample (largest deviation {}), so (12) gives m Delta x'' = nu_y, m Delta y'' = nu_x: the axes are crossed",
+            fmt((&r.product - DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 1.0, 0.0])).amax())
+        )
+    } else {
+        format!(
+            "{:?} at the first sample (largest variation over the samples {})",
+            r.product.as_slice(),
+            fmt(r.product_variation)
+        )
+    };
+    let missing_m = if r.to_13_printed > AD_TOL {
+        format!(", and (1/m) (11) (12) - I reaches {}", fmt(r.to_13_printed))
+    } else {
+        String::new()
+    };
+    format!(
+        "On the model, M (12) = {product}; (13) needs M (12) = m I. The law (Delta u, Delta psi) = m M^-1 nu, with M^-1 = adj(M) / det(M) from the symbolic engine (det(M) = {}), gives (13) on the model's AD matrix (largest |(1/m) M m M^-1 - I|: {}). Against its own printed (11), (12) is {} (residual of (12)(11) - I: {}){missing_m}.",
+        det.to_plain(&names15(false)),
+        fmt(r.corrected),
+        if r.printed_inverse <= AD_TOL {
+            "the inverse"
+        } else {
+            "not the inverse"
+        },
+        fmt(r.printed_inverse),
+    )
+}
+
+fn inverse_details(r: &InverseProducts, crossed: bool, sym: &ExprMatrix, det: &Expr) -> Vec<Block> {
+    let mut out = vec![para(format!(
+        "With M the model's matrix of flat.jacobian and L the printed (12), M L computed by AD at {} samples is {:?} at the first (largest deviation of (1/m) M L from I: {}, variation over the samples: {}){}.",
+        r.n,
+        r.product.as_slice(),
+        fmt(r.to_13),
+        fmt(r.product_variation),
+        if crossed {
+            "; it is the exchange matrix, so under (12) the x error is driven by nu_y and the y error by nu_x (flat.tracking-stable linearizes the result)"
+        } else {
+            ""
+        }
+    ))];
+    out.push(para(
+        "The inverse that gives (13) on the model, from the symbolic engine (used by the corrected law):",
+    ));
+    out.push(display(format!(
+        r"\begin{{pmatrix}} \Delta u \\ \Delta\psi \end{{pmatrix}} = m\,M^{{-1}}\nu,\qquad M^{{-1}} = \frac{{1}}{{{}}}{}",
+        det.to_latex(&names15(true)),
+        latex_matrix(&adjugate(sym), &names15(true))
+    )));
+    out.push(para(format!(
+        "Largest |(1/m) M m M^-1 - I| with M by AD and M^-1 symbolic: {}.",
+        fmt(r.corrected)
+    )));
+    out
+}
+
 // ----- flat.reference-inputs ----------------------------------------------------------------
+
+/// Substitution residuals of the candidate maps along one reference.
+struct MapResiduals {
+    /// `(sign, max residual, non-finite sampled times)` of the printed (16) per sign.
+    printed: Vec<(f64, f64, usize)>,
+    /// `(branch name, max residual, non-finite times)` of the model's maps.
+    model: Vec<(&'static str, f64, usize)>,
+}
+
+impl MapResiduals {
+    /// What the statement requires on this reference: the `+-` of (16) leaves the sign free,
+    /// so the better of the two signs.
+    fn printed_best(&self) -> f64 {
+        self.printed
+            .iter()
+            .map(|e| e.1)
+            .fold(f64::INFINITY, f64::min)
+    }
+    fn model_worst(&self) -> f64 {
+        self.model.iter().map(|e| e.1).fold(0.0, f64::max)
+    }
+}
+
+fn map_residuals<R: Reference>(p: &X4Params, r: &R, n: usize) -> crate::Result<MapResiduals> {
+    let (model, opts) = (Translational(*p), root_options());
+    let mut out = MapResiduals {
+        printed: Vec::new(),
+        model: Vec::new(),
+    };
+    for sign in [1.0, -1.0] {
+        let chk = check_flat_map(&model, &PrintedFlatMap { sign }, r, n, &opts)?;
+        out.printed
+            .push((sign, chk.max_residual, chk.non_finite_times.len()));
+    }
+    for (name, branch) in MODEL_BRANCHES {
+        let chk = check_flat_map(&model, &FlyerFlatMap { params: *p, branch }, r, n, &opts)?;
+        out.model
+            .push((name, chk.max_residual, chk.non_finite_times.len()));
+    }
+    Ok(out)
+}
+
+const MODEL_BRANCHES: [(&str, Branch); 3] = [
+    ("model, u > 0", Branch::Atan2 { sign: 1.0 }),
+    ("model, u < 0", Branch::Atan2 { sign: -1.0 }),
+    ("model, arctan branch", Branch::Arctan),
+];
+
+fn map_rows(tag: &str, m: &MapResiduals) -> Vec<Vec<Vec<Inline>>> {
+    let printed = m.printed.iter().map(|(s, r, k)| {
+        let name = if *s > 0.0 {
+            "printed (16), +"
+        } else {
+            "printed (16), -"
+        };
+        row(vec![name.into(), tag.into(), fmt(*r), k.to_string()])
+    });
+    let model = m
+        .model
+        .iter()
+        .map(|(name, r, k)| row(vec![name.to_string(), tag.into(), fmt(*r), k.to_string()]));
+    printed.chain(model).collect()
+}
+
+/// Along (17): the largest |psi^r| difference of the printed (16) from the model's arctan
+/// branch, and of |u^r| from the model's, where y^r'' is not 0.
+fn printed_vs_model_on_17(p: &X4Params, r17: &RationalPointToPoint, n: usize) -> (f64, f64) {
+    let arctan = FlyerFlatMap {
+        params: *p,
+        branch: Branch::Arctan,
+    };
+    let (mut dpsi, mut du) = (0.0_f64, 0.0_f64);
+    for i in 1..n {
+        let d = derivatives(r17, T_F * i as f64 / n as f64, 2);
+        let (up, pp) = printed::reference_inputs_16(d[0][1], d[1][1], 1.0);
+        if d[1][2].abs() > 1e-9 {
+            let (um, pm) = arctan.inputs_of_acceleration(d[0][2], d[1][2]);
+            dpsi = dpsi.max((pp - pm).abs());
+            du = du.max((up.abs() - um.abs()).abs());
+        }
+    }
+    (dpsi, du)
+}
+
+/// The model's flat map for `(u, psi)` as printed by the symbolic engine, from the same code
+/// that the substitution check runs (`Var(0)`, `Var(1)` = `x^r''`, `y^r''`).
+fn model_map_formula(p: &X4Params, branch: Branch, latex: bool) -> (String, String) {
+    let map = FlyerFlatMap { params: *p, branch };
+    let (u, psi) = map.inputs_of_acceleration(Expr::var(0), Expr::var(1));
+    let names: Vec<String> = if latex {
+        vec![r"\ddot x^r".into(), r"\ddot y^r".into()]
+    } else {
+        vec!["x^r''".into(), "y^r''".into()]
+    };
+    if latex {
+        (u.to_latex(&names), psi.to_latex(&names))
+    } else {
+        (u.to_plain(&names), psi.to_plain(&names))
+    }
+}
 
 fn reference_inputs_claim<R: Reference>(
     p: &X4Params,
@@ -438,123 +684,80 @@ fn reference_inputs_claim<R: Reference>(
         "Sec. 5, Prop. (16)",
         "The reference inputs are u^r = +-sqrt((x^r')^2 + (y^r')^2) and psi^r = arctan(x^r' / y^r').",
     );
-    let model = Translational(*p);
     let n = cfg.pick(400, 100);
-    let mut rows = Vec::new();
-    let mut printed_min = f64::INFINITY;
-    let mut model_max = 0.0_f64;
-    let mut ev = serde_json::Map::new();
-    #[allow(clippy::too_many_arguments, reason = "local helper, called twice")]
-    fn one<R: Reference>(
-        model: &Translational,
-        p: &X4Params,
-        r: &R,
-        tag: &str,
-        n: usize,
-        rows: &mut Vec<Vec<Vec<Inline>>>,
-        ev: &mut serde_json::Map<String, Value>,
-        printed_min: &mut f64,
-        model_max: &mut f64,
-    ) -> crate::Result<()> {
-        let opts = root_options();
-        for (name, key, sign) in [
-            ("printed (16), +", "plus", 1.0),
-            ("printed (16), -", "minus", -1.0),
-        ] {
-            let chk = check_flat_map(model, &PrintedFlatMap { sign }, r, n, &opts)?;
-            *printed_min = printed_min.min(chk.max_residual);
-            ev.insert(format!("printed_{key}_{tag}"), num(chk.max_residual));
-            rows.push(row(vec![
-                name.into(),
-                tag.into(),
-                fmt(chk.max_residual),
-                chk.non_finite_times.len().to_string(),
-            ]));
-        }
-        for (bname, branch) in [
-            ("model, u > 0", Branch::Atan2 { sign: 1.0 }),
-            ("model, u < 0", Branch::Atan2 { sign: -1.0 }),
-            ("model, arctan branch", Branch::Arctan),
-        ] {
-            let chk = check_flat_map(model, &FlyerFlatMap { params: *p, branch }, r, n, &opts)?;
-            *model_max = model_max.max(chk.max_residual);
-            rows.push(row(vec![
-                bname.into(),
-                tag.into(),
-                fmt(chk.max_residual),
-                chk.non_finite_times.len().to_string(),
-            ]));
-        }
-        Ok(())
-    }
-    one(
-        &model,
-        p,
-        r17,
-        "r17",
-        n,
-        &mut rows,
-        &mut ev,
-        &mut printed_min,
-        &mut model_max,
-    )?;
-    one(
-        &model,
-        p,
-        bump,
-        "bump",
-        n,
-        &mut rows,
-        &mut ev,
-        &mut printed_min,
-        &mut model_max,
-    )?;
-    // Value comparison along (17): the printed psi^r against the model's arctan branch.
-    let (mut dpsi, mut du) = (0.0_f64, 0.0_f64);
-    for i in 1..n {
-        let t = T_F * i as f64 / n as f64;
-        let d = derivatives(r17, t, 2);
-        let (up, pp) = printed::reference_inputs_16(d[0][1], d[1][1], 1.0);
-        if d[1][2].abs() > 1e-9 {
-            let pm = (d[0][2] / d[1][2]).atan();
-            dpsi = dpsi.max((pp - pm).abs());
-            du = du.max((up.abs() - p.mass_kg * (d[0][2].powi(2) + d[1][2].powi(2)).sqrt()).abs());
-        }
-    }
-    c.verdict = if printed_min <= SUBSTITUTION_TOL {
+    let (m17, mb) = (map_residuals(p, r17, n)?, map_residuals(p, bump, n)?);
+    // The statement is about every reference: the worst reference, with its best sign.
+    let required = m17.printed_best().max(mb.printed_best());
+    let model_max = m17.model_worst().max(mb.model_worst());
+    let (dpsi, du) = printed_vs_model_on_17(p, r17, n);
+    c.verdict = if required <= SUBSTITUTION_TOL {
         Verdict::Holds
     } else {
         Verdict::Fails
     };
     c.method = format!(
-        "Each candidate map from (x^r, y^r) and its derivatives to (x, x', y, y', u, psi) is substituted into model (15) at {} evenly spaced times of [0, T_f] along (17) (p_d = {P_D} m, T_f = {T_F} s) and along a curved point-to-point polynomial reference; derivatives are exact (Taylor jets). Residual = max relative |x' - f(x, u)|; tolerance {SUBSTITUTION_TOL:.0e}.",
+        "Each candidate map from (x^r, y^r) and its derivatives to (x, x', y, y', u, psi) is substituted into model (15) at {} evenly spaced times of [0, T_f] along (17) (p_d = {P_D} m, T_f = {T_F} s) and along a curved point-to-point polynomial reference; derivatives are exact (Taylor jets). Residual = max relative |x' - f(x, u)|. The statement leaves the sign of u^r free and is about any reference: it requires, on each of the two references, one of the two signs to pass (decided by the larger over the references of the smaller residual over the signs); tolerance {SUBSTITUTION_TOL:.0e}.",
         n + 1
     );
+    let mut ev = serde_json::Map::new();
+    for (tag, m) in [("r17", &m17), ("bump", &mb)] {
+        for (sign, r, _) in &m.printed {
+            let key = if *sign > 0.0 { "plus" } else { "minus" };
+            ev.insert(format!("printed_{key}_{tag}"), num(*r));
+        }
+    }
     ev.insert("samples".into(), json!(n + 1));
     ev.insert("max_residual_model_maps".into(), num(model_max));
-    ev.insert("min_residual_printed".into(), num(printed_min));
+    ev.insert("required_printed_residual".into(), num(required));
+    ev.insert(
+        "min_residual_printed".into(),
+        num(m17.printed_best().min(mb.printed_best())),
+    );
     ev.insert("r17_max_abs_psi_printed_minus_model".into(), num(dpsi));
     ev.insert("r17_max_abs_abs_u_printed_minus_model".into(), num(du));
     ev.insert("p_d".into(), json!(P_D));
     ev.insert("t_f".into(), json!(T_F));
     c.evidence = Value::Object(ev);
-    if c.verdict == Verdict::Fails {
-        c.correction = Some(format!(
-            "From m x'' = u sin psi, m y'' = u cos psi: u^r = s m sqrt((x^r'')^2 + (y^r'')^2), psi^r = atan2(s x^r'', s y^r'') with the same sign s = +-1, or equivalently psi^r = arctan(x^r''/y^r''), u^r = m y^r'' / cos psi^r (residual {} on both references). The printed u^r, psi^r use first derivatives and omit m. Along (17), where x^r = y^r, the printed psi^r {} the arctan branch (max difference {}); |u^r| differs by up to {} N.",
-            fmt(model_max),
-            if dpsi <= AD_TOL {
-                "coincides with"
-            } else {
-                "differs from"
-            },
-            fmt(dpsi),
-            fmt(du)
+    if c.verdict == Verdict::Fails && model_max <= SUBSTITUTION_TOL {
+        c.correction = Some(reference_inputs_correction(
+            p, model_max, required, dpsi, du,
         ));
     }
-    c.details = vec![
-        display(
-            r"u^r = \pm m\sqrt{(\ddot x^r)^2 + (\ddot y^r)^2},\qquad \psi^r = \arctan\frac{\ddot x^r}{\ddot y^r}",
-        ),
+    let mut rows = map_rows("r17", &m17);
+    rows.extend(map_rows("bump", &mb));
+    c.details = reference_inputs_details(p, rows);
+    Ok(c)
+}
+
+fn reference_inputs_correction(
+    p: &X4Params,
+    model_max: f64,
+    required: f64,
+    dpsi: f64,
+    du: f64,
+) -> String {
+    let (u, psi) = model_map_formula(p, Branch::Atan2 { sign: 1.0 }, false);
+    let (ua, psia) = model_map_formula(p, Branch::Arctan, false);
+    format!(
+        "The model's flat map (m = {} kg), checked by the same substitution (largest residual {} on both references, against {} for the printed (16) with its better sign): u^r = {u}, psi^r = {psi} (or both with the sign flipped), or equivalently psi^r = {psia}, u^r = {ua}. It uses derivatives up to order {} of the outputs, the printed (16) up to order {}. Along (17) the printed psi^r differs from the arctan branch by {} rad at most and |u^r| by up to {} N.",
+        p.mass_kg,
+        fmt(model_max),
+        fmt(required),
+        crate::flat::flatmap::FlatMap::order(&FlyerFlatMap {
+            params: *p,
+            branch: Branch::Arctan
+        }),
+        crate::flat::flatmap::FlatMap::order(&PrintedFlatMap { sign: 1.0 }),
+        fmt(dpsi),
+        fmt(du)
+    )
+}
+
+fn reference_inputs_details(p: &X4Params, rows: Vec<Vec<Vec<Inline>>>) -> Vec<Block> {
+    let (u, psi) = model_map_formula(p, Branch::Atan2 { sign: 1.0 }, true);
+    vec![
+        para("The model's flat map (the formula the substitution check runs):"),
+        display(format!(r"u^r = {u},\qquad \psi^r = {psi}")),
         para(
             "Substitution residuals (non-finite: sampled times where the map is undefined, e.g. 0/0 in the arctan branch at the singular time of (17)):",
         ),
@@ -567,8 +770,7 @@ fn reference_inputs_claim<R: Reference>(
             ],
             rows,
         },
-    ];
-    Ok(c)
+    ]
 }
 
 // ----- flat.tracking-stable -----------------------------------------------------------------
@@ -589,38 +791,148 @@ fn trackers<'a>(
     }
 }
 
-/// Spectral abscissa range and defect of the error linearization over a time grid.
-/// `(max, min)` spectral abscissa, largest defect, largest entry variation of the matrix over
-/// time, and largest |trace|, of the error linearization over a time grid (skipping `window`
-/// around the times in `skip`).
+/// The error linearization `A(t)` of a tracker over a time grid.
+#[derive(Clone, Copy, Debug)]
+struct Scan {
+    /// Largest and smallest spectral abscissa over the times.
+    abscissa_max: f64,
+    abscissa_min: f64,
+    /// Largest defect `|e'|` at zero error.
+    defect: f64,
+    /// Largest entry variation of `A(t)` from its first value.
+    variation: f64,
+    /// Largest `|trace A(t)|`.
+    trace_abs_max: f64,
+    /// Largest `det A(t)` (the product of its eigenvalues).
+    det_max: f64,
+    /// Largest entrywise `|A(t) - target|`, when a target matrix is given.
+    vs_target: f64,
+}
+
+/// Scan `A(t)` at `n - 1` interior times of `(0, T_f)`, skipping `window` around the times in
+/// `skip`; `target` is a matrix that `A(t)` is compared with.
 fn linearization_scan<R: Reference>(
     tr: &Tracker<'_, R>,
     n: usize,
     skip: &[f64],
     window: f64,
-) -> (f64, f64, f64, f64, f64) {
+    target: Option<&DMatrix<f64>>,
+) -> Scan {
     let tf = tr.inputs.reference.t_final();
-    let mut trace = 0.0_f64;
-    let (mut amax, mut amin, mut defect, mut var) =
-        (f64::NEG_INFINITY, f64::INFINITY, 0.0_f64, 0.0_f64);
+    let mut s = Scan {
+        abscissa_max: f64::NEG_INFINITY,
+        abscissa_min: f64::INFINITY,
+        defect: 0.0,
+        variation: 0.0,
+        trace_abs_max: 0.0,
+        det_max: f64::NEG_INFINITY,
+        vs_target: 0.0,
+    };
     let mut first: Option<DMatrix<f64>> = None;
     for i in 1..n {
         let t = tf * i as f64 / n as f64;
-        if skip.iter().any(|s| (s - t).abs() < window) {
+        if skip.iter().any(|k| (k - t).abs() < window) {
             continue;
         }
         let (a, d) = tr.error_linearization(t);
-        let s = spectral_abscissa(&a);
-        trace = trace.max(a.trace().abs());
-        amax = amax.max(s);
-        amin = amin.min(s);
-        defect = defect.max(d);
+        let ab = spectral_abscissa(&a);
+        s.abscissa_max = s.abscissa_max.max(ab);
+        s.abscissa_min = s.abscissa_min.min(ab);
+        s.defect = s.defect.max(d);
+        s.trace_abs_max = s.trace_abs_max.max(a.trace().abs());
+        s.det_max = s.det_max.max(a.clone().determinant());
+        if let Some(tg) = target {
+            s.vs_target = s.vs_target.max((&a - tg).amax());
+        }
         match &first {
             None => first = Some(a),
-            Some(f) => var = var.max((&a - f).amax()),
+            Some(f) => s.variation = s.variation.max((&a - f).amax()),
         }
     }
-    (amax, amin, defect, var, trace)
+    s
+}
+
+/// Per gain pair: the printed law's scan, the scan of (12)+(14) with the model's u^r, psi^r,
+/// and the corrected law's (exact inverse) compared with the decoupled error dynamics.
+struct GainScan {
+    k1: f64,
+    k2: f64,
+    printed: Scan,
+    printed12: Scan,
+    corrected: Scan,
+}
+
+fn gain_scans(p: &X4Params, r17: &RationalPointToPoint, sing: &[Root], n: usize) -> Vec<GainScan> {
+    let sing_t: Vec<f64> = sing.iter().map(|r| r.t).collect();
+    let window = 0.05 * T_F;
+    GAIN_SET
+        .iter()
+        .map(|&(k1, k2)| {
+            let g = Gains::uniform(k1, k2);
+            let target = second_order_error_matrix(&[(k1, k2), (k1, k2)]);
+            let pr = trackers(p, r17, sing, Law::Printed, g, DELTA);
+            let p12 = trackers(p, r17, sing, Law::PrintedGainModelFeedforward, g, DELTA);
+            let cr = trackers(p, r17, sing, Law::Corrected, g, 0.0);
+            GainScan {
+                k1,
+                k2,
+                printed: linearization_scan(&pr, n, &[], 0.0, None),
+                printed12: linearization_scan(&p12, n, &sing_t, window, None),
+                corrected: linearization_scan(&cr, n, &sing_t, window, Some(&target)),
+            }
+        })
+        .collect()
+}
+
+/// The printed law's defect for each `(p_d, T_f)` of [`PLANS`] at the chosen gains.
+fn plan_defects(p: &X4Params, n: usize) -> crate::Result<Vec<Value>> {
+    let mut out = Vec::new();
+    for (pd, tf) in PLANS {
+        let r = RationalPointToPoint {
+            target: vec![pd, pd],
+            t_final_s: tf,
+        };
+        let s = singular_points(&model_flat_map(p), &r, &root_options())?;
+        let tr = trackers(p, &r, &s, Law::Printed, Gains::uniform(K1, K2), DELTA);
+        let sc = linearization_scan(&tr, n, &[], 0.0, None);
+        out.push(json!({"p_d": pd, "t_f": tf, "printed_law_reference_defect": num(sc.defect), "printed_law_abscissa_max": num(sc.abscissa_max)}));
+    }
+    Ok(out)
+}
+
+fn model_flat_map(p: &X4Params) -> FlyerFlatMap {
+    FlyerFlatMap {
+        params: *p,
+        branch: Branch::Atan2 { sign: 1.0 },
+    }
+}
+
+fn initial_norm(e0: [f64; 4]) -> f64 {
+    (e0[0] * e0[0] + e0[2] * e0[2]).sqrt()
+}
+
+/// A run counts as converging when it stayed near the reference and ended with a tenth of its
+/// initial position error.
+fn converged(run: &Run, e0: [f64; 4]) -> bool {
+    run.escaped_at.is_none() && run.final_error() < 0.1 * initial_norm(e0)
+}
+
+fn simulate_all<R: Reference>(
+    tr: &Tracker<'_, R>,
+    tag: &str,
+    cfg: &RunConfig,
+) -> crate::Result<Vec<Run>> {
+    let sims: Vec<crate::Result<Run>> = crate::parallel::map(INITIAL_ERRORS.len(), |i| {
+        let (name, e0) = INITIAL_ERRORS[i];
+        Ok(simulate_tracker(
+            tr,
+            e0,
+            cfg.pick(500, 200),
+            H_MAX,
+            &format!("{tag}, {name}"),
+        )?)
+    });
+    sims.into_iter().collect()
 }
 
 fn tracking_stable_claim(
@@ -635,135 +947,167 @@ fn tracking_stable_claim(
         "System (15) under u = u^r + Delta u, psi = psi^r + Delta psi, with (12) and (14) and positive gains, is locally asymptotically stable about the reference.",
     );
     let n = cfg.pick(200, 50);
-    let sing_t: Vec<f64> = sing.iter().map(|r| r.t).collect();
-    let window = 0.05 * T_F;
+    let scans = gain_scans(p, r17, sing, n);
     let printed_tr = trackers(p, r17, sing, Law::Printed, Gains::uniform(K1, K2), DELTA);
-    let (pa_max, pa_min, p_defect, _, _) = linearization_scan(&printed_tr, n, &[], 0.0);
-    // Dependence of the printed law's defect on (p_d, T_f).
-    let mut plan_defects = Vec::new();
-    for (pd, tf) in PLANS {
-        let r = RationalPointToPoint {
-            target: vec![pd, pd],
-            t_final_s: tf,
-        };
-        let s = singular_points(
-            &FlyerFlatMap {
-                params: *p,
-                branch: Branch::Atan2 { sign: 1.0 },
-            },
-            &r,
-            &root_options(),
-        )?;
-        let tr = trackers(p, &r, &s, Law::Printed, Gains::uniform(K1, K2), DELTA);
-        let (amax, _, d, _, _) = linearization_scan(&tr, n, &[], 0.0);
-        plan_defects.push(json!({"p_d": pd, "t_f": tf, "printed_law_reference_defect": num(d), "printed_law_abscissa_max": num(amax)}));
-    }
-    let mut gain_rows = Vec::new();
-    let mut unstable = 0usize;
-    let mut ev_gains = Vec::new();
-    let mut trace_max = 0.0_f64;
-    for (k1, k2) in GAIN_SET {
-        let tr = trackers(
-            p,
-            r17,
-            sing,
-            Law::PrintedGainModelFeedforward,
-            Gains::uniform(k1, k2),
-            DELTA,
-        );
-        let (amax, amin, defect, var, trace) = linearization_scan(&tr, n, &sing_t, window);
-        trace_max = trace_max.max(trace);
-        let ctr = trackers(p, r17, sing, Law::Corrected, Gains::uniform(k1, k2), 0.0);
-        let (cmax, _, cdef, _, _) = linearization_scan(&ctr, n, &sing_t, window);
-        if amin > HURWITZ_MARGIN {
-            unstable += 1;
+    let runs = simulate_all(&printed_tr, "printed", cfg)?;
+    // The paper asks for "the appropriate choice" of gains: some positive pair must make the
+    // reference a solution of the printed closed loop with a Hurwitz linearization, and the
+    // simulations at that pair must converge.
+    let best_defect = scans
+        .iter()
+        .map(|g| g.printed.defect)
+        .fold(f64::INFINITY, f64::min);
+    let candidate = scans
+        .iter()
+        .find(|g| g.printed.defect <= DEFECT_TOL && g.printed.abscissa_max < -HURWITZ_MARGIN);
+    c.verdict = match candidate {
+        None if best_defect > DEFECT_TOL => Verdict::Fails,
+        None => Verdict::Inconclusive,
+        Some(g) => {
+            let tr = trackers(
+                p,
+                r17,
+                sing,
+                Law::Printed,
+                Gains::uniform(g.k1, g.k2),
+                DELTA,
+            );
+            let rs = simulate_all(&tr, "printed", cfg)?;
+            if rs
+                .iter()
+                .zip(INITIAL_ERRORS)
+                .all(|(r, (_, e0))| converged(r, e0))
+            {
+                Verdict::Holds
+            } else {
+                Verdict::Inconclusive
+            }
         }
-        ev_gains.push(json!({"k1": k1, "k2": k2, "printed12_abscissa_min": num(amin), "printed12_abscissa_max": num(amax), "printed12_defect": num(defect), "printed12_matrix_variation": num(var), "corrected_abscissa_max": num(cmax), "corrected_defect": num(cdef)}));
-        gain_rows.push(row(vec![
-            format!("({k1}, {k2})"),
-            fmt(amin),
-            fmt(amax),
-            fmt(cmax),
-        ]));
-    }
-    // Simulation of the printed law from each initial error.
-    let sims: Vec<crate::Result<Run>> = crate::parallel::map(INITIAL_ERRORS.len(), |i| {
-        let (name, e0) = INITIAL_ERRORS[i];
-        Ok(simulate_tracker(
-            &printed_tr,
-            e0,
-            cfg.pick(500, 200),
-            H_MAX,
-            &format!("printed, {name}"),
-        )?)
-    });
-    let runs: Vec<Run> = sims.into_iter().collect::<crate::Result<_>>()?;
-    let mut sim_rows = Vec::new();
-    let mut ev_sims = Vec::new();
-    for (run, (name, e0)) in runs.iter().zip(INITIAL_ERRORS) {
-        let n0 = (e0[0] * e0[0] + e0[2] * e0[2]).sqrt();
-        sim_rows.push(row(vec![
-            name.into(),
-            fmt(n0),
-            fmt(run.max_error()),
-            final_label(run),
-        ]));
-        ev_sims.push(json!({"initial_error": e0.to_vec(), "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num)}));
-    }
-    let all_unstable = unstable == GAIN_SET.len();
-    let sims_converge = runs.iter().zip(INITIAL_ERRORS).all(|(r, (_, e0))| {
-        r.escaped_at.is_none() && r.final_error() < 0.1 * (e0[0] * e0[0] + e0[2] * e0[2]).sqrt()
-    });
-    c.verdict = if p_defect > DEFECT_TOL || all_unstable {
-        Verdict::Fails
-    } else if unstable < GAIN_SET.len() && sims_converge {
-        Verdict::Holds
-    } else {
-        Verdict::Inconclusive
     };
-    c.method = format!(
-        "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s): (a) with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the defect |e'| at e = 0 says whether the reference solves the closed loop; (b) with (12), (14) and the model's own u^r, psi^r, the spectral abscissa of the linearization for {} positive gain pairs (times within {window} s of the singular times skipped); (c) simulation of the printed law from {} initial errors (Dormand-Prince 5(4), {} output times). Hurwitz margin {HURWITZ_MARGIN:.0e}, defect tolerance {DEFECT_TOL:.0e}.",
+    c.method = tracking_method(n, cfg);
+    let plans = plan_defects(p, n)?;
+    c.evidence = tracking_evidence(&scans, &runs, plans.clone());
+    if c.verdict == Verdict::Fails {
+        c.correction = Some(tracking_correction(&scans));
+    }
+    c.details = tracking_details(&scans, &runs, &plans);
+    Ok((c, runs))
+}
+
+fn tracking_method(n: usize, cfg: &RunConfig) -> String {
+    format!(
+        "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s), for each of {} positive gain pairs (k1, k2) on both axes. The paper asks for an appropriate choice of gains, so the statement requires one pair: for it, with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the reference must solve the closed loop (defect |e'| at e = 0 within {DEFECT_TOL:.0e}; at e = 0 nu = 0, so the defect cannot depend on the gains) and the linearization must be Hurwitz at every time (margin {HURWITZ_MARGIN:.0e}); then simulations from {} initial errors at that pair decide. Fails when no pair gives a solution. Explanations, not used for the verdict: (12)+(14) with the model's u^r, psi^r (times within {} s of the singular times skipped), and the printed law simulated at (k1, k2) = ({K1}, {K2}) (Dormand-Prince 5(4), {} output times).",
         GAIN_SET.len(),
         INITIAL_ERRORS.len(),
+        0.05 * T_F,
         cfg.pick(500, 200)
-    );
-    c.evidence = json!({
+    )
+}
+
+fn tracking_evidence(scans: &[GainScan], runs: &[Run], plans: Vec<Value>) -> Value {
+    let chosen = scans.get(CHOSEN);
+    let gains: Vec<Value> = scans.iter().map(|g| json!({"k1": g.k1, "k2": g.k2, "printed_law_defect": num(g.printed.defect), "printed12_abscissa_min": num(g.printed12.abscissa_min), "printed12_abscissa_max": num(g.printed12.abscissa_max), "printed12_defect": num(g.printed12.defect), "printed12_matrix_variation": num(g.printed12.variation), "printed12_max_abs_trace": num(g.printed12.trace_abs_max), "printed12_max_det": num(g.printed12.det_max), "corrected_abscissa_max": num(g.corrected.abscissa_max), "corrected_defect": num(g.corrected.defect), "corrected_minus_decoupled": num(g.corrected.vs_target)})).collect();
+    let sims: Vec<Value> = runs.iter().zip(INITIAL_ERRORS).map(|(r, (_, e0))| json!({"initial_error": e0.to_vec(), "max_error": num(r.max_error()), "final_error": num(r.final_error()), "escaped_at": r.escaped_at.map_or(Value::Null, num)})).collect();
+    let defects = scans.iter().map(|g| g.printed.defect);
+    let (dmin, dmax) = defects.fold((f64::INFINITY, 0.0_f64), |(a, b), d| (a.min(d), b.max(d)));
+    json!({
         "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA,
-        "printed_law_reference_defect": num(p_defect),
-        "plan_dependence": plan_defects.clone(),
-        "printed_law_abscissa_min": num(pa_min),
-        "printed_law_abscissa_max": num(pa_max),
-        "gain_pairs": ev_gains,
-        "gain_pairs_unstable": unstable,
-        "printed12_max_abs_trace": num(trace_max),
-        "printed_law_simulations": ev_sims,
-    });
-    if c.verdict == Verdict::Fails {
-        c.correction = Some(format!(
-            "Not with the printed formulas: the reference is not a solution of the printed closed loop (defect {} m/s^2, since (16) is not the model's flat map), and even with the model's u^r, psi^r the law (12)+(14) couples the axes crosswise (flat.inverse), leaving a linearization with spectral abscissa >= {} for all {} positive gain pairs tried. With the model's u^r, psi^r and (Delta u, Delta psi) = m M^-1 nu the linearized error dynamics are Delta'' = -k1 Delta' - k2 Delta on each axis (spectral abscissa {} at the chosen gains), except at the singular times where u^r = 0 (see tracking.corrected).",
-            fmt(p_defect),
-            fmt(ev_gains
-                .iter()
-                .filter_map(|g| g["printed12_abscissa_min"].as_f64())
-                .fold(f64::INFINITY, f64::min)),
-            GAIN_SET.len(),
-            fmt(ev_gains[1]["corrected_abscissa_max"]
-                .as_f64()
-                .unwrap_or(f64::NAN))
+        "printed_law_reference_defect": num(chosen.map_or(f64::NAN, |g| g.printed.defect)),
+        "printed_law_defect_min_over_gains": num(dmin),
+        "printed_law_defect_spread_over_gains": num(dmax - dmin),
+        "plan_dependence": plans,
+        "printed_law_abscissa_min": num(chosen.map_or(f64::NAN, |g| g.printed.abscissa_min)),
+        "printed_law_abscissa_max": num(chosen.map_or(f64::NAN, |g| g.printed.abscissa_max)),
+        "gain_pairs": gains,
+        "gain_pairs_unstable": scans.iter().filter(|g| g.printed12.abscissa_min > HURWITZ_MARGIN).count(),
+        "printed12_max_abs_trace": num(scans.iter().map(|g| g.printed12.trace_abs_max).fold(0.0, f64::max)),
+        "printed_law_simulations": sims,
+    })
+}
+
+/// The decoupled error dynamics of the corrected law hold when its linearization equals the
+/// matrix of Delta'' = -k1 Delta' - k2 Delta per axis within AD rounding (relative to the gains).
+fn corrected_decoupled(g: &GainScan) -> bool {
+    g.corrected.vs_target <= AD_TOL * g.k1.max(g.k2).max(1.0) && g.corrected.defect <= DEFECT_TOL
+}
+
+fn tracking_correction(scans: &[GainScan]) -> String {
+    let defect = scans
+        .iter()
+        .map(|g| g.printed.defect)
+        .fold(f64::INFINITY, f64::min);
+    let unstable = scans
+        .iter()
+        .filter(|g| g.printed12.abscissa_min > HURWITZ_MARGIN)
+        .count();
+    let smallest = scans
+        .iter()
+        .map(|g| g.printed12.abscissa_min)
+        .fold(f64::INFINITY, f64::min);
+    let mut out = format!(
+        "Not with the printed formulas: for none of the {} gain pairs is the reference a solution of the printed closed loop (smallest defect {} m/s^2; the printed (16) is checked against the model's flat map in flat.reference-inputs). With the model's u^r, psi^r instead, (12)+(14) leaves a linearization with positive spectral abscissa at every time for {unstable} of the {} pairs (smallest {}).",
+        scans.len(),
+        fmt(defect),
+        scans.len(),
+        fmt(smallest)
+    );
+    if scans.iter().all(corrected_decoupled) {
+        let worst = scans
+            .iter()
+            .map(|g| g.corrected.vs_target)
+            .fold(0.0, f64::max);
+        let chosen = scans.get(CHOSEN);
+        out.push_str(&format!(
+            " With the model's u^r, psi^r and (Delta u, Delta psi) = m M^-1 nu (flat.inverse) the linearized error dynamics equal Delta'' = -k1 Delta' - k2 Delta on each axis for every pair (largest entrywise difference {}, away from the singular times where u^r = 0; see tracking.corrected){}.",
+            fmt(worst),
+            chosen.map_or(String::new(), |g| format!(
+                "; spectral abscissa {} 1/s at ({K1}, {K2})",
+                fmt(g.corrected.abscissa_max)
+            ))
         ));
     }
-    c.details = vec![
+    out
+}
+
+fn tracking_details(scans: &[GainScan], runs: &[Run], plans: &[Value]) -> Vec<Block> {
+    let chosen = scans.get(CHOSEN);
+    let gain_rows = scans
+        .iter()
+        .map(|g| {
+            row(vec![
+                format!("({}, {})", g.k1, g.k2),
+                fmt(g.printed.defect),
+                fmt(g.printed12.abscissa_min),
+                fmt(g.printed12.abscissa_max),
+                fmt(g.corrected.abscissa_max),
+                fmt(g.corrected.vs_target),
+            ])
+        })
+        .collect();
+    let sim_rows = runs
+        .iter()
+        .zip(INITIAL_ERRORS)
+        .map(|(run, (name, e0))| {
+            row(vec![
+                name.into(),
+                fmt(initial_norm(e0)),
+                fmt(run.max_error()),
+                final_label(run),
+            ])
+        })
+        .collect();
+    let mut out = vec![
         para(format!(
-            "(a) Printed law: the error at zero error is not stationary (defect {} m/s^2); its linearization has spectral abscissa in [{}, {}] 1/s. For the (p_d [m], T_f [s]) pairs {}, the defects are {} m/s^2 (the other claims of this section do not depend on p_d, T_f).",
-            fmt(p_defect),
-            fmt(pa_min),
-            fmt(pa_max),
+            "(a) Printed law at ({K1}, {K2}): defect {} m/s^2 at zero error; linearization with spectral abscissa in [{}, {}] 1/s. For the (p_d [m], T_f [s]) pairs {}, the defects are {} m/s^2.",
+            fmt(chosen.map_or(f64::NAN, |g| g.printed.defect)),
+            fmt(chosen.map_or(f64::NAN, |g| g.printed.abscissa_min)),
+            fmt(chosen.map_or(f64::NAN, |g| g.printed.abscissa_max)),
             PLANS
                 .iter()
                 .map(|(a, b)| format!("({a}, {b})"))
                 .collect::<Vec<_>>()
                 .join(", "),
-            plan_defects
+            plans
                 .iter()
                 .map(|v| fmt(v["printed_law_reference_defect"]
                     .as_f64()
@@ -772,36 +1116,171 @@ fn tracking_stable_claim(
                 .join(", ")
         )),
         para(
-            "(b) Spectral abscissa (1/s) of the linearized error dynamics, per gain pair (k1, k2):",
+            "(b) Per gain pair (k1, k2): the printed law's defect (m/s^2), the spectral abscissa (1/s) of (12)+(14) with the model's u^r, psi^r, and the corrected law's spectral abscissa and largest difference from the matrix of Delta'' = -k1 Delta' - k2 Delta:",
         ),
-        para(format!(
-            "The trace of the linearization under (12) is {} at most over all gain pairs and times: the eigenvalues sum to zero, so unless all lie on the imaginary axis one has a positive real part, whatever the gains.",
-            fmt(trace_max)
-        )),
         Block::Table {
             header: vec![
                 "(k1, k2)".into(),
-                "printed (12), min over t".into(),
-                "printed (12), max over t".into(),
+                "printed, defect".into(),
+                "(12), min over t".into(),
+                "(12), max over t".into(),
                 "corrected, max over t".into(),
+                "corrected - decoupled".into(),
             ],
             rows: gain_rows,
         },
-        para("(c) Printed law simulated on the model (position error, m):"),
-        Block::Table {
-            header: vec![
-                "initial error".into(),
-                "|e(0)|".into(),
-                "max |e|".into(),
-                "|e(T_f)|".into(),
-            ],
-            rows: sim_rows,
-        },
     ];
-    Ok((c, runs))
+    out.extend(trace_sentence(scans));
+    out.push(para(
+        "(c) Printed law simulated on the model (position error, m):",
+    ));
+    out.push(Block::Table {
+        header: vec![
+            "initial error".into(),
+            "|e(0)|".into(),
+            "max |e|".into(),
+            "|e(T_f)|".into(),
+        ],
+        rows: sim_rows,
+    });
+    out
+}
+
+/// What the trace and determinant of (12)+(14)'s linearization show, only as far as computed.
+fn trace_sentence(scans: &[GainScan]) -> Option<Block> {
+    let trace = scans
+        .iter()
+        .map(|g| g.printed12.trace_abs_max)
+        .fold(0.0, f64::max);
+    let det = scans
+        .iter()
+        .map(|g| g.printed12.det_max)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let trace_zero = trace <= AD_TOL * GAIN_SET.iter().map(|g| g.0.max(g.1)).fold(1.0, f64::max);
+    if !trace_zero {
+        return None;
+    }
+    Some(para(format!(
+        "Under (12)+(14) with the model's u^r, psi^r, |trace A(t)| is at most {} over all gain pairs and times: the eigenvalues sum to zero{}.",
+        fmt(trace),
+        if det < 0.0 {
+            format!(
+                ", and det A(t) (their product) is negative (at most {}), so at every time and for every pair there is a real positive eigenvalue",
+                fmt(det)
+            )
+        } else {
+            format!("; det A(t) reaches {}", fmt(det))
+        }
+    )))
 }
 
 // ----- flat.yaw-reference -------------------------------------------------------------------
+
+/// Variables of model (1)-(2) as expressions: states `Var(0..8)`, inputs `(u, v, tau)` =
+/// `Var(8..11)`, and `Var(11)` for the derivative that the yaw-rate row must match.
+const YAW_TARGET: usize = 11;
+
+/// `tau^r` from the yaw rows of model (1)-(2), by the symbolic engine: when the `psi` row is the
+/// integrator `psi' = w` (checked), `w = psi^r'` along the reference and the `w` row, solved for
+/// `tau` (affine in it, checked), must give `w' = psi^r''` (= `Var(YAW_TARGET)`).
+fn model_yaw_torque(p: &X4Params) -> Option<Expr> {
+    let v = Expr::vars(0, YAW_TARGET + 1);
+    let f = planar(p, &v[..8], &v[8..11]);
+    if !is_integrator_of(&f[6], 7) {
+        return None;
+    }
+    solve_affine(&f[7], 10, v[YAW_TARGET].clone())
+}
+
+/// The same solve on the printed (10): `psi' = tau` solved for `tau` at `psi' = psi^r'`.
+fn printed_yaw_torque() -> Option<Expr> {
+    let row = printed::yaw_equation_10(Expr::var(0));
+    solve_affine(&row, 0, Expr::var(1))
+}
+
+fn yaw_names(latex: bool) -> Vec<String> {
+    let mut n: Vec<String> = crate::models::x4_flyer::PLANAR_STATES
+        .iter()
+        .chain(&crate::models::x4_flyer::PLANAR_INPUTS)
+        .map(|s| s.to_string())
+        .collect();
+    n.push(if latex { r"\ddot\psi^r" } else { "psi^r''" }.into());
+    n
+}
+
+/// The symbolic `tau^r` evaluated along a reference point (state of (2) from the reference,
+/// `u = u^r`, `v = m g`).
+fn yaw_vars(p: &X4Params, r: &RefPoint) -> Vec<f64> {
+    let s = r.state;
+    vec![
+        s[0],
+        s[1],
+        s[2],
+        s[3],
+        0.0,
+        0.0,
+        r.psi,
+        r.psi_dot,
+        r.u,
+        p.mass_kg * p.gravity,
+        0.0,
+        r.psi_ddot,
+    ]
+}
+
+/// Largest `|tau_model - tau_printed|` and largest `|tau|` of either, over `n + 1` times.
+fn yaw_torque_diffs<R: Reference>(
+    p: &X4Params,
+    inputs: &ReferenceInputs<'_, R>,
+    tau: &Tape,
+    n: usize,
+) -> (f64, f64) {
+    let tf = inputs.reference.t_final();
+    let (mut diff, mut scale) = (0.0_f64, 0.0_f64);
+    for i in 0..=n {
+        let r = inputs.at(tf * i as f64 / n as f64);
+        let model = tau.eval(&yaw_vars(p, &r))[0];
+        let printed = printed::yaw_torque_reference(r.psi_dot, r.psi_ddot);
+        diff = diff.max((model - printed).abs());
+        scale = scale.max(model.abs()).max(printed.abs());
+    }
+    (diff, scale)
+}
+
+/// Second method: the full model (1)-(2) integrated under `u = u^r`, `v = m g` and a torque
+/// law from the reference state, max `|psi - psi^r|` over `[0, T_f]`.
+fn yaw_replay<R: Reference>(
+    p: &X4Params,
+    inputs: &ReferenceInputs<'_, R>,
+    torque: &dyn Fn(&RefPoint) -> f64,
+) -> crate::Result<f64> {
+    let tf = inputs.reference.t_final();
+    let rhs = |t: f64, s: &[f64]| {
+        let r = inputs.at(t);
+        planar(p, s, &[r.u, p.mass_kg * p.gravity, torque(&r)])
+    };
+    let r0 = inputs.at(0.0);
+    let x0 = [
+        r0.state[0],
+        r0.state[1],
+        r0.state[2],
+        r0.state[3],
+        0.0,
+        0.0,
+        r0.psi,
+        r0.psi_dot,
+    ];
+    let times: Vec<f64> = (0..=200).map(|i| tf * i as f64 / 200.0).collect();
+    let xs = crate::flat::tracking::simulate::<8>(&rhs, &x0, &times, H_MAX, &|_, _| false)?;
+    let refs = crate::models::x4_flyer::tracking::unwrap(
+        &times.iter().map(|t| inputs.at(*t).psi).collect::<Vec<_>>(),
+    );
+    Ok(xs
+        .iter()
+        .zip(&refs)
+        .map(|(x, r)| (x[6] - r).abs())
+        .fold(0.0, f64::max))
+}
 
 fn yaw_claim<R: Reference>(
     p: &X4Params,
@@ -814,112 +1293,66 @@ fn yaw_claim<R: Reference>(
         "Sec. 5, Remark",
         "From the reference path, tau_psi^r = psi^r' (first derivative).",
     );
+    let Some(tau) = model_yaw_torque(p) else {
+        c.method = "The yaw rows of model (1)-(2) are not an integrator psi' = w followed by a row affine in tau_psi, so tau_psi^r cannot be solved for in closed form.".into();
+        return Ok(c);
+    };
     let n = cfg.pick(400, 100);
     let opts = root_options();
-    let sb = singular_points(
-        &FlyerFlatMap {
-            params: *p,
-            branch: Branch::Atan2 { sign: 1.0 },
-        },
-        bump,
-        &opts,
-    )?;
-    let s17 = singular_points(
-        &FlyerFlatMap {
-            params: *p,
-            branch: Branch::Atan2 { sign: 1.0 },
-        },
-        r17,
-        &opts,
-    )?;
-    let ib = ReferenceInputs::new(*p, bump, &sb);
-    let i17 = ReferenceInputs::new(*p, r17, &s17);
+    let (sb, s17) = (
+        singular_points(&model_flat_map(p), bump, &opts)?,
+        singular_points(&model_flat_map(p), r17, &opts)?,
+    );
+    let (ib, i17) = (
+        ReferenceInputs::new(*p, bump, &sb),
+        ReferenceInputs::new(*p, r17, &s17),
+    );
+    let tape = Tape::compile(std::slice::from_ref(&tau));
+    let (res_b, scale_b) = yaw_torque_diffs(p, &ib, &tape, n);
+    let (res_17, scale_17) = yaw_torque_diffs(p, &i17, &tape, n);
     let psi17_0 = i17.at(0.0).psi;
-    let mut psi17_var = 0.0_f64;
-    let (mut res_b, mut res_b_model, mut res_17, mut scale) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-    for i in 0..=n {
-        let t = T_F * i as f64 / n as f64;
-        let rb = ib.at(t);
-        res_b = res_b.max(yaw_residual_abs(
-            rb.psi_ddot,
-            printed::yaw_torque_reference(rb.psi_dot, rb.psi_ddot),
-        ));
-        res_b_model = res_b_model.max(yaw_residual_abs(rb.psi_ddot, rb.psi_ddot));
-        scale = scale.max(rb.psi_ddot.abs()).max(rb.psi_dot.abs());
-        let r = i17.at(t);
-        psi17_var = psi17_var.max(wrap_angle(r.psi - psi17_0).abs());
-        res_17 = res_17.max(yaw_residual_abs(
-            r.psi_ddot,
-            printed::yaw_torque_reference(r.psi_dot, r.psi_ddot),
-        ));
-    }
-    // Second method: integrate the model's yaw dynamics psi'' = tau from psi^r(0), psi^r'(0)
-    // under each candidate torque and compare with psi^r at T_f.
-    let yaw_sim = |use_printed: bool| -> crate::Result<f64> {
-        let rhs = |t: f64, s: &[f64]| {
-            let r = ib.at(t);
-            let tau = if use_printed {
-                printed::yaw_torque_reference(r.psi_dot, r.psi_ddot)
-            } else {
-                r.psi_ddot
-            };
-            vec![s[1], tau]
-        };
-        let r0 = ib.at(0.0);
-        let times: Vec<f64> = (0..=200).map(|i| T_F * i as f64 / 200.0).collect();
-        let xs = crate::flat::tracking::simulate::<2>(
-            &rhs,
-            &[r0.psi, r0.psi_dot],
-            &times,
-            H_MAX,
-            &|_, _| false,
-        )?;
-        let psis: Vec<f64> = xs.iter().map(|s| s[0]).collect();
-        let refs: Vec<f64> = crate::models::x4_flyer::tracking::unwrap(
-            &times.iter().map(|t| ib.at(*t).psi).collect::<Vec<_>>(),
-        );
-        Ok(psis
-            .iter()
-            .zip(&refs)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max))
-    };
-    let (sim_printed, sim_model) = (yaw_sim(true)?, yaw_sim(false)?);
-    let tol = AD_TOL * scale.max(1.0);
+    let psi17_var = (0..=n)
+        .map(|i| wrap_angle(i17.at(T_F * i as f64 / n as f64).psi - psi17_0).abs())
+        .fold(0.0, f64::max);
+    let sim_printed = yaw_replay(p, &ib, &|r| {
+        printed::yaw_torque_reference(r.psi_dot, r.psi_ddot)
+    })?;
+    let sim_model = yaw_replay(p, &ib, &|r| tape.eval(&yaw_vars(p, r))[0])?;
+    let tol = AD_TOL * scale_b.max(scale_17).max(1.0);
     c.verdict = if res_b <= tol && res_17 <= tol {
         Verdict::Holds
     } else {
         Verdict::Fails
     };
     c.method = format!(
-        "The model's yaw dynamics (1)-(2) are psi'' = tau_psi. With psi = psi^r(t), psi' = psi^r'(t) and tau = psi^r' (the Remark), the residual psi^r'' - tau is evaluated with exact jets at {} times along the curved point-to-point reference (psi^r varies) and along (17); second method: psi'' = tau integrated from psi^r(0), psi^r'(0) under each torque (Dormand-Prince 5(4)), max |psi - psi^r| over [0, T_f]. Tolerance {tol:.1e}.",
+        "tau_psi^r derived from model (1)-(2) by the symbolic engine: its psi row is the integrator psi' = w, so w = psi^r' along the reference, and its w row, affine in tau_psi, is solved for tau_psi at w' = psi^r''. That tau_psi^r and the Remark's tau = psi^r' are evaluated with exact jets of psi^r at {} times along the curved point-to-point reference (psi^r varies) and along (17), and compared; tolerance {tol:.1e}. Second method: the full model (1)-(2) integrated from the reference state under u = u^r, v = m g and each torque (Dormand-Prince 5(4)), max |psi - psi^r| over [0, T_f] on the curved reference.",
         n + 1
     );
     c.evidence = json!({
         "max_residual_printed_bump": num(res_b),
-        "max_residual_psi_ddot_bump": num(res_b_model),
         "max_residual_printed_r17": num(res_17),
         "sim_max_yaw_error_printed": num(sim_printed),
-        "sim_max_yaw_error_psi_ddot": num(sim_model),
+        "sim_max_yaw_error_model": num(sim_model),
         "tolerance": tol,
         "r17_psi_r_variation": num(psi17_var),
+        "tau_r_model": tau.to_plain(&yaw_names(false)),
+        "tau_r_from_printed_10": printed_yaw_torque().map_or(Value::Null, |e| json!(e.to_plain(&["tau_psi".into(), "psi^r'".into()]))),
     });
     if c.verdict == Verdict::Fails {
-        c.correction = Some(format!(
-            "For the model's yaw dynamics psi'' = tau_psi of (1)-(2), tau_psi^r = psi^r'' (residual {}; a yaw integrated under it follows psi^r to {} rad, under psi^r' it drifts by {} rad). tau^r = psi^r' is right only for the first-order yaw psi' = tau_psi printed in (10), which contradicts (1); and only tau^r = psi^r'' makes the Remark's closed loop Delta psi'' + k1 Delta psi' + k2 Delta psi = 0 follow. Along (17) psi^r varies by {} rad at most, and the two torques differ by {} at most.",
-            fmt(res_b_model),
-            fmt(sim_model),
-            fmt(sim_printed),
-            fmt(psi17_var),
-            fmt(res_17)
+        c.correction = Some(yaw_correction(
+            &tau,
+            res_b,
+            sim_model,
+            sim_printed,
+            psi17_var,
+            res_17,
         ));
     }
     c.details = vec![
-        display(
-            r"\ddot\psi = \tau_\psi \;\Rightarrow\; \tau_\psi^r = \ddot\psi^r,\qquad \ddot{\Delta\psi} = \tau_\psi - \ddot\psi^r",
-        ),
+        para("The torque that model (1)-(2) requires along a reference, from the symbolic engine:"),
+        display(format!(r"\tau_\psi^r = {}", tau.to_latex(&yaw_names(true)))),
         para(format!(
-            "Along the curved reference: |psi^r'' - psi^r'| up to {} rad/s^2; integrated yaw error under tau = psi^r': {} rad, under tau = psi^r'': {} rad. Along (17): residual {}, psi^r within {} rad of psi^r(0) = {} rad (so (17) cannot tell the two formulas apart).",
+            "Along the curved reference: |tau_model - psi^r'| up to {} rad/s^2; the model integrated under tau = psi^r' leaves psi^r by {} rad, under the model's tau_psi^r by {} rad. Along (17): difference {}, psi^r within {} rad of psi^r(0) = {} rad.",
             fmt(res_b),
             fmt(sim_printed),
             fmt(sim_model),
@@ -931,11 +1364,95 @@ fn yaw_claim<R: Reference>(
     Ok(c)
 }
 
-fn yaw_residual_abs(psi_ddot: f64, tau: f64) -> f64 {
-    crate::models::x4_flyer::tracking::yaw_residual(psi_ddot, tau).abs()
+fn yaw_correction(
+    tau: &Expr,
+    res_b: f64,
+    sim_model: f64,
+    sim_printed: f64,
+    psi17_var: f64,
+    res_17: f64,
+) -> String {
+    let from_10 = printed_yaw_torque()
+        .map(|e| format!(" The same solve on the printed first-order yaw row psi' = tau_psi of (10) gives tau_psi^r = {}, the Remark's formula: (10) and model (1)-(2) differ in the order of the yaw equation.", e.to_plain(&["tau_psi".into(), "psi^r'".into()])))
+        .unwrap_or_default();
+    format!(
+        "Model (1)-(2) requires tau_psi^r = {} (symbolic engine). It differs from psi^r' by up to {} rad/s^2 along the curved reference; the model integrated under it follows psi^r to {} rad, under psi^r' it drifts by {} rad.{from_10} Along (17) psi^r varies by {} rad at most and the two torques differ by {} at most{}.",
+        tau.to_plain(&yaw_names(false)),
+        fmt(res_b),
+        fmt(sim_model),
+        fmt(sim_printed),
+        fmt(psi17_var),
+        fmt(res_17),
+        if res_17 <= AD_TOL {
+            ", so (17) cannot tell them apart"
+        } else {
+            ""
+        }
+    )
 }
 
 // ----- plan.boundary ------------------------------------------------------------------------
+
+/// One printed boundary condition of (17) against the reference's exact derivative.
+struct Condition {
+    /// The derivative, e.g. `x^(2)`, and the condition, e.g. `x^(2)(T_f)`.
+    derivative: String,
+    name: String,
+    got: f64,
+    printed: f64,
+    met: bool,
+}
+
+fn boundary_conditions(r: &RationalPointToPoint) -> Vec<Condition> {
+    let (d0, d1) = (derivatives(r, 0.0, 2), derivatives(r, T_F, 2));
+    let mut out = Vec::new();
+    for (k, v0, v1) in printed::BOUNDARY_17 {
+        let tol = AD_TOL * (P_D / T_F.powi(k as i32)).max(1.0);
+        for (axis, name) in [(0usize, "x"), (1, "y")] {
+            for (at, d, v) in [("0", &d0, v0), ("T_f", &d1, v1)] {
+                let (got, printed) = (d[axis][k], v * P_D);
+                out.push(Condition {
+                    derivative: format!("{name}^({k})"),
+                    name: format!("{name}^({k})({at})"),
+                    got,
+                    printed,
+                    met: (got - printed).abs() <= tol,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The quintic of least degree meeting all six printed conditions of one axis, its largest
+/// boundary error, and its coefficients in tau = t / T_f divided by p_d.
+fn quintic_alternative() -> crate::Result<(f64, String)> {
+    let z = vec![0.0, 0.0, 0.0];
+    let q = PolynomialReference::hermite(T_F, std::slice::from_ref(&z), &[vec![P_D, 0.0, 0.0]])?;
+    let (q0, q1) = (derivatives(&q, 0.0, 2), derivatives(&q, T_F, 2));
+    let err = (0..3)
+        .map(|k| {
+            q0[0][k]
+                .abs()
+                .max((q1[0][k] - if k == 0 { P_D } else { 0.0 }).abs())
+        })
+        .fold(0.0, f64::max);
+    let tau = Expr::var(0);
+    let poly = q.coeffs[0]
+        .iter()
+        .enumerate()
+        .fold(Expr::zero(), |acc, (k, c)| {
+            // shown to 9 decimals: the solve leaves rounding in the last digits
+            let c = (c / P_D * 1e9).round() / 1e9;
+            let term = Expr::powi(tau.clone(), k as i32);
+            if c < 0.0 {
+                acc - Expr::cst(-c) * term
+            } else {
+                acc + Expr::cst(c) * term
+            }
+        });
+    Ok((err, poly.to_plain(&["tau".into()])))
+}
 
 fn boundary_claim() -> crate::Result<Claim> {
     let mut c = claim(
@@ -947,66 +1464,22 @@ fn boundary_claim() -> crate::Result<Claim> {
         target: vec![P_D, P_D],
         t_final_s: T_F,
     };
+    let conds = boundary_conditions(&r);
     let (d0, d1) = (derivatives(&r, 0.0, 2), derivatives(&r, T_F, 2));
-    let mut rows = Vec::new();
-    let mut violated = Vec::new();
-    for (k, v0, v1) in printed::BOUNDARY_17 {
-        for (axis, name) in [(0usize, "x"), (1, "y")] {
-            let scale = P_D / T_F.powi(k as i32);
-            let (g0, g1) = (d0[axis][k], d1[axis][k]);
-            let (w0, w1) = (v0 * P_D, v1 * P_D);
-            let ok0 = (g0 - w0).abs() <= AD_TOL * scale.max(1.0);
-            let ok1 = (g1 - w1).abs() <= AD_TOL * scale.max(1.0);
-            if !ok0 {
-                violated.push(format!("{name}^({k})(0)"));
-            }
-            if !ok1 {
-                violated.push(format!("{name}^({k})(T_f)"));
-            }
-            rows.push(row(vec![
-                format!("{name}^({k})"),
-                fmt(g0),
-                fmt(w0),
-                fmt(g1),
-                fmt(w1),
-            ]));
-        }
-    }
-    let mut dep = Vec::new();
-    let mut dep_rows = Vec::new();
-    for (pd, tf) in PLANS {
-        let r = RationalPointToPoint {
-            target: vec![pd, pd],
-            t_final_s: tf,
-        };
-        let (a, b) = (derivatives(&r, 0.0, 2), derivatives(&r, tf, 2));
-        dep.push(json!({"p_d": pd, "t_f": tf, "xddot_0": num(a[0][2]), "xddot_tf": num(b[0][2]), "xdot_0": num(a[0][1]), "xdot_tf": num(b[0][1])}));
-        dep_rows.push(row(vec![
-            format!("{pd}"),
-            format!("{tf}"),
-            fmt(a[0][2]),
-            fmt(b[0][2]),
-            fmt(2.0 * pd / (tf * tf)),
-        ]));
-    }
-    // The quintic with all six conditions, for the correction.
-    let z = vec![0.0, 0.0, 0.0];
-    let q = PolynomialReference::hermite(T_F, std::slice::from_ref(&z), &[vec![P_D, 0.0, 0.0]])?;
-    let (q0, q1) = (derivatives(&q, 0.0, 2), derivatives(&q, T_F, 2));
-    let qerr = (0..3)
-        .map(|k| {
-            (q0[0][k] - 0.0)
-                .abs()
-                .max((q1[0][k] - if k == 0 { P_D } else { 0.0 }).abs())
-        })
-        .fold(0.0, f64::max);
+    let violated: Vec<String> = conds
+        .iter()
+        .filter(|k| !k.met)
+        .map(|k| k.name.clone())
+        .collect();
+    let (dep, dep_rows) = boundary_dependence();
+    let (qerr, quintic) = quintic_alternative()?;
     c.verdict = if violated.is_empty() {
         Verdict::Holds
     } else {
         Verdict::Fails
     };
     c.method = format!(
-        "Exact derivatives (Taylor jets) of (17) at t = 0 and t = T_f up to order 2 for p_d = {P_D} m, T_f = {T_F} s, compared with the printed conditions (tolerance {AD_TOL:.0e} times p_d / T_f^k); repeated for {} (p_d, T_f) pairs.",
+        "Exact derivatives (Taylor jets) of (17) at t = 0 and t = T_f up to order 2 for p_d = {P_D} m, T_f = {T_F} s, compared with the printed conditions (tolerance {AD_TOL:.0e} times max(1, p_d / T_f^k)); repeated for {} (p_d, T_f) pairs.",
         PLANS.len()
     );
     c.evidence = json!({
@@ -1020,13 +1493,39 @@ fn boundary_claim() -> crate::Result<Claim> {
         "quintic_max_boundary_error": num(qerr),
     });
     if c.verdict == Verdict::Fails {
+        let met: Vec<String> = conds
+            .iter()
+            .filter(|k| k.met)
+            .map(|k| k.name.clone())
+            .collect();
+        let bad: Vec<String> = conds
+            .iter()
+            .filter(|k| !k.met)
+            .map(|k| format!("{} = {} (printed {})", k.name, fmt(k.got), fmt(k.printed)))
+            .collect();
         c.correction = Some(format!(
-            "(17) meets the position and velocity conditions but x^r''(0) = y^r''(0) = 2 p_d / T_f^2 = {} m/s^2 and x^r''(T_f) = -2 p_d / T_f^2 = {} m/s^2, nonzero for every p_d != 0. The quintic p_d (10 tau^3 - 15 tau^4 + 6 tau^5), tau = t / T_f, meets all six conditions (max error {}).",
-            fmt(d0[0][2]),
-            fmt(d1[0][2]),
+            "(17) meets {} but not {} (m/s^k). The polynomial of least degree with all six conditions per axis, p_d ({quintic}) with tau = t / T_f (Hermite interpolation), meets them to {}.",
+            if met.is_empty() {
+                "none of the conditions".to_string()
+            } else {
+                met.join(", ")
+            },
+            bad.join(", "),
             fmt(qerr)
         ));
     }
+    let rows = conds
+        .chunks(2)
+        .map(|w| {
+            row(vec![
+                w[0].derivative.clone(),
+                fmt(w[0].got),
+                fmt(w[0].printed),
+                fmt(w[1].got),
+                fmt(w[1].printed),
+            ])
+        })
+        .collect();
     c.details = vec![
         Block::Table {
             header: vec![
@@ -1038,19 +1537,40 @@ fn boundary_claim() -> crate::Result<Claim> {
             ],
             rows,
         },
-        para("Dependence on (p_d, T_f): x^r''(0) and x^r''(T_f) against 2 p_d / T_f^2:"),
+        para("Dependence on (p_d, T_f): x^r''(0) and x^r''(T_f), and x^r''(0) T_f^2 / p_d:"),
         Block::Table {
             header: vec![
                 "p_d [m]".into(),
                 "T_f [s]".into(),
                 "x''(0)".into(),
                 "x''(T_f)".into(),
-                "2 p_d / T_f^2".into(),
+                "x''(0) T_f^2 / p_d".into(),
             ],
             rows: dep_rows,
         },
     ];
     Ok(c)
+}
+
+fn boundary_dependence() -> (Vec<Value>, Vec<Vec<Vec<Inline>>>) {
+    let mut dep = Vec::new();
+    let mut rows = Vec::new();
+    for (pd, tf) in PLANS {
+        let r = RationalPointToPoint {
+            target: vec![pd, pd],
+            t_final_s: tf,
+        };
+        let (a, b) = (derivatives(&r, 0.0, 2), derivatives(&r, tf, 2));
+        dep.push(json!({"p_d": pd, "t_f": tf, "xddot_0": num(a[0][2]), "xddot_tf": num(b[0][2]), "xdot_0": num(a[0][1]), "xdot_tf": num(b[0][1])}));
+        rows.push(row(vec![
+            format!("{pd}"),
+            format!("{tf}"),
+            fmt(a[0][2]),
+            fmt(b[0][2]),
+            fmt(a[0][2] * tf * tf / pd),
+        ]));
+    }
+    (dep, rows)
 }
 
 // ----- plan.regular -------------------------------------------------------------------------
@@ -1063,101 +1583,52 @@ fn roots_json(r: &[Root], halve: bool) -> Value {
     )
 }
 
-fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::Result<Claim> {
-    let mut c = claim(
-        "plan.regular",
-        "Sec. 5-6",
-        "Reference (17) is a regular trajectory: u^r != 0 along it, as (11)-(12) require.",
-    );
+fn show_roots(v: &[Root]) -> String {
+    if v.is_empty() {
+        return "none".into();
+    }
+    v.iter()
+        .map(|x| format!("{} (multiplicity {})", fmt(x.t), x.multiplicity / 2))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Singular times of the model's and the printed u^r for each `(p_d, T_f)` of [`PLANS`]; how
+/// many plans have singular times, and how many only at T_f/2.
+fn regular_dependence(
+    p: &X4Params,
+) -> crate::Result<(Vec<Value>, Vec<Vec<Vec<Inline>>>, usize, usize)> {
     let opts = root_options();
-    let map = FlyerFlatMap {
-        params: *p,
-        branch: Branch::Atan2 { sign: 1.0 },
-    };
-    let mut dep = Vec::new();
-    let mut dep_rows = Vec::new();
+    let (mut dep, mut rows) = (Vec::new(), Vec::new());
     let (mut with_sing, mut at_half) = (0usize, 0usize);
     for (pd, tf) in PLANS {
         let r = RationalPointToPoint {
             target: vec![pd, pd],
             t_final_s: tf,
         };
-        let s = singular_points(&map, &r, &opts)?;
+        let s = singular_points(&model_flat_map(p), &r, &opts)?;
         let sp = singular_points(&PrintedFlatMap { sign: 1.0 }, &r, &opts)?;
         if !s.is_empty() {
             with_sing += 1;
-            if s.iter().all(|x| (x.t - 0.5 * tf).abs() <= 1e-9 * tf) {
-                at_half += 1;
-            }
+            at_half += usize::from(s.iter().all(|x| (x.t - 0.5 * tf).abs() <= 1e-9 * tf));
         }
         dep.push(json!({"p_d": pd, "t_f": tf, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "singular_times_printed": sp.iter().map(|x| num(x.t)).collect::<Vec<_>>()}));
-        let show = |v: &[Root]| {
-            v.iter()
-                .map(|x| format!("{} (multiplicity {})", fmt(x.t), x.multiplicity / 2))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        dep_rows.push(row(vec![
+        rows.push(row(vec![
             format!("{pd}"),
             format!("{tf}"),
-            show(&s),
-            show(&sp),
+            show_roots(&s),
+            show_roots(&sp),
         ]));
     }
-    let r17 = RationalPointToPoint {
-        target: vec![P_D, P_D],
-        t_final_s: T_F,
-    };
-    let inputs = ReferenceInputs::new(*p, &r17, sing);
-    let psi0 = inputs.at(0.0).psi;
-    let psi_var = (0..=400)
-        .map(|k| wrap_angle(inputs.at(T_F * k as f64 / 400.0).psi - psi0).abs())
-        .fold(0.0, f64::max);
-    c.verdict = if sing.is_empty() {
-        Verdict::Holds
-    } else {
-        Verdict::Fails
-    };
-    c.method = format!(
-        "u^r from the model's flat map vanishes exactly where (x^r'')^2 + (y^r'')^2 = 0; its roots on [0, T_f] are found by bracketing on a grid of {} cells (sign changes of the function and of its exact derivative, bisection to machine precision), with multiplicity from exact jets; the multiplicity of u^r is half that of its square. Same for the printed u^r = sqrt((x^r')^2 + (y^r')^2). p_d = {P_D} m, T_f = {T_F} s, and {} other (p_d, T_f) pairs.",
-        opts.grid,
-        PLANS.len() - 1
-    );
-    c.evidence = json!({
-        "p_d": P_D, "t_f": T_F,
-        "singular_times": sing.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
-        "singular_multiplicities": sing.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
-        "singular_times_printed": sing_printed.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
-        "singular_multiplicities_printed": sing_printed.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
-        "roots_of_square": roots_json(sing, false),
-        "dependence": dep,
-    });
-    if c.verdict == Verdict::Fails {
-        c.correction = Some(format!(
-            "Along (17) the model's u^r vanishes at t = {} s (multiplicity {}; {}), {} of the {} (p_d, T_f) pairs tried have singular times, {} of them only at T_f/2; on the continuous branch psi^r stays within {} rad of {} rad. The printed u^r vanishes at {}. On any straight rest-to-rest path the acceleration must reverse (Rolle's theorem on x^r'), so u^r must vanish; a reference that leaves the line can keep u^r away from zero (tracking.corrected).",
-            sing.iter().map(|x| fmt(x.t)).collect::<Vec<_>>().join(", "),
-            sing.iter()
-                .map(|x| (x.multiplicity / 2).to_string())
-                .collect::<Vec<_>>()
-                .join(", "),
-            if sing.iter().all(|x| (x.multiplicity / 2) % 2 == 1) {
-                "odd: u^r changes sign there"
-            } else {
-                "some of even multiplicity: u^r touches zero"
-            },
-            with_sing,
-            PLANS.len(),
-            at_half,
-            fmt(psi_var),
-            fmt(psi0),
-            sing_printed
-                .iter()
-                .map(|x| format!("{} s", fmt(x.t)))
-                .collect::<Vec<_>>()
-                .join(" and ")
-        ));
-    }
-    // The usual alternatives with the same endpoints, for comparison.
+    Ok((dep, rows, with_sing, at_half))
+}
+
+/// Singular times of the model's u^r on the usual alternatives with the same endpoints.
+fn regular_alternatives<R: Reference>(
+    p: &X4Params,
+    bump: &R,
+) -> crate::Result<Vec<(&'static str, Vec<Root>)>> {
+    let (opts, map) = (root_options(), model_flat_map(p));
     let z = vec![0.0, 0.0, 0.0];
     let quintic = PolynomialReference::hermite(
         T_F,
@@ -1169,27 +1640,7 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
         &[vec![0.0, 0.0], vec![0.0, 0.0]],
         &[vec![P_D, 0.0], vec![P_D, 0.0]],
     )?;
-    let (bh, _) = best_bump(
-        p,
-        &RunConfig {
-            quick: true,
-            ..Default::default()
-        },
-    )?;
-    let bump = lateral_bump_reference(P_D, T_F, bh)?;
-    let mut alt_rows = Vec::new();
-    let mut alt_ev = Vec::new();
-    let show = |v: &[Root]| {
-        if v.is_empty() {
-            "none".to_string()
-        } else {
-            v.iter()
-                .map(|x| format!("{} (multiplicity {})", fmt(x.t), x.multiplicity / 2))
-                .collect::<Vec<_>>()
-                .join(", ")
-        }
-    };
-    for (name, s) in [
+    Ok(vec![
         (
             "cubic rest-to-rest, diagonal",
             singular_points(&map, &cubic, &opts)?,
@@ -1200,15 +1651,66 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
         ),
         (
             "quintic + lateral bump",
-            singular_points(&map, &bump, &opts)?,
+            singular_points(&map, bump, &opts)?,
         ),
-    ] {
-        alt_ev.push(json!({"reference": name, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "multiplicities": s.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>()}));
-        alt_rows.push(row(vec![name.into(), show(&s)]));
+    ])
+}
+
+fn regular_claim<R: Reference>(
+    p: &X4Params,
+    sing: &[Root],
+    sing_printed: &[Root],
+    bump: &R,
+) -> crate::Result<Claim> {
+    let mut c = claim(
+        "plan.regular",
+        "Sec. 5-6",
+        "Reference (17) is a regular trajectory: u^r != 0 along it, as (11)-(12) require.",
+    );
+    let (dep, dep_rows, with_sing, at_half) = regular_dependence(p)?;
+    let r17 = RationalPointToPoint {
+        target: vec![P_D, P_D],
+        t_final_s: T_F,
+    };
+    let inputs = ReferenceInputs::new(*p, &r17, sing);
+    let psi0 = inputs.at(0.0).psi;
+    let psi_var = (0..=400)
+        .map(|k| wrap_angle(inputs.at(T_F * k as f64 / 400.0).psi - psi0).abs())
+        .fold(0.0, f64::max);
+    let alternatives = regular_alternatives(p, bump)?;
+    c.verdict = if sing.is_empty() {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
+    c.method = format!(
+        "u^r from the model's flat map vanishes exactly where (x^r'')^2 + (y^r'')^2 = 0; its roots on [0, T_f] are found by bracketing on a grid of {} cells (sign changes of the function and of its exact derivative, bisection to machine precision), with multiplicity from exact jets; the multiplicity of u^r is half that of its square. Same for the printed u^r = sqrt((x^r')^2 + (y^r')^2). p_d = {P_D} m, T_f = {T_F} s, and {} other (p_d, T_f) pairs.",
+        root_options().grid,
+        PLANS.len() - 1
+    );
+    c.evidence = json!({
+        "p_d": P_D, "t_f": T_F,
+        "singular_times": sing.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
+        "singular_multiplicities": sing.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
+        "singular_times_printed": sing_printed.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
+        "singular_multiplicities_printed": sing_printed.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
+        "roots_of_square": roots_json(sing, false),
+        "dependence": dep,
+        "alternatives": alternatives.iter().map(|(name, s)| json!({"reference": name, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "multiplicities": s.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>()})).collect::<Vec<_>>(),
+    });
+    if c.verdict == Verdict::Fails {
+        c.correction = Some(regular_correction(
+            sing,
+            sing_printed,
+            (with_sing, at_half),
+            (psi_var, psi0),
+            &alternatives,
+        ));
     }
-    if let Value::Object(m) = &mut c.evidence {
-        m.insert("alternatives".into(), Value::Array(alt_ev));
-    }
+    let alt_rows = alternatives
+        .iter()
+        .map(|(name, s)| row(vec![name.to_string(), show_roots(s)]))
+        .collect();
     c.details = vec![
         para("Singular times (s) with the multiplicity of u^r, per (p_d, T_f):"),
         Block::Table {
@@ -1230,6 +1732,52 @@ fn regular_claim(p: &X4Params, sing: &[Root], sing_printed: &[Root]) -> crate::R
         Block::Figure("flat-ur".into()),
     ];
     Ok(c)
+}
+
+fn regular_correction(
+    sing: &[Root],
+    sing_printed: &[Root],
+    (with_sing, at_half): (usize, usize),
+    (psi_var, psi0): (f64, f64),
+    alternatives: &[(&str, Vec<Root>)],
+) -> String {
+    let odd = sing.iter().all(|x| (x.multiplicity / 2) % 2 == 1);
+    let regular: Vec<&str> = alternatives
+        .iter()
+        .filter(|a| a.1.is_empty())
+        .map(|a| a.0)
+        .collect();
+    let singular: Vec<String> = alternatives
+        .iter()
+        .filter(|a| !a.1.is_empty())
+        .map(|a| format!("{} ({})", a.0, show_roots(&a.1)))
+        .collect();
+    format!(
+        "Along (17) the model's u^r vanishes at t = {} s ({}); {with_sing} of the {} (p_d, T_f) pairs tried have singular times, {at_half} of them only at T_f/2; on the continuous branch psi^r stays within {} rad of {} rad. The printed u^r vanishes at {}. Of the other references with the same endpoints, {} {}.",
+        show_roots(sing),
+        if odd {
+            "odd multiplicity: u^r changes sign there"
+        } else {
+            "some of even multiplicity: u^r touches zero"
+        },
+        PLANS.len(),
+        fmt(psi_var),
+        fmt(psi0),
+        show_roots(sing_printed),
+        if singular.is_empty() {
+            "none is singular".to_string()
+        } else {
+            format!("{} are singular too", singular.join(", "))
+        },
+        if regular.is_empty() {
+            "and none is regular".to_string()
+        } else {
+            format!(
+                "and {} has no singular time (tracking.corrected uses it)",
+                regular.join(", ")
+            )
+        }
+    )
 }
 
 // ----- tracking.corrected -------------------------------------------------------------------
@@ -1282,40 +1830,60 @@ fn path_series(run: &Run, label: &str, style: SeriesStyle) -> Series {
     }
 }
 
-#[allow(
-    clippy::too_many_arguments,
-    reason = "one call site, the pieces of one analysis"
-)]
-fn corrected_analysis<R: Reference>(
-    p: &X4Params,
-    r17: &RationalPointToPoint,
-    sing: &[Root],
-    sing_printed: &[Root],
-    bump: &R,
+/// The references and laws of `tracking.corrected`.
+struct Setup<'a, R: Reference> {
+    p: X4Params,
+    r17: &'a RationalPointToPoint,
+    sing: &'a [Root],
+    sing_printed: &'a [Root],
+    bump: &'a R,
+    bump_sing: Vec<Root>,
     bump_h: (f64, Vec<(f64, f64)>),
-    printed_runs: &[Run],
+    tau: Tape,
+}
+
+impl<'a, R: Reference> Setup<'a, R> {
+    fn on17(&self, law: Law, gains: Gains, delta: f64) -> Tracker<'a, RationalPointToPoint> {
+        trackers(&self.p, self.r17, self.sing, law, gains, delta)
+    }
+    fn on_bump(&self, gains: Gains) -> Tracker<'_, R> {
+        Tracker {
+            inputs: ReferenceInputs::new(self.p, self.bump, &self.bump_sing),
+            law: Law::Corrected,
+            gains,
+            delta: 0.0,
+        }
+    }
+    /// The model's `tau^r` (flat.yaw-reference) at a reference point.
+    fn tau_ref(&self, r: &RefPoint) -> f64 {
+        self.tau.eval(&yaw_vars(&self.p, r))[0]
+    }
+}
+
+/// The runs from each initial error: printed, corrected, the Remark's yaw loop and the exact
+/// flat inverse on (17), and the corrected law on the curved reference.
+struct Runs<'a> {
+    printed: &'a [Run],
+    corr: Vec<Run>,
+    yaw: Vec<Run>,
+    finv: Vec<Run>,
+    onbump: Vec<Run>,
+}
+
+fn corrected_runs<'a, R: Reference>(
+    s: &Setup<'_, R>,
+    printed: &'a [Run],
     cfg: &RunConfig,
-) -> crate::Result<(Analysis, Vec<Figure>)> {
+) -> crate::Result<Runs<'a>> {
     let n_out = cfg.pick(500, 200);
     let gains = Gains::uniform(K1, K2);
-    let corrected = trackers(p, r17, sing, Law::Corrected, gains, DELTA);
-    let sb = singular_points(
-        &FlyerFlatMap {
-            params: *p,
-            branch: Branch::Atan2 { sign: 1.0 },
-        },
-        bump,
-        &root_options(),
-    )?;
-    let bump_tr = Tracker {
-        inputs: ReferenceInputs::new(*p, bump, &sb),
-        law: Law::Corrected,
-        gains,
-        delta: 0.0,
-    };
-    // Runs: corrected on (17), yaw loop on (17), corrected on the bump reference.
+    let (corrected, flat_inv, bump_tr) = (
+        s.on17(Law::Corrected, gains, DELTA),
+        s.on17(Law::FlatInverse, gains, DELTA),
+        s.on_bump(gains),
+    );
     let ne = INITIAL_ERRORS.len();
-    let flat_inv = trackers(p, r17, sing, Law::FlatInverse, gains, DELTA);
+    let tau = |r: &RefPoint| s.tau_ref(r);
     let jobs: Vec<crate::Result<Run>> = crate::parallel::map(4 * ne, |j| {
         let (name, e0) = INITIAL_ERRORS[j % ne];
         Ok(match j / ne {
@@ -1323,6 +1891,7 @@ fn corrected_analysis<R: Reference>(
             1 => simulate_yaw_loop(
                 &corrected,
                 YAW,
+                &tau,
                 e0,
                 n_out,
                 H_MAX,
@@ -1344,149 +1913,235 @@ fn corrected_analysis<R: Reference>(
             )?,
         })
     });
-    let runs: Vec<Run> = jobs.into_iter().collect::<crate::Result<_>>()?;
-    let (corr, yaw, finv, onbump) = (
-        &runs[..ne],
-        &runs[ne..2 * ne],
-        &runs[2 * ne..3 * ne],
-        &runs[3 * ne..],
-    );
+    let mut runs: Vec<Run> = jobs.into_iter().collect::<crate::Result<_>>()?;
+    let onbump = runs.split_off(3 * ne);
+    let finv = runs.split_off(2 * ne);
+    let yaw = runs.split_off(ne);
+    Ok(Runs {
+        printed,
+        corr: runs,
+        yaw,
+        finv,
+        onbump,
+    })
+}
 
-    let mut rows = Vec::new();
-    let mut ev_runs = Vec::new();
-    for (i, (name, e0)) in INITIAL_ERRORS.iter().enumerate() {
-        for (law, run) in [
-            ("printed", &printed_runs[i]),
-            ("corrected", &corr[i]),
-            ("yaw loop (Remark)", &yaw[i]),
-            ("exact flat inverse", &finv[i]),
-            ("corrected, bump ref.", &onbump[i]),
-        ] {
-            rows.push(row(vec![
-                name.to_string(),
-                law.into(),
-                fmt(run.max_error()),
-                final_label(run),
-                fmt(run.max_dpsi),
-                fmt(run.max_yaw_rate()),
-            ]));
-            ev_runs.push(json!({"initial_error": e0.to_vec(), "law": law, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num), "max_abs_dpsi": num(run.max_dpsi), "max_yaw_rate": num(run.max_yaw_rate())}));
+impl Runs<'_> {
+    fn laws(&self, i: usize) -> [(&'static str, &Run); 5] {
+        [
+            ("printed", &self.printed[i]),
+            ("corrected", &self.corr[i]),
+            ("yaw loop (Remark)", &self.yaw[i]),
+            ("exact flat inverse", &self.finv[i]),
+            ("corrected, bump ref.", &self.onbump[i]),
+        ]
+    }
+    fn table(&self) -> (Vec<Vec<Vec<Inline>>>, Vec<Value>) {
+        let (mut rows, mut ev) = (Vec::new(), Vec::new());
+        for (i, (name, e0)) in INITIAL_ERRORS.iter().enumerate() {
+            for (law, run) in self.laws(i) {
+                rows.push(row(vec![
+                    name.to_string(),
+                    law.into(),
+                    fmt(run.max_error()),
+                    final_label(run),
+                    fmt(run.max_dpsi),
+                    fmt(run.max_yaw_rate()),
+                ]));
+                ev.push(json!({"initial_error": e0.to_vec(), "law": law, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num), "max_abs_dpsi": num(run.max_dpsi), "max_yaw_rate": num(run.max_yaw_rate())}));
+            }
         }
+        (rows, ev)
     }
-    // Dependence on delta (antisymmetric error, (17)) and on the gains (bump reference).
+}
+
+fn finals(runs: &[Run]) -> String {
+    runs.iter().map(final_label).collect::<Vec<_>>().join(", ")
+}
+
+/// The initial errors (names) from which a run converged.
+fn recovered(runs: &[Run]) -> Vec<&'static str> {
+    runs.iter()
+        .zip(INITIAL_ERRORS)
+        .filter(|(r, (_, e0))| converged(r, *e0))
+        .map(|(_, (n, _))| n)
+        .collect()
+}
+
+/// Dependence on delta of the corrected law on (17) from the antisymmetric error.
+fn delta_dependence<R: Reference>(s: &Setup<'_, R>, cfg: &RunConfig) -> crate::Result<Vec<Run>> {
     let e_asym = INITIAL_ERRORS[1].1;
-    let delta_runs: Vec<crate::Result<Run>> = crate::parallel::map(DELTAS.len(), |i| {
-        let tr = trackers(p, r17, sing, Law::Corrected, gains, DELTAS[i]);
-        Ok(simulate_tracker(&tr, e_asym, n_out, H_MAX, "delta")?)
+    let runs: Vec<crate::Result<Run>> = crate::parallel::map(DELTAS.len(), |i| {
+        let tr = s.on17(Law::Corrected, Gains::uniform(K1, K2), DELTAS[i]);
+        Ok(simulate_tracker(
+            &tr,
+            e_asym,
+            cfg.pick(500, 200),
+            H_MAX,
+            "delta",
+        )?)
     });
-    let mut delta_rows = Vec::new();
-    let mut ev_delta = Vec::new();
-    for (d, run) in DELTAS.iter().zip(delta_runs) {
-        let run = run?;
-        delta_rows.push(row(vec![
-            fmt(*d),
-            fmt(1.0 / (2.0 * d)),
-            fmt(run.max_error()),
-            final_label(&run),
-            fmt(run.max_dpsi),
-        ]));
-        ev_delta.push(json!({"delta": d, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num), "max_abs_dpsi": num(run.max_dpsi)}));
-    }
-    let gain_runs: Vec<crate::Result<(Run, Run)>> = crate::parallel::map(GAIN_SET.len(), |i| {
+    runs.into_iter().collect()
+}
+
+/// Dependence on the gains of the corrected law on the curved reference and on (17), from the
+/// antisymmetric error.
+fn gain_dependence<R: Reference>(
+    s: &Setup<'_, R>,
+    cfg: &RunConfig,
+) -> crate::Result<Vec<(Run, Run)>> {
+    let e_asym = INITIAL_ERRORS[1].1;
+    let n_out = cfg.pick(500, 200);
+    let runs: Vec<crate::Result<(Run, Run)>> = crate::parallel::map(GAIN_SET.len(), |i| {
         let g = Gains::uniform(GAIN_SET[i].0, GAIN_SET[i].1);
-        let a = Tracker {
-            inputs: ReferenceInputs::new(*p, bump, &sb),
-            law: Law::Corrected,
-            gains: g,
-            delta: 0.0,
-        };
-        let b = trackers(p, r17, sing, Law::Corrected, g, DELTA);
+        let (a, b) = (s.on_bump(g), s.on17(Law::Corrected, g, DELTA));
         Ok((
             simulate_tracker(&a, e_asym, n_out, H_MAX, "gains")?,
             simulate_tracker(&b, e_asym, n_out, H_MAX, "gains")?,
         ))
     });
-    let mut gain_rows = Vec::new();
-    let mut ev_gain = Vec::new();
-    for ((k1, k2), pair) in GAIN_SET.iter().zip(gain_runs) {
-        let (a, b) = pair?;
-        gain_rows.push(row(vec![
-            format!("({k1}, {k2})"),
-            final_label(&a),
-            fmt(b.max_error()),
-            final_label(&b),
-        ]));
-        ev_gain.push(json!({"k1": k1, "k2": k2, "bump_final_error": num(a.final_error()), "bump_escaped_at": a.escaped_at.map_or(Value::Null, num), "r17_max_error": num(b.max_error()), "r17_final_error": num(b.final_error()), "r17_escaped_at": b.escaped_at.map_or(Value::Null, num)}));
-    }
-    // Linearization of the corrected law away from the singular time.
-    let sing_t: Vec<f64> = sing.iter().map(|r| r.t).collect();
-    let (cmax, cmin, cdef, _, _) =
-        linearization_scan(&corrected, cfg.pick(200, 50), &sing_t, 0.05 * T_F);
-    let (bmax, _, bdef, _, _) = linearization_scan(&bump_tr, cfg.pick(200, 50), &[], 0.0);
-    let ev_lin = eigenvalues(&corrected.error_linearization(0.3 * T_F).0);
-    let min_u_bump = min_thrust(p, bump, cfg.pick(4000, 1000));
+    runs.into_iter().collect()
+}
 
-    let finals = |runs: &[Run]| runs.iter().map(final_label).collect::<Vec<_>>().join(", ");
-    let recovered = |runs: &[Run]| {
-        runs.iter()
-            .zip(INITIAL_ERRORS)
-            .filter(|(r, (_, e0))| {
-                r.escaped_at.is_none()
-                    && r.final_error() < 0.1 * (e0[0] * e0[0] + e0[2] * e0[2]).sqrt()
-            })
-            .count()
+/// `Some(true)` when `v` increases, `Some(false)` when it decreases (weakly, over all entries),
+/// `None` otherwise.
+fn monotone(v: &[f64]) -> Option<bool> {
+    if v.windows(2).all(|w| w[1] >= w[0]) {
+        Some(true)
+    } else if v.windows(2).all(|w| w[1] <= w[0]) {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Scans of the corrected law on (17) (away from its singular times), the exact flat inverse
+/// on (17), and the corrected law on the curved reference, against the decoupled dynamics.
+struct Linearizations {
+    corrected: Scan,
+    flat_inverse: Scan,
+    bump: Scan,
+    eigenvalues: Vec<(f64, f64)>,
+}
+
+fn linearizations<R: Reference>(s: &Setup<'_, R>, cfg: &RunConfig) -> Linearizations {
+    let g = Gains::uniform(K1, K2);
+    let target = second_order_error_matrix(&[(K1, K2), (K1, K2)]);
+    let sing_t: Vec<f64> = s.sing.iter().map(|r| r.t).collect();
+    let n = cfg.pick(200, 50);
+    let corrected = s.on17(Law::Corrected, g, DELTA);
+    Linearizations {
+        corrected: linearization_scan(&corrected, n, &sing_t, 0.05 * T_F, Some(&target)),
+        flat_inverse: linearization_scan(
+            &s.on17(Law::FlatInverse, g, DELTA),
+            n,
+            &sing_t,
+            0.05 * T_F,
+            Some(&target),
+        ),
+        bump: linearization_scan(&s.on_bump(g), n, &[], 0.0, Some(&target)),
+        eigenvalues: eigenvalues(&corrected.error_linearization(0.3 * T_F).0),
+    }
+}
+
+/// Largest |derivative of order 1, 2| of a reference at its two ends, and the largest
+/// endpoint error against (0, 0) and (p_d, p_d).
+fn rest_at_ends<R: Reference>(r: &R) -> (f64, f64) {
+    let (a, b) = (derivatives(r, 0.0, 2), derivatives(r, r.t_final(), 2));
+    let mut rest = 0.0_f64;
+    let mut ends = 0.0_f64;
+    for i in 0..r.dim() {
+        rest = rest
+            .max(a[i][1].abs())
+            .max(a[i][2].abs())
+            .max(b[i][1].abs())
+            .max(b[i][2].abs());
+        ends = ends.max(a[i][0].abs()).max((b[i][0] - P_D).abs());
+    }
+    (rest, ends)
+}
+
+fn is_hurwitz_solution(sc: &Scan) -> bool {
+    sc.defect <= DEFECT_TOL && sc.abscissa_max < -HURWITZ_MARGIN
+}
+
+fn summary<R: Reference>(
+    s: &Setup<'_, R>,
+    runs: &Runs<'_>,
+    lin: &Linearizations,
+    min_u_bump: f64,
+) -> String {
+    let law = if is_hurwitz_solution(&lin.corrected) {
+        format!(
+            "has the reference as a solution (defect {} m/s^2) and a Hurwitz linearization (spectral abscissa {} 1/s) away from it",
+            fmt(lin.corrected.defect),
+            fmt(lin.corrected.abscissa_max)
+        )
+    } else {
+        format!(
+            "has defect {} m/s^2 and spectral abscissa up to {} 1/s away from it",
+            fmt(lin.corrected.defect),
+            fmt(lin.corrected.abscissa_max)
+        )
     };
+    let count = |r: &[Run]| {
+        format!(
+            "{} of {} reduced tenfold",
+            recovered(r).len(),
+            INITIAL_ERRORS.len()
+        )
+    };
+    format!(
+        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) u^r vanishes at t = {} s. The law rebuilt from the model (the model's flat map for u^r, psi^r; (Delta u, Delta psi) = m M^+ nu with the AD Jacobian M, damped inverse delta = {DELTA} N) {law}; from the {} initial errors its final errors are [{}] m ({}). The Remark's yaw loop with the model's tau_psi^r: [{}] m ({}). Exact inversion through the flat map: [{}] m ({}, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, singular times: {}) the corrected law with the exact inverse gives [{}] m.",
+        show_roots(s.sing),
+        INITIAL_ERRORS.len(),
+        finals(&runs.corr),
+        count(&runs.corr),
+        finals(&runs.yaw),
+        count(&runs.yaw),
+        finals(&runs.finv),
+        count(&runs.finv),
+        fmt(runs.finv.iter().map(Run::max_yaw_rate).fold(0.0, f64::max)),
+        fmt(s.bump_h.0),
+        fmt(min_u_bump),
+        show_roots(&s.bump_sing),
+        finals(&runs.onbump)
+    )
+}
+
+fn corrected_analysis<R: Reference>(
+    s: &Setup<'_, R>,
+    printed_runs: &[Run],
+    cfg: &RunConfig,
+) -> crate::Result<(Analysis, Vec<Figure>)> {
+    let runs = corrected_runs(s, printed_runs, cfg)?;
+    let deltas = delta_dependence(s, cfg)?;
+    let gains = gain_dependence(s, cfg)?;
+    let lin = linearizations(s, cfg);
+    let min_u_bump = min_thrust(&s.p, s.bump, cfg.pick(4000, 1000));
     let max_u17 = (0..=400)
         .map(|k| {
-            ReferenceInputs::new(*p, r17, sing)
+            ReferenceInputs::new(s.p, s.r17, s.sing)
                 .at(T_F * k as f64 / 400.0)
                 .u
                 .abs()
         })
         .fold(0.0, f64::max);
-    let summary = format!(
-        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) u^r vanishes at t = {} s. The law rebuilt from the model (flat map u^r = s m |(x^r'', y^r'')|, psi^r = atan2; (Delta u, Delta psi) = m M^+ nu with the AD Jacobian M, damped inverse delta = {DELTA} N) has zero defect and a Hurwitz linearization (spectral abscissa {} 1/s) away from it; from the {} initial errors its final errors are [{}] m ({} of {} reduced tenfold). The Remark's yaw loop: [{}] m ({} reduced; it leaves the error transverse to the thrust uncorrected). Exact inversion through the flat map: [{}] m ({} reduced, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, no singular time) the corrected law with the exact inverse gives [{}] m.",
-        sing_t
-            .iter()
-            .map(|t| fmt(*t))
-            .collect::<Vec<_>>()
-            .join(", "),
-        fmt(cmax),
-        INITIAL_ERRORS.len(),
-        finals(corr),
-        recovered(corr),
-        INITIAL_ERRORS.len(),
-        finals(yaw),
-        recovered(yaw),
-        finals(finv),
-        recovered(finv),
-        fmt(finv.iter().map(Run::max_yaw_rate).fold(0.0, f64::max)),
-        fmt(bump_h.0),
-        fmt(min_u_bump),
-        finals(onbump)
+    let (table_rows, ev_runs) = runs.table();
+    let summary = summary(s, &runs, &lin, min_u_bump);
+    let evidence = corrected_evidence(
+        s,
+        &lin,
+        ev_runs,
+        &deltas,
+        &gains,
+        (min_u_bump, max_u17),
+        cfg,
     );
-    let evidence = json!({
-        "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA, "yaw_k1": YAW.k1, "yaw_k2": YAW.k2, "mass": p.mass_kg,
-        "initial_errors": INITIAL_ERRORS.iter().map(|(n, e)| json!({"name": n, "error": e.to_vec()})).collect::<Vec<_>>(),
-        "singular_times": sing_t.iter().map(|t| num(*t)).collect::<Vec<_>>(),
-        "singular_times_printed": sing_printed.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
-        "corrected_abscissa_max": num(cmax), "corrected_abscissa_min": num(cmin), "corrected_defect": num(cdef),
-        "corrected_eigenvalues_at_0.3tf": ev_lin.iter().map(|e| json!([num(e.0), num(e.1)])).collect::<Vec<_>>(),
-        "bump_height": bump_h.0,
-        "bump_height_table": bump_h.1.iter().map(|(h, m)| json!({"h": h, "min_abs_u_r": num(*m)})).collect::<Vec<_>>(),
-        "bump_min_abs_u_r": num(min_u_bump),
-        "bump_abscissa_max": num(bmax), "bump_defect": num(bdef),
-        "bump_singular_times": sb.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
-        "runs": ev_runs,
-        "r17_max_abs_u_r": num(max_u17),
-        "delta_dependence": ev_delta,
-        "gain_dependence": ev_gain,
-        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}, steps <= {H_MAX} s, {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, n_out + 1),
-    });
-    let details = vec![
+    let mut details = vec![
         para(format!(
-            "Numbers used: m = {} kg, p_d = {P_D} m, T_f = {T_F} s, gains k1 = {K1}, k2 = {K2} on both axes, regularization delta = {DELTA} N (the corrected law's inverse is the damped inverse M^T (M M^T + delta^2 I)^-1, which equals M^-1 where |u^r| >> delta; its gain on Delta psi, sigma/(sigma^2 + delta^2) for the singular value sigma ~ |u^r|, is at most 1/(2 delta), reached where |u^r| = delta, and falls to 0 where u^r = 0), yaw-loop gains k1 = {}, k2 = {}. Initial errors (Dx, Dx', Dy, Dy') are listed in the table.",
-            p.mass_kg, YAW.k1, YAW.k2
+            "Numbers used: m = {} kg, p_d = {P_D} m, T_f = {T_F} s, gains k1 = {K1}, k2 = {K2} on both axes, regularization delta = {DELTA} N (the corrected law's inverse is the damped inverse M^T (M M^T + delta^2 I)^-1, which equals M^-1 for delta = 0; along a singular direction with singular value sigma it acts as sigma/(sigma^2 + delta^2) <= 1/(2 delta) instead of 1/sigma), yaw-loop gains k1 = {}, k2 = {}. Initial errors (Dx, Dx', Dy, Dy') are listed in the table.",
+            s.p.mass_kg, YAW.k1, YAW.k2
         )),
         para(
             "Position error (m) and largest yaw deviation |psi - psi^r| (rad) per law and initial error:",
@@ -1500,64 +2155,13 @@ fn corrected_analysis<R: Reference>(
                 "max |Delta psi|".into(),
                 "max |psi'| [rad/s]".into(),
             ],
-            rows,
+            rows: table_rows,
         },
-        para(format!(
-            "The Jacobian-based law is a linearization about the reference: it needs m |nu| << |u^r|, and along (17) |u^r| never exceeds {} N (a reference acceleration of {} m/s^2), so errors of a few centimetres already leave its linear range near the singular time; an initial error that is not reduced tenfold at T_f in the table has left it. The exact flat inverse needs no linearization (its error dynamics are exactly Delta'' = nu), at the price of yaw jumps where the commanded acceleration passes through zero (largest yaw rate in the table).",
-            fmt(max_u17),
-            fmt(max_u17 / p.mass_kg)
-        )),
-        para(
-            "Near the singular time the corrected law's Delta psi = m (cos psi^r nu_x - sin psi^r nu_y) / u^r diverges unless the error is along the thrust direction (the symmetric error is, the antisymmetric one is transverse). The damped inverse passes through it; its cost grows with delta (the transverse error is uncorrected while |u^r| < delta) and its peak yaw demand grows as delta shrinks:",
-        ),
-        Block::Table {
-            header: vec![
-                "delta [N]".into(),
-                "max gain 1/(2 delta)".into(),
-                "max |e|".into(),
-                "|e(T_f)|".into(),
-                "max |Delta psi|".into(),
-            ],
-            rows: delta_rows,
-        },
-        para(
-            "The yaw-torque loop of the Remark (yaw as a state of model (2), tau = psi^r'' - k1 Delta psi' - k2 Delta psi) drives psi to psi^r, so no yaw is left for the transverse error: along (17) the antisymmetric error is never corrected (the cost of that way through the singularity), while the symmetric one is.",
-        ),
-        para(format!(
-            "A reference with the same endpoints and rest at both ends that avoids the singularity: the quintic rest-to-rest profile along the diagonal plus a lateral bump h 16 tau^2 (1 - tau)^2 along (1, -1)/sqrt 2; the height is chosen to maximize min |u^r| (h = {} m gives {} N; table in the evidence). No singular time is found along it, and the exact inverse (delta = 0) tracks it (spectral abscissa {} 1/s, defect {}).",
-            fmt(bump_h.0),
-            fmt(min_u_bump),
-            fmt(bmax),
-            fmt(bdef)
-        )),
-        para("Dependence on the gains (antisymmetric initial error):"),
-        Block::Table {
-            header: vec![
-                "(k1, k2)".into(),
-                "bump ref. |e(T_f)|".into(),
-                "(17) max |e|".into(),
-                "(17) |e(T_f)|".into(),
-            ],
-            rows: gain_rows,
-        },
-        Block::Figure("fig5-tracking-path".into()),
-        Block::Figure("fig6-yaw".into()),
-        Block::Figure("flat-tracking-error".into()),
-        Block::Figure("flat-ur".into()),
     ];
-    let figures = figures(
-        p,
-        r17,
-        bump,
-        sing,
-        sing_printed,
-        printed_runs,
-        corr,
-        yaw,
-        finv,
-        onbump,
-        cfg,
-    );
+    details.extend(law_paragraphs(s, &runs, &lin, max_u17));
+    details.extend(delta_blocks(&deltas));
+    details.extend(bump_blocks(s, &lin, &gains, min_u_bump));
+    let figures = figures(s, &runs, cfg);
     Ok((
         Analysis {
             id: "tracking.corrected".into(),
@@ -1569,127 +2173,304 @@ fn corrected_analysis<R: Reference>(
     ))
 }
 
-#[allow(
-    clippy::too_many_arguments,
-    reason = "one call site, the pieces of one analysis"
-)]
-fn figures<R: Reference>(
-    p: &X4Params,
-    r17: &RationalPointToPoint,
-    bump: &R,
-    sing: &[Root],
-    sing_printed: &[Root],
-    printed_runs: &[Run],
-    corr: &[Run],
-    yaw: &[Run],
-    finv: &[Run],
-    onbump: &[Run],
+fn corrected_evidence<R: Reference>(
+    s: &Setup<'_, R>,
+    lin: &Linearizations,
+    ev_runs: Vec<Value>,
+    deltas: &[Run],
+    gains: &[(Run, Run)],
+    (min_u_bump, max_u17): (f64, f64),
     cfg: &RunConfig,
-) -> Vec<Figure> {
-    let i = 1; // antisymmetric initial error: the case that exposes the singularity
-    let ref_path = |r: &dyn Fn(f64) -> (f64, f64)| Series {
-        label: "reference".into(),
-        points: (0..=200).map(|k| r(T_F * k as f64 / 200.0)).collect(),
-        style: SeriesStyle::Dashed,
+) -> Value {
+    let ev_delta: Vec<Value> = DELTAS.iter().zip(deltas).map(|(d, run)| json!({"delta": d, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num), "max_abs_dpsi": num(run.max_dpsi)})).collect();
+    let ev_gain: Vec<Value> = GAIN_SET.iter().zip(gains).map(|((k1, k2), (a, b))| json!({"k1": k1, "k2": k2, "bump_final_error": num(a.final_error()), "bump_escaped_at": a.escaped_at.map_or(Value::Null, num), "r17_max_error": num(b.max_error()), "r17_final_error": num(b.final_error()), "r17_escaped_at": b.escaped_at.map_or(Value::Null, num)})).collect();
+    let (rest, ends) = rest_at_ends(s.bump);
+    json!({
+        "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA, "yaw_k1": YAW.k1, "yaw_k2": YAW.k2, "mass": s.p.mass_kg,
+        "initial_errors": INITIAL_ERRORS.iter().map(|(n, e)| json!({"name": n, "error": e.to_vec()})).collect::<Vec<_>>(),
+        "singular_times": s.sing.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
+        "singular_times_printed": s.sing_printed.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
+        "corrected_abscissa_max": num(lin.corrected.abscissa_max), "corrected_abscissa_min": num(lin.corrected.abscissa_min), "corrected_defect": num(lin.corrected.defect),
+        "corrected_minus_decoupled": num(lin.corrected.vs_target),
+        "flat_inverse_minus_decoupled": num(lin.flat_inverse.vs_target),
+        "corrected_eigenvalues_at_0.3tf": lin.eigenvalues.iter().map(|e| json!([num(e.0), num(e.1)])).collect::<Vec<_>>(),
+        "bump_height": s.bump_h.0,
+        "bump_height_table": s.bump_h.1.iter().map(|(h, m)| json!({"h": h, "min_abs_u_r": num(*m)})).collect::<Vec<_>>(),
+        "bump_min_abs_u_r": num(min_u_bump),
+        "bump_abscissa_max": num(lin.bump.abscissa_max), "bump_defect": num(lin.bump.defect),
+        "bump_singular_times": s.bump_sing.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
+        "bump_max_abs_end_derivative": num(rest), "bump_max_endpoint_error": num(ends),
+        "runs": ev_runs,
+        "r17_max_abs_u_r": num(max_u17),
+        "delta_dependence": ev_delta,
+        "gain_dependence": ev_gain,
+        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}, steps <= {H_MAX} s, {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, cfg.pick(500, 200) + 1),
+    })
+}
+
+fn law_paragraphs<R: Reference>(
+    s: &Setup<'_, R>,
+    runs: &Runs<'_>,
+    lin: &Linearizations,
+    max_u17: f64,
+) -> Vec<Block> {
+    let (_, det) = symbolic_inverse(&symbolic_m());
+    let det_at_zero = det.eval(&at_inputs(0.0, 0.3));
+    let yaw_dpsi = runs.yaw.iter().map(|r| r.max_dpsi).fold(0.0, f64::max);
+    let list = |v: Vec<&str>| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join("; ")
+        }
     };
-    let p17 = ref_path(&|t| {
-        let d = derivatives(r17, t, 0);
-        (d[0][0], d[1][0])
-    });
-    let pb = ref_path(&|t| {
-        let d = derivatives(bump, t, 0);
-        (d[0][0], d[1][0])
-    });
-    let vl: Vec<(f64, String)> = sing.iter().map(|r| (r.t, "u^r = 0".to_string())).collect();
-    let fig5 = Figure {
+    vec![
+        para(format!(
+            "The Jacobian-based law uses the linearization about the reference; along (17) |u^r| never exceeds {} N (a reference acceleration of {} m/s^2), and it vanishes at the singular times. Converged (tenfold reduction, never beyond {ESCAPE_ERROR_M} m): {}. The exact flat inverse, whose linearization equals Delta'' = -k1 Delta' - k2 Delta to {} away from the singular times, converged from: {} (largest yaw rate {} rad/s).",
+            fmt(max_u17),
+            fmt(max_u17 / s.p.mass_kg),
+            list(recovered(&runs.corr)),
+            fmt(lin.flat_inverse.vs_target),
+            list(recovered(&runs.finv)),
+            fmt(runs.finv.iter().map(Run::max_yaw_rate).fold(0.0, f64::max)),
+        )),
+        para(format!(
+            "The corrected gain m M^-1 (flat.inverse) has det(M) = {} in its denominator, {} at u = 0. The Remark's yaw-torque loop (yaw as a state of model (2), tau = tau_psi^r - k1 Delta psi' - k2 Delta psi with the model's tau_psi^r of flat.yaw-reference) keeps psi within {} rad of psi^r; it converged from: {}.",
+            det.to_plain(&names15(false)),
+            fmt(det_at_zero),
+            fmt(yaw_dpsi),
+            list(recovered(&runs.yaw)),
+        )),
+    ]
+}
+
+fn delta_blocks(deltas: &[Run]) -> Vec<Block> {
+    let rows = DELTAS
+        .iter()
+        .zip(deltas)
+        .map(|(d, run)| {
+            row(vec![
+                fmt(*d),
+                fmt(1.0 / (2.0 * d)),
+                fmt(run.max_error()),
+                final_label(run),
+                fmt(run.max_dpsi),
+            ])
+        })
+        .collect();
+    let trend = |v: Vec<f64>, what: &str| match monotone(&v) {
+        Some(true) => format!("{what} grows with delta"),
+        Some(false) => format!("{what} shrinks as delta grows"),
+        None => format!("{what} is not monotone in delta"),
+    };
+    vec![
+        para(format!(
+            "Dependence on delta (antisymmetric initial error, (17)): {}; {}.",
+            trend(
+                deltas.iter().map(Run::final_error).collect(),
+                "the final error"
+            ),
+            trend(
+                deltas.iter().map(|r| r.max_dpsi).collect(),
+                "the largest yaw deviation"
+            ),
+        )),
+        Block::Table {
+            header: vec![
+                "delta [N]".into(),
+                "max gain 1/(2 delta)".into(),
+                "max |e|".into(),
+                "|e(T_f)|".into(),
+                "max |Delta psi|".into(),
+            ],
+            rows,
+        },
+    ]
+}
+
+fn bump_blocks<R: Reference>(
+    s: &Setup<'_, R>,
+    lin: &Linearizations,
+    gains: &[(Run, Run)],
+    min_u_bump: f64,
+) -> Vec<Block> {
+    let (rest, ends) = rest_at_ends(s.bump);
+    let rows = GAIN_SET
+        .iter()
+        .zip(gains)
+        .map(|((k1, k2), (a, b))| {
+            row(vec![
+                format!("({k1}, {k2})"),
+                final_label(a),
+                fmt(b.max_error()),
+                final_label(b),
+            ])
+        })
+        .collect();
+    let tracked = if s.bump_sing.is_empty() && is_hurwitz_solution(&lin.bump) {
+        format!(
+            "No singular time is found along it, and with the exact inverse (delta = 0) it is a solution of the closed loop with a Hurwitz linearization (spectral abscissa {} 1/s, defect {}).",
+            fmt(lin.bump.abscissa_max),
+            fmt(lin.bump.defect)
+        )
+    } else {
+        format!(
+            "Singular times along it: {}; spectral abscissa {} 1/s, defect {}.",
+            show_roots(&s.bump_sing),
+            fmt(lin.bump.abscissa_max),
+            fmt(lin.bump.defect)
+        )
+    };
+    vec![
+        para(format!(
+            "A reference with the same endpoints (largest endpoint error {}, largest first or second derivative at the ends {}): the quintic rest-to-rest profile along the diagonal plus a lateral bump h 16 tau^2 (1 - tau)^2 along (1, -1)/sqrt 2; the height is the smallest of 16 candidates up to 2 p_d whose min |u^r| is within 1 % of the best (h = {} m gives {} N; table in the evidence). {tracked}",
+            fmt(ends),
+            fmt(rest),
+            fmt(s.bump_h.0),
+            fmt(min_u_bump)
+        )),
+        para("Dependence on the gains (antisymmetric initial error):"),
+        Block::Table {
+            header: vec![
+                "(k1, k2)".into(),
+                "bump ref. |e(T_f)|".into(),
+                "(17) max |e|".into(),
+                "(17) |e(T_f)|".into(),
+            ],
+            rows,
+        },
+        Block::Figure("fig5-tracking-path".into()),
+        Block::Figure("fig6-yaw".into()),
+        Block::Figure("flat-tracking-error".into()),
+        Block::Figure("flat-ur".into()),
+    ]
+}
+
+/// The antisymmetric initial error: the case that exposes the singularity.
+const SHOWN: usize = 1;
+
+fn figures<R: Reference>(s: &Setup<'_, R>, runs: &Runs<'_>, cfg: &RunConfig) -> Vec<Figure> {
+    let vl: Vec<(f64, String)> = s
+        .sing
+        .iter()
+        .map(|r| (r.t, "u^r = 0".to_string()))
+        .collect();
+    vec![
+        fig_path(s, runs),
+        fig_yaw(s, runs, &vl),
+        fig_error(runs, &vl),
+        fig_thrust(s, &vl, cfg),
+    ]
+}
+
+fn ref_path<R: Reference + ?Sized>(r: &R) -> Series {
+    Series {
+        label: "reference".into(),
+        points: (0..=200)
+            .map(|k| {
+                let d = derivatives(r, r.t_final() * k as f64 / 200.0, 0);
+                (d[0][0], d[1][0])
+            })
+            .collect(),
+        style: SeriesStyle::Dashed,
+    }
+}
+
+fn xy_panel(title: &str, series: Vec<Series>) -> LinePlot {
+    LinePlot {
+        title: title.into(),
+        x_label: "x [m]".into(),
+        y_label: "y [m]".into(),
+        series,
+        equal_aspect: true,
+        ..Default::default()
+    }
+}
+
+fn fig_path<R: Reference>(s: &Setup<'_, R>, runs: &Runs<'_>) -> Figure {
+    let i = SHOWN;
+    let p17 = ref_path(s.r17);
+    Figure {
         name: "fig5-tracking-path".into(),
         caption: format!(
-            "Toolkit's Fig. 5: path in the x-y plane from the antisymmetric initial error {:?}, p_d = {P_D} m, T_f = {T_F} s. Top: reference (17) with the corrected law, the Remark's yaw loop and the exact flat inverse; middle: the printed law (it leaves the reference); bottom: the corrected law on the curved reference with the same endpoints.",
+            "Toolkit's Fig. 5: path in the x-y plane from the antisymmetric initial error {:?}, p_d = {P_D} m, T_f = {T_F} s. Top: reference (17) with the corrected law, the Remark's yaw loop and the exact flat inverse; middle: the printed law; bottom: the corrected law on the curved reference with the same endpoints.",
             INITIAL_ERRORS[i].1
         ),
         plot: Plot::Panels(vec![
-            LinePlot {
-                title: "(17): corrected law, yaw loop, flat inverse".into(),
-                x_label: "x [m]".into(),
-                y_label: "y [m]".into(),
-                series: vec![
+            xy_panel(
+                "(17): corrected law, yaw loop, flat inverse",
+                vec![
                     p17.clone(),
-                    path_series(&corr[i], "corrected", SeriesStyle::Line),
-                    path_series(&yaw[i], "yaw loop (Remark)", SeriesStyle::Line),
-                    path_series(&finv[i], "exact flat inverse", SeriesStyle::Dashed),
+                    path_series(&runs.corr[i], "corrected", SeriesStyle::Line),
+                    path_series(&runs.yaw[i], "yaw loop (Remark)", SeriesStyle::Line),
+                    path_series(&runs.finv[i], "exact flat inverse", SeriesStyle::Dashed),
                 ],
-                equal_aspect: true,
-                ..Default::default()
-            },
-            LinePlot {
-                title: "(17): printed law".into(),
-                x_label: "x [m]".into(),
-                y_label: "y [m]".into(),
-                series: vec![
+            ),
+            xy_panel(
+                "(17): printed law",
+                vec![
                     p17,
-                    path_series(&printed_runs[i], "printed", SeriesStyle::Line),
+                    path_series(&runs.printed[i], "printed", SeriesStyle::Line),
                 ],
-                equal_aspect: true,
-                ..Default::default()
-            },
-            LinePlot {
-                title: "curved reference: corrected law".into(),
-                x_label: "x [m]".into(),
-                y_label: "y [m]".into(),
-                series: vec![pb, path_series(&onbump[i], "corrected", SeriesStyle::Line)],
-                equal_aspect: true,
-                ..Default::default()
-            },
+            ),
+            xy_panel(
+                "curved reference: corrected law",
+                vec![
+                    ref_path(s.bump),
+                    path_series(&runs.onbump[i], "corrected", SeriesStyle::Line),
+                ],
+            ),
         ]),
-    };
-    let psi_series = |run: &Run, label: &str| Series {
+    }
+}
+
+fn time_series(times: &[f64], v: &[f64], label: &str, style: SeriesStyle) -> Series {
+    Series {
         label: label.into(),
-        points: run
-            .times
-            .iter()
-            .zip(&run.psi)
-            .map(|(t, v)| (*t, *v))
-            .collect(),
-        style: SeriesStyle::Line,
-    };
-    let psir_series = |run: &Run| Series {
-        label: "psi^r".into(),
-        points: run
-            .times
-            .iter()
-            .zip(&run.psi_ref)
-            .map(|(t, v)| (*t, *v))
-            .collect(),
-        style: SeriesStyle::Dashed,
-    };
-    let fig6 = Figure {
+        points: times.iter().zip(v).map(|(t, v)| (*t, *v)).collect(),
+        style,
+    }
+}
+
+fn fig_yaw<R: Reference>(s: &Setup<'_, R>, runs: &Runs<'_>, vl: &[(f64, String)]) -> Figure {
+    let i = SHOWN;
+    let psi = |run: &Run, label: &str| time_series(&run.times, &run.psi, label, SeriesStyle::Line);
+    let psir = |run: &Run| time_series(&run.times, &run.psi_ref, "psi^r", SeriesStyle::Dashed);
+    let psi0 = ReferenceInputs::new(s.p, s.r17, s.sing).at(0.0).psi;
+    Figure {
         name: "fig6-yaw".into(),
-        caption: "Toolkit's Fig. 6: yaw psi and reference psi^r against time (antisymmetric initial error). Top: (17) (psi^r = pi/4), corrected law (damped inverse) and yaw loop; bottom: curved reference, corrected law.".into(),
+        caption: format!(
+            "Toolkit's Fig. 6: yaw psi and reference psi^r against time (antisymmetric initial error). Top: (17) (psi^r(0) = {} rad), corrected law (damped inverse), yaw loop and exact flat inverse; bottom: curved reference, corrected law.",
+            fmt(psi0)
+        ),
         plot: Plot::Panels(vec![
             LinePlot {
                 title: "(17)".into(),
                 x_label: "t [s]".into(),
                 y_label: "psi [rad]".into(),
-                series: vec![psir_series(&corr[i]), psi_series(&corr[i], "corrected"), psi_series(&yaw[i], "yaw loop (Remark)"), psi_series(&finv[i], "exact flat inverse")],
-                vlines: vl.clone(),
+                series: vec![
+                    psir(&runs.corr[i]),
+                    psi(&runs.corr[i], "corrected"),
+                    psi(&runs.yaw[i], "yaw loop (Remark)"),
+                    psi(&runs.finv[i], "exact flat inverse"),
+                ],
+                vlines: vl.to_vec(),
                 ..Default::default()
             },
             LinePlot {
                 title: "curved reference".into(),
                 x_label: "t [s]".into(),
                 y_label: "psi [rad]".into(),
-                series: vec![psir_series(&onbump[i]), psi_series(&onbump[i], "corrected")],
+                series: vec![psir(&runs.onbump[i]), psi(&runs.onbump[i], "corrected")],
                 ..Default::default()
             },
         ]),
-    };
-    let styles = [
-        SeriesStyle::Line,
-        SeriesStyle::Dashed,
-        SeriesStyle::Line,
-        SeriesStyle::Dashed,
-    ];
-    let panel = |title: &str, runs: &[Run], log: bool, vlines: Vec<(f64, String)>| LinePlot {
+    }
+}
+
+fn error_panel(title: &str, runs: &[Run], vlines: Vec<(f64, String)>) -> LinePlot {
+    let styles = [SeriesStyle::Line, SeriesStyle::Dashed];
+    LinePlot {
         title: title.into(),
         x_label: "t [s]".into(),
         y_label: "|e| [m]".into(),
@@ -1697,59 +2478,63 @@ fn figures<R: Reference>(
             .iter()
             .enumerate()
             .map(|(k, r)| {
-                let mut s = err_series(r, INITIAL_ERRORS[k].0, styles[k % 4]);
-                if log {
-                    s.points.retain(|pt| pt.1 > 0.0);
-                }
+                let mut s = err_series(r, INITIAL_ERRORS[k].0, styles[k % 2]);
+                s.points.retain(|pt| pt.1 > 0.0);
                 s
             })
             .collect(),
         vlines,
-        log_y: log,
+        log_y: true,
         ..Default::default()
-    };
-    let fig_err = Figure {
+    }
+}
+
+fn fig_error(runs: &Runs<'_>, vl: &[(f64, String)]) -> Figure {
+    Figure {
         name: "flat-tracking-error".into(),
         caption: format!(
             "Position tracking error against time, p_d = {P_D} m, T_f = {T_F} s, gains ({K1}, {K2}), delta = {DELTA} N, one curve per initial error."
         ),
         plot: Plot::Panels(vec![
-            panel("printed law on (17)", printed_runs, true, vl.clone()),
-            panel("corrected law on (17)", corr, true, vl.clone()),
-            panel("yaw loop (Remark) on (17)", yaw, true, vl.clone()),
-            panel("exact flat inverse on (17)", finv, true, vl.clone()),
-            panel(
+            error_panel("printed law on (17)", runs.printed, vl.to_vec()),
+            error_panel("corrected law on (17)", &runs.corr, vl.to_vec()),
+            error_panel("yaw loop (Remark) on (17)", &runs.yaw, vl.to_vec()),
+            error_panel("exact flat inverse on (17)", &runs.finv, vl.to_vec()),
+            error_panel(
                 "corrected law on the curved reference",
-                onbump,
-                true,
+                &runs.onbump,
                 Vec::new(),
             ),
         ]),
-    };
+    }
+}
+
+fn fig_thrust<R: Reference>(s: &Setup<'_, R>, vl: &[(f64, String)], cfg: &RunConfig) -> Figure {
     let n = cfg.pick(400, 200);
-    let inputs17 = ReferenceInputs::new(*p, r17, sing);
-    let sbump = Vec::<Root>::new();
-    let inputs_b = ReferenceInputs::new(*p, bump, &sbump);
+    let inputs17 = ReferenceInputs::new(s.p, s.r17, s.sing);
+    let inputs_b = ReferenceInputs::new(s.p, s.bump, &s.bump_sing);
     let ur = |f: &dyn Fn(f64) -> f64, label: &str, style| Series {
         label: label.into(),
         points: (0..=n)
-            .map(|k| {
-                let t = T_F * k as f64 / n as f64;
-                (t, f(t))
-            })
+            .map(|k| T_F * k as f64 / n as f64)
+            .map(|t| (t, f(t)))
             .collect(),
         style,
     };
-    let mut vl_all = vl.clone();
-    vl_all.extend(
-        sing_printed
+    let printed_u = |t: f64| {
+        let d = derivatives(s.r17, t, 1);
+        printed::reference_inputs_16(d[0][1], d[1][1], 1.0).0
+    };
+    let mut vlines = vl.to_vec();
+    vlines.extend(
+        s.sing_printed
             .iter()
             .map(|r| (r.t, "printed u^r = 0".to_string())),
     );
-    let fig_u = Figure {
+    Figure {
         name: "flat-ur".into(),
         caption: format!(
-            "Reference thrust u^r against time, p_d = {P_D} m, T_f = {T_F} s: the model's (continuous branch, sign change at the singular time), the printed (16), and the model's along the curved reference; vertical lines at the singular times found by root finding."
+            "Reference thrust u^r against time, p_d = {P_D} m, T_f = {T_F} s: the model's (continuous branch: the sign flips at odd-multiplicity singular times), the printed (16), and the model's along the curved reference; vertical lines at the singular times found by root finding."
         ),
         plot: Plot::Lines(LinePlot {
             title: "u^r".into(),
@@ -1757,25 +2542,17 @@ fn figures<R: Reference>(
             y_label: "u^r [N]".into(),
             series: vec![
                 ur(&|t| inputs17.at(t).u, "model, (17)", SeriesStyle::Line),
-                ur(
-                    &|t| {
-                        let d = derivatives(r17, t, 1);
-                        printed::reference_inputs_16(d[0][1], d[1][1], 1.0).0
-                    },
-                    "printed (16), (17)",
-                    SeriesStyle::Dashed,
-                ),
+                ur(&printed_u, "printed (16), (17)", SeriesStyle::Dashed),
                 ur(
                     &|t| inputs_b.at(t).u,
                     "model, curved reference",
                     SeriesStyle::Line,
                 ),
             ],
-            vlines: vl_all,
+            vlines,
             ..Default::default()
         }),
-    };
-    vec![fig5, fig6, fig_err, fig_u]
+    }
 }
 
 /// Re-exported for callers that want the chosen numbers.
@@ -1787,8 +2564,18 @@ pub fn chosen_numbers() -> Value {
 mod tests {
     use super::*;
 
+    fn figure_refs(blocks: &[Block]) -> Vec<String> {
+        blocks
+            .iter()
+            .filter_map(|b| match b {
+                Block::Figure(n) => Some(n.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
     #[test]
-    fn part_runs_quick_and_has_all_ids() {
+    fn part_runs_quick_and_is_complete() {
         let cfg = RunConfig {
             quick: true,
             samples: 200,
@@ -1796,30 +2583,41 @@ mod tests {
         };
         let part = part(&cfg).expect("part");
         let ids: Vec<&str> = part.claims.iter().map(|c| c.id.as_str()).collect();
-        for id in [
-            "flat.jacobian",
-            "flat.invertible",
-            "flat.inverse",
-            "flat.reference-inputs",
-            "flat.tracking-stable",
-            "flat.yaw-reference",
-            "plan.boundary",
-            "plan.regular",
-        ] {
-            assert!(ids.contains(&id), "{id} missing");
-        }
+        assert_eq!(
+            ids,
+            [
+                "flat.jacobian",
+                "flat.invertible",
+                "flat.inverse",
+                "flat.reference-inputs",
+                "flat.tracking-stable",
+                "flat.yaw-reference",
+                "plan.boundary",
+                "plan.regular",
+            ]
+        );
         assert_eq!(part.analyses[0].id, "tracking.corrected");
         let s = serde_json::to_string(&part.claims).expect("json");
         let again = serde_json::to_string(&super::part(&cfg).expect("part").claims).expect("json");
         assert_eq!(s, again, "results must be deterministic");
         assert!(!s.contains("NaN") && !s.contains("inf"));
+        let names: Vec<&str> = part.figures.iter().map(|f| f.name.as_str()).collect();
         for c in &part.claims {
-            eprintln!(
-                "{} {:?}: {}\nMETHOD: {}\nCORRECTION: {:?}",
-                c.id, c.verdict, c.evidence, c.method, c.correction
+            assert!(!c.method.is_empty(), "{}: no method", c.id);
+            assert_eq!(
+                c.verdict == Verdict::Fails,
+                c.correction.is_some(),
+                "{}: a failed claim carries its computed correction, others none",
+                c.id
             );
         }
-        eprintln!("{}", part.analyses[0].summary);
+        let refs = part.claims.iter().flat_map(|c| figure_refs(&c.details));
+        for r in refs.chain(figure_refs(&part.analyses[0].details)) {
+            assert!(
+                names.contains(&r.as_str()),
+                "figure {r} referenced but not made"
+            );
+        }
         for f in &part.figures {
             let panels = match &f.plot {
                 Plot::Lines(l) => vec![l.clone()],
@@ -1828,27 +2626,12 @@ mod tests {
             };
             for l in panels {
                 for s in &l.series {
-                    let (xs, ys): (Vec<f64>, Vec<f64>) = s.points.iter().copied().unzip();
-                    let mm = |v: &[f64]| {
-                        (
-                            v.iter().copied().fold(f64::INFINITY, f64::min),
-                            v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                        )
-                    };
+                    assert!(!s.points.is_empty(), "{} {}: empty", f.name, s.label);
                     assert!(
                         s.points.iter().all(|p| p.0.is_finite() && p.1.is_finite()),
                         "{} {}",
                         f.name,
                         s.label
-                    );
-                    eprintln!(
-                        "{} | {} | {}: n={} x={:?} y={:?}",
-                        f.name,
-                        l.title,
-                        s.label,
-                        s.points.len(),
-                        mm(&xs),
-                        mm(&ys)
                     );
                 }
             }

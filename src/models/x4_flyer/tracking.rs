@@ -41,6 +41,10 @@ pub mod printed {
     pub fn yaw_torque_reference(psi_r_dot: f64, _psi_r_ddot: f64) -> f64 {
         psi_r_dot
     }
+    /// The yaw row of (10), `psi' = tau_psi` (first order), as the right-hand side of `psi'`.
+    pub fn yaw_equation_10<S: crate::scalar::Scalar>(tau: S) -> S {
+        tau
+    }
     /// The boundary conditions listed under (17): `(order, value at 0, value at T_f)` with
     /// the value as a multiple of `p_d`.
     pub const BOUNDARY_17: [(usize, f64, f64); 3] = [(0, 0.0, 1.0), (1, 0.0, 0.0), (2, 0.0, 0.0)];
@@ -86,6 +90,25 @@ pub enum Branch {
     Arctan,
 }
 
+impl FlyerFlatMap {
+    /// `(u, psi)` from the reference acceleration `(x'', y'')`, over any scalar: jets for the
+    /// substitution check, [`crate::expr::Expr`] for printing the formula that was checked.
+    pub fn inputs_of_acceleration<S: Scalar>(&self, ax: S, ay: S) -> (S, S) {
+        let m = S::cst(self.params.mass_kg);
+        match self.branch {
+            Branch::Atan2 { sign } => {
+                let s = S::cst(sign);
+                let u = s.clone() * m * (ax.clone() * ax.clone() + ay.clone() * ay.clone()).sqrt();
+                (u, (s.clone() * ax).atan2(&(s * ay)))
+            }
+            Branch::Arctan => {
+                let psi = (ax / ay.clone()).atan();
+                (m * ay / psi.cos(), psi)
+            }
+        }
+    }
+}
+
 impl FlatMap for FlyerFlatMap {
     fn n_outputs(&self) -> usize {
         2
@@ -94,20 +117,9 @@ impl FlatMap for FlyerFlatMap {
         2
     }
     fn map(&self, y: &[Jet]) -> (Vec<Jet>, Vec<Jet>) {
-        let m = Jet::cst(self.params.mass_kg);
         let (xd, yd) = (y[0].derivative(), y[1].derivative());
         let (ax, ay) = (xd.derivative(), yd.derivative());
-        let (u, psi) = match self.branch {
-            Branch::Atan2 { sign } => {
-                let s = Jet::cst(sign);
-                let u = s.clone() * m * (ax.clone() * ax.clone() + ay.clone() * ay.clone()).sqrt();
-                (u, (s.clone() * ax).atan2(&(s * ay)))
-            }
-            Branch::Arctan => {
-                let psi = (ax / ay.clone()).atan();
-                (m * ay / psi.cos(), psi)
-            }
-        };
+        let (u, psi) = self.inputs_of_acceleration(ax, ay);
         (vec![y[0].clone(), xd, y[1].clone(), yd], vec![u, psi])
     }
     fn regularity(&self, y: &[Jet]) -> Jet {
@@ -494,14 +506,16 @@ pub fn simulate_tracker<R: Reference>(
 
 /// The Remark's yaw-torque loop on model (2) (yaw as a state, `psi'' = tau_psi`): thrust
 /// `u = u^r + Du` with `Du` from the corrected law, and
-/// `tau = tau^r - k1 (psi' - psi^r') - k2 (psi - psi^r)` with the model's `tau^r = psi^r''`.
-/// The lift `v = m g` holds the altitude. Same reporting as [`simulate_tracker`].
+/// `tau = tau^r - k1 (psi' - psi^r') - k2 (psi - psi^r)` with `tau^r = tau_ref(reference point)`
+/// (the caller derives it from the model). The lift `v = m g` holds the altitude. Same
+/// reporting as [`simulate_tracker`].
 ///
 /// # Errors
 /// As [`simulate_tracker`].
 pub fn simulate_yaw_loop<R: Reference>(
     tr: &Tracker<'_, R>,
     yaw: YawGains,
+    tau_ref: &(dyn Fn(&RefPoint) -> f64 + Sync),
     e0: [f64; 4],
     n_out: usize,
     h_max: f64,
@@ -516,7 +530,7 @@ pub fn simulate_yaw_loop<R: Reference>(
     let rhs = |t: f64, s: &[f64]| {
         let r = tr.inputs.at(t);
         let (u, _) = tr.control(t, &s[..4]);
-        let tau = r.psi_ddot - yaw.k1 * (s[5] - r.psi_dot) - yaw.k2 * wrap_angle(s[4] - r.psi);
+        let tau = tau_ref(&r) - yaw.k1 * (s[5] - r.psi_dot) - yaw.k2 * wrap_angle(s[4] - r.psi);
         let full = [s[0], s[1], s[2], s[3], 0.0, 0.0, s[4], s[5]];
         let f = planar(&p, &full, &[u, p.mass_kg * p.gravity, tau]);
         vec![f[0], f[1], f[2], f[3], f[6], f[7]]
@@ -565,12 +579,6 @@ pub fn min_thrust<R: Reference>(p: &X4Params, r: &R, samples: usize) -> f64 {
             p.mass_kg * (d[0][2].powi(2) + d[1][2].powi(2)).sqrt()
         })
         .fold(f64::INFINITY, f64::min)
-}
-
-/// Residual of the yaw equation of model (2), `w' - tau`, with `psi = psi^r`, `w = psi^r'` and
-/// a candidate `tau^r`: `psi^r'' - tau^r`.
-pub fn yaw_residual(psi_ddot: f64, tau: f64) -> f64 {
-    psi_ddot - tau
 }
 
 /// Options for the singular-time search of the flyer's references.
