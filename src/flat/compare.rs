@@ -200,7 +200,7 @@ mod tests {
         let at = [0.4, 1.7];
         assert!((det.eval(&at) - 1.7).abs() < 1e-14);
         let prod = CompiledMatrix::new(&m).eval(&at) * CompiledMatrix::new(&inv).eval(&at);
-        assert!((prod - DMatrix::identity(2, 2)).amax() < 1e-14);
+        assert!((prod - DMatrix::<f64>::identity(2, 2)).amax() < 1e-14);
     }
 
     #[test]
