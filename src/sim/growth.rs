@@ -23,7 +23,7 @@
 //! errs by `O(1/k)`, the Hann mean (zero weight and slope at both ends, two summations by
 //! parts) by `O(1/k^2)`. The run is declared **converged** when the estimate over `[k/2, k)`
 //! and the one over `[3k/8, 3k/4)` (the estimate a quarter of the periods earlier) differ by
-//! at most `tol` per period.
+//! at most `tol` per period at two successive checks (made every `k/64` periods).
 //! Several starts are run (in parallel, each independently, so the result does not depend on
 //! the number of threads); the reported rate is the largest over them (the top exponent is what
 //! a generic start sees; a start in an invariant subspace can only see less), with the spread
@@ -49,11 +49,11 @@ pub struct GrowthOptions {
 }
 
 impl Default for GrowthOptions {
-    /// 16 to 4096 periods, `tol = 1e-4` per period (a rate of 0.01 per period is then resolved
+    /// 64 to 4096 periods, `tol = 1e-4` per period (a rate of 0.01 per period is then resolved
     /// to 1 %).
     fn default() -> Self {
         GrowthOptions {
-            min_periods: 16,
+            min_periods: 64,
             max_periods: 4096,
             tol: 1e-4,
         }
@@ -206,7 +206,7 @@ where
     let r0 = homogeneous_norm(weights, start);
     let mut x = dilate(weights, 1.0 / r0, start);
     let mut logs: Vec<f64> = Vec::with_capacity(opts.max_periods);
-    let (mut gap, mut converged) = (f64::INFINITY, false);
+    let (mut gap, mut converged, mut agreed) = (f64::INFINITY, false, false);
     for k in 1..=opts.max_periods {
         let y = map(&x).map_err(|error| GrowthError::Map {
             start: index,
@@ -235,9 +235,16 @@ where
         // the check costs O(k): made every k/64 periods, so the whole run stays O(k)
         if k >= opts.min_periods && (k % (k / 64).max(1) == 0 || k == opts.max_periods) {
             gap = (hann_mean(&logs, 3 * k / 8, 3 * k / 4) - hann_mean(&logs, k / 2, k)).abs();
+            // two successive checks must agree, so that a transient crossing the estimate
+            // once does not stop the run
             if gap <= opts.tol {
-                converged = true;
-                break;
+                if agreed {
+                    converged = true;
+                    break;
+                }
+                agreed = true;
+            } else {
+                agreed = false;
             }
         }
     }
