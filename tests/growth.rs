@@ -35,7 +35,12 @@ fn conjugated(r: f64, theta: f64, reals: &[f64]) -> DMatrix<f64> {
 }
 
 fn linear_map(a: DMatrix<f64>) -> impl Fn(&[f64]) -> Result<Vec<f64>, Never> + Sync {
-    move |x: &[f64]| Ok((&a * DVector::from_column_slice(x)).iter().copied().collect())
+    move |x: &[f64]| {
+        Ok((&a * DVector::from_column_slice(x))
+            .iter()
+            .copied()
+            .collect())
+    }
 }
 
 fn starts(weights: &[f64], n: usize, seed: u64) -> Vec<Vec<f64>> {
@@ -143,7 +148,9 @@ fn homogeneous_conjugate_of_linear_has_its_rate() {
     for (l, r) in lhs.iter().zip(&rhs) {
         assert!((l - r).abs() < 1e-12 * (1.0 + r.abs()), "{lhs:?} {rhs:?}");
     }
-    assert!((homogeneous_norm(&w, &dilate(&w, lam, &x)) - lam * homogeneous_norm(&w, &x)).abs() < 1e-12);
+    assert!(
+        (homogeneous_norm(&w, &dilate(&w, lam, &x)) - lam * homogeneous_norm(&w, &x)).abs() < 1e-12
+    );
 
     let out = growth_rate(map, &w, 0.5, &starts(&w, 6, 9), &GrowthOptions::default()).unwrap();
     assert!(out.converged, "{out:?}");
@@ -196,11 +203,29 @@ fn unconverged_run_is_flagged() {
 fn input_errors_are_typed() {
     let a = DMatrix::<f64>::identity(2, 2);
     let o = GrowthOptions::default();
-    let e = growth_rate(linear_map(a.clone()), &[0.0, 0.0], 1.0, &[vec![1.0, 0.0]], &o);
+    let e = growth_rate(
+        linear_map(a.clone()),
+        &[0.0, 0.0],
+        1.0,
+        &[vec![1.0, 0.0]],
+        &o,
+    );
     assert!(matches!(e, Err(GrowthError::BadWeights(_))));
-    let e = growth_rate(linear_map(a.clone()), &[1.0, 1.0], 0.0, &[vec![1.0, 0.0]], &o);
+    let e = growth_rate(
+        linear_map(a.clone()),
+        &[1.0, 1.0],
+        0.0,
+        &[vec![1.0, 0.0]],
+        &o,
+    );
     assert!(matches!(e, Err(GrowthError::BadPeriod(_))));
-    let e = growth_rate(linear_map(a.clone()), &[1.0, 1.0], 1.0, &[vec![0.0, 0.0]], &o);
+    let e = growth_rate(
+        linear_map(a.clone()),
+        &[1.0, 1.0],
+        1.0,
+        &[vec![0.0, 0.0]],
+        &o,
+    );
     assert!(matches!(e, Err(GrowthError::ZeroStart(0))));
     let e = growth_rate(linear_map(a.clone()), &[1.0, 1.0], 1.0, &[vec![1.0]], &o);
     assert!(matches!(e, Err(GrowthError::Dimension { .. })));
@@ -214,5 +239,11 @@ fn input_errors_are_typed() {
     );
     let nan = |_: &[f64]| -> Result<Vec<f64>, String> { Ok(vec![f64::NAN, 0.0]) };
     let e = growth_rate(nan, &[1.0, 1.0], 1.0, &[vec![1.0, 0.0]], &o);
-    assert!(matches!(e, Err(GrowthError::NonFinite { start: 0, period: 1 })));
+    assert!(matches!(
+        e,
+        Err(GrowthError::NonFinite {
+            start: 0,
+            period: 1
+        })
+    ));
 }

@@ -12,6 +12,7 @@
 //!   convention: degree 0 means the flow commutes with the dilation).
 
 pub mod hurwitz;
+pub mod phase;
 
 pub use hurwitz::{
     HurwitzReport, LyapunovSolution, char_poly, hurwitz_report, routh_hurwitz, solve_lyapunov,

@@ -6,21 +6,22 @@
 //! The averaged system is derived here from the model, not copied from (9): the closed loop (7)
 //! is the model (3) ([`crate::models::x4_flyer::augmented`]) with `alpha = alpha_d`, to first
 //! order in `beta` at `beta = 0` (the small-angle step from (3) to (6); the first-order term is
-//! taken by a dual number), with `beta = beta_d`. It is averaged over one period of `t/eps` by
+//! taken by a dual number), with `beta = beta_d`, the law being the one written in
+//! [`crate::models::x4_flyer::tv_law`] (with its constants made parameters). It is averaged over one period of `t/eps` by
 //! the trapezoidal rule, and its matrix is read off at the unit vectors; linearity is checked at
 //! random states.
 
 use crate::config::RunConfig;
 use crate::lyapunov::gain::{self, MultiAffine};
 use crate::lyapunov::linear::{self, QuadraticCertificate};
-use crate::models::x4_flyer::{X4Params, augmented};
+use crate::models::x4_flyer::X4Params;
+use crate::models::x4_flyer::tv_law::TvLaw;
 use crate::results::{
     Analysis, Block, Figure, Part, Plot, RegionKind, RegionPlot, Series, SeriesStyle, display,
     math, para, text,
 };
 use crate::rng::Rng;
-use nalgebra::DMatrix;
-use num_dual::Dual64;
+use nalgebra::{DMatrix, SVector};
 use serde_json::json;
 
 /// What the paper prints.
@@ -39,44 +40,28 @@ pub mod printed {
     ];
 }
 
-/// Constants of the generalized law: `(A, K, B)` as in [`printed`].
-#[derive(Clone, Copy, Debug)]
-pub struct LawConstants {
-    pub amplitude: f64,
-    pub feedback: f64,
-    pub beta_gain: f64,
-}
+/// Constants of the generalized law: `(A, K, B)` as in [`printed`] (the law's own type).
+pub use crate::models::x4_flyer::tv_law::LawConstants;
 
 /// Trapezoidal nodes per period. The integrand is a trigonometric polynomial in `t/eps` of
 /// degree 2 (products of `sin`), for which the rule with N > 2 nodes is exact; 64 leaves a wide
 /// margin and costs nothing.
 const AVERAGING_NODES: usize = 64;
 
-/// The closed loop (7) at state `(x, x1, y, y1)` and phase `tau = t/eps`, derived from model
-/// (3) as described in the module documentation.
+/// The closed loop (7) at state `(x, x1, y, y1)` and phase `tau = t/eps`: the law (5) with
+/// constants `c`, written once in [`TvLaw`], substituted into model (3) to first order in beta
+/// ([`TvLaw::reduced_small_angle_at_phase`]). The gains `k1`, `k2` do not enter the reduced loop
+/// and `eps` only through the phase, which is given here.
 pub fn closed_loop_7(p: &X4Params, c: &LawConstants, s: &[f64; 4], tau: f64) -> [f64; 4] {
-    let m = p.mass_kg;
-    let rho = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + s[3] * s[3]).sqrt();
-    if rho == 0.0 {
-        return [0.0; 4];
-    }
-    let alpha_d = c.amplitude * m * rho * tau.sin() - c.feedback * m * (s[2] + s[3]);
-    let beta_d = -c.beta_gain * tau.sin() / rho * (s[0] + s[1]);
-    // Model (3) with beta = 0 + 1 eps: value and first-order term in beta.
-    let xd: Vec<Dual64> = [s[0], s[1], s[2], s[3], alpha_d, 0.0]
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| {
-            if i == 5 {
-                Dual64::new(v, 1.0)
-            } else {
-                Dual64::from_re(v)
-            }
-        })
-        .collect();
-    let f = augmented(p, &xd, &[Dual64::from_re(0.0), Dual64::from_re(0.0)]);
-    let lin = |i: usize| f[i].re + beta_d * f[i].eps;
-    [lin(0), lin(1), lin(2), lin(3)]
+    let law = TvLaw {
+        params: *p,
+        k1: 0.0,
+        k2: 0.0,
+        eps: 1.0,
+    };
+    let h =
+        law.reduced_small_angle_at_phase(c, &SVector::<f64, 4>::from_column_slice(s), tau.sin());
+    [h[0], h[1], h[2], h[3]]
 }
 
 /// The average over one period of [`closed_loop_7`].
@@ -172,11 +157,7 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
 }
 
 fn averaged_certificate(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::Result<Analysis> {
-    let c = LawConstants {
-        amplitude: printed::AMPLITUDE,
-        feedback: printed::FEEDBACK,
-        beta_gain: printed::BETA_GAIN,
-    };
+    let c = LawConstants::LAW_5;
     let samples = cfg.pick(200, 20);
     let (a, lin_dev) = averaged_matrix(p, &c, rng, samples);
     let a9 = DMatrix::from_fn(4, 4, |i, j| printed::AVERAGED_9[i][j]);
@@ -283,8 +264,9 @@ fn gain_region(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::Result<(A
             feedback,
             beta_gain: k[1],
         };
-        let mut r = Rng::new(0, 0);
-        averaged_matrix(p, &c, &mut r, 0).0
+        // no linearity samples are drawn (0 of them): the generator is never used
+        let mut unused = Rng::new(cfg.seed, 0x1a9_0002);
+        averaged_matrix(p, &c, &mut unused, 0).0
     };
     let fam = MultiAffine::interpolate(2, matrix_at);
     let (lo, hi) = ([-3.0, -3.0], [5.0, 5.0]);
@@ -298,18 +280,16 @@ fn gain_region(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::Result<(A
     let sub = gain::subdivide(&fam, &lo, &hi, depth)?;
     let boundary = gain::boundary_points(&fam, lo, hi, cfg.pick(64, 16), 30);
     let grid = cfg.pick(81, 21);
-    let mut stable = 0usize;
-    for i in 0..grid {
-        for j in 0..grid {
+    let cells: Vec<bool> =
+        crate::sweep::map_cells(cfg, "gain-region.averaged/exact-grid", grid * grid, |c| {
+            let (i, j) = (c / grid, c % grid);
             let k = [
                 lo[0] + (hi[0] - lo[0]) * i as f64 / (grid - 1) as f64,
                 lo[1] + (hi[1] - lo[1]) * j as f64 / (grid - 1) as f64,
             ];
-            if gain::stable_at(&fam, &k) {
-                stable += 1;
-            }
-        }
-    }
+            gain::stable_at(&fam, &k)
+        });
+    let stable = cells.iter().filter(|&&s| s).count();
     let count = |kind: RegionKind| sub.boxes.iter().filter(|b| b.kind == kind).count();
     let evidence = json!({
         "parameters": ["A (amplitude constant of alpha_d)", "B (constant of beta_d)"],

@@ -15,17 +15,20 @@ use serde_json::{Value, json};
 
 use crate::results::pretty::p;
 
+use crate::averaging::phase::{Laurent, phase_coefficients};
 use crate::averaging::{
     self, check_decomposition, find_weights, homogeneity_degree, hurwitz_report,
 };
 use crate::config::RunConfig;
-use crate::models::x4_flyer::tv_law::TvLaw;
+use crate::expr::{Expr, Tape};
+use crate::models::x4_flyer::tv_law::{LawConstants, PHASE_VAR, TvLaw};
 use crate::models::x4_flyer::{X4Params, augmented};
 use crate::results::{
     Analysis, Block, Claim, Figure, Heatmap, Inline, LinePlot, Part, Plot, Series, SeriesStyle,
     Verdict, display, math, para, text,
 };
 use crate::rng::Rng;
+use crate::sim::growth::{self, GrowthOptions, GrowthOutcome};
 use crate::sim::poincare::{Dilation, contraction, sphere_points};
 use crate::sim::{Method, Options, solve};
 
@@ -39,6 +42,19 @@ pub mod printed {
     }
     fn rho(x: &SVector<f64, 4>) -> f64 {
         x.norm()
+    }
+    /// (7) as printed: `x' = x1`, `x1' = alpha_d beta_d / m`, `y' = y1`, `y1' = alpha_d / m`,
+    /// with `alpha_d = 2 m rho sin(t/eps) - 2 m (y + y1)`, `beta_d = -2 sin(t/eps) (x + x1) / rho`
+    /// of (5) as printed (`beta_d = 0` at `rho = 0`).
+    pub fn eq7(m: f64, eps: f64, x: &SVector<f64, 4>, t: f64) -> SVector<f64, 4> {
+        let (r, s) = (rho(x), (t / eps).sin());
+        let alpha_d = 2.0 * m * r * s - 2.0 * m * (x[2] + x[3]);
+        let beta_d = if r > 0.0 {
+            -2.0 * s * (x[0] + x[1]) / r
+        } else {
+            0.0
+        };
+        SVector::<f64, 4>::new(x[1], alpha_d * beta_d / m, x[3], alpha_d / m)
     }
     /// `h0` of (8).
     pub fn h0(x: &SVector<f64, 4>) -> SVector<f64, 4> {
@@ -163,7 +179,7 @@ fn claim(
 /// The claims and analyses of Sec. 4.
 pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let mut p = Part::default();
-    p.claims.push(linearization());
+    p.claims.push(linearization(cfg));
     p.claims.push(continuous(cfg));
     p.claims.push(decomposition(cfg));
     p.claims.push(homogeneous(cfg));
@@ -202,13 +218,13 @@ fn jacobian_at_origin(par: &X4Params) -> (SMatrix<f64, 6, 6>, SMatrix<f64, 6, 2>
     (a, b)
 }
 
-fn linearization() -> Claim {
+fn linearization(cfg: &RunConfig) -> Claim {
     let par = X4Params::default();
     let m = par.mass_kg;
     let (a, b) = jacobian_at_origin(&par);
     // Jacobian of the printed (6) at the origin, also by AD-free exact evaluation: (6) is
     // polynomial, so compare fields at sampled (X, U) instead.
-    let mut rng = Rng::new(0, 61);
+    let mut rng = Rng::new(cfg.seed, 61);
     let mut max_diff = [0.0f64; 6];
     let mut jac6_max = [0.0f64; 6]; // max |(6) - (3)| relative, to show (6) is a Taylor model
     for _ in 0..200 {
@@ -463,73 +479,183 @@ fn continuous(cfg: &RunConfig) -> Claim {
 
 // ---------------------------------------------------------------------------------------------
 
-/// The coefficients `(A, B, C)` of the reduced loop `h = A + s B + s^2 C`, `s = sin(t/eps)`,
-/// read off the field at `s = 0, 1, -1`.
-fn field_coefficients(l: &TvLaw, x: &SVector<f64, 4>) -> [SVector<f64, 4>; 3] {
-    let q = l.eps * std::f64::consts::FRAC_PI_2;
-    let a = l.reduced_small_angle(0.0, x);
-    let hp = l.reduced_small_angle(q, x);
-    let hm = l.reduced_small_angle(3.0 * q, x);
-    let b = (hp - hm) * 0.5;
-    let c = (hp + hm) * 0.5 - a;
-    [a, b, c]
+/// The reduced loop (7) derived from model (3) and law (5): model (3) over [`Expr`], to first
+/// order in beta at 0, with `alpha = alpha_d`, `beta = beta_d` substituted
+/// ([`TvLaw::reduced_symbolic`]); variables `(x, x1, y, y1, s)`, `s = sin(t/eps)`; compiled
+/// once to a tape.
+struct Derived7 {
+    exprs: Vec<Expr>,
+    tape: Tape,
+    law: TvLaw,
+}
+
+impl Derived7 {
+    fn new(l: &TvLaw) -> Self {
+        let exprs = l.reduced_symbolic(&LawConstants::LAW_5, true);
+        let tape = Tape::compile(&exprs);
+        Derived7 {
+            exprs,
+            tape,
+            law: *l,
+        }
+    }
+    /// The field at `(x, t)`, over any scalar.
+    fn eval<S: crate::scalar::Scalar + nalgebra::Scalar>(
+        &self,
+        t: f64,
+        x: &SVector<S, 4>,
+    ) -> SVector<S, 4> {
+        let mut v: Vec<S> = x.iter().cloned().collect();
+        v.push(S::cst(self.law.phase(t)));
+        SVector::<S, 4>::from_vec(self.tape.eval(&v))
+    }
+}
+
+/// Names of the canonical forms: `(x, x1, y, y1)` and the atom `rho` (index 4).
+const NAMES_PLAIN: [&str; 5] = ["x", "x1", "y", "y1", "rho"];
+const NAMES_TEX: [&str; 5] = ["x", "x_1", "y", "y_1", r"\rho"];
+
+/// `rho = sqrt(x^2 + x1^2 + y^2 + y1^2)` as the law builds it (the atom of the canonical forms).
+fn rho_expr() -> Expr {
+    let v = Expr::vars(0, 4);
+    let sq = |e: &Expr| e.clone() * e.clone();
+    crate::scalar::Scalar::sqrt(&(sq(&v[0]) + sq(&v[1]) + sq(&v[2]) + sq(&v[3])))
+}
+
+/// The canonical form of a derived coefficient (a Laurent polynomial in `(x, x1, y, y1, rho)`),
+/// or the expression itself when it leaves that class.
+fn canonical(e: &Expr) -> Expr {
+    Laurent::from_expr(e, 5, &[(rho_expr(), 4)]).map_or_else(|| e.clone(), |l| l.to_expr())
+}
+
+fn names(tex: bool) -> Vec<String> {
+    let n = if tex { NAMES_TEX } else { NAMES_PLAIN };
+    n.iter().map(|s| s.to_string()).collect()
+}
+
+/// A column vector of expressions, in LaTeX or plain text.
+fn vector_text(v: &[Expr], tex: bool) -> String {
+    let parts: Vec<String> = v
+        .iter()
+        .map(|e| {
+            if tex {
+                e.to_latex(&names(true))
+            } else {
+                e.to_plain(&names(false))
+            }
+        })
+        .collect();
+    if tex {
+        format!(r"\begin{{pmatrix}} {} \end{{pmatrix}}", parts.join(r" \\ "))
+    } else {
+        format!("({})", parts.join(", "))
+    }
+}
+
+/// The derived parts `h0, h1, h2` of (8) (with `g1 = sin`, `g2 = sin^2 - 1/2`) from the
+/// `s`-coefficients `c0 + s c1 + s^2 c2` of the derived (7): `h0 = c0 + c2 / 2`, `h1 = c1`,
+/// `h2 = c2`, in canonical form; and the third `s`-derivatives (zero iff degree <= 2).
+fn derived_parts(d7: &Derived7) -> ([Vec<Expr>; 3], Vec<Expr>) {
+    let (c, rest) = phase_coefficients(&d7.exprs, PHASE_VAR, 2);
+    let h0 = c
+        .iter()
+        .map(|ci| canonical(&(ci[0].clone() + Expr::cst(0.5) * ci[2].clone())))
+        .collect();
+    let h1 = c.iter().map(|ci| canonical(&ci[1])).collect();
+    let h2 = c.iter().map(|ci| canonical(&ci[2])).collect();
+    ([h0, h1, h2], rest)
 }
 
 fn decomposition(cfg: &RunConfig) -> Claim {
     let l = law(K1, K2, EPS);
+    let d7 = Derived7::new(&l);
+    let m = l.params.mass_kg;
     let mut rng = Rng::new(cfg.seed, 63);
     let states = random_pos(&mut rng, cfg.pick(500, 50));
     let times: Vec<f64> = (0..cfg.pick(40, 10))
         .map(|_| rng.range(0.0, l.period()))
         .collect();
-    let field = |x: &SVector<f64, 4>, t: f64| l.reduced_small_angle(t, x);
+    let field = |x: &SVector<f64, 4>, t: f64| d7.eval(t, x);
+    // the printed (7) against the derived loop
+    let mut diff7 = [0.0f64; 4];
+    for x in &states {
+        for &t in &times {
+            let d = printed::eq7(m, l.eps, x, t) - field(x, t);
+            for i in 0..4 {
+                diff7[i] = diff7[i].max(d[i].abs());
+            }
+        }
+    }
     let claimed = |x: &SVector<f64, 4>, t: f64| {
         let tau = t / l.eps;
         printed::h0(x) + printed::h1(x) * printed::g1(tau) + printed::h2(x) * printed::g2(tau)
     };
     let whole = check_decomposition(field, claimed, &states, &times);
-    // derived parts: h0 = A + C/2, h1 = B, h2 = C (with g1 = sin, g2 = sin^2 - 1/2)
+    let (parts, rest) = derived_parts(&d7);
+    // the canonical parts are in (x, x1, y, y1, rho); the third s-derivatives in (x, .., s)
+    let all: Vec<Expr> = parts.iter().flatten().cloned().collect();
+    let tape = Tape::compile(&all);
+    let rest_tape = Tape::compile(&rest);
+    // the canonical forms against the raw derived coefficients (the canonicaliser is checked)
+    let (raw_c, _) = phase_coefficients(&d7.exprs, PHASE_VAR, 2);
+    let raw: Vec<Expr> = raw_c.iter().map(|c| c[1].clone()).collect();
+    let raw_tape = Tape::compile(&raw);
     let mut part_diff = [[0.0f64; 4]; 3];
-    let mut structure_residual = 0.0f64;
+    let (mut structure_residual, mut cubic, mut canonical_residual) = (0.0f64, 0.0f64, 0.0f64);
     for x in &states {
-        let [a, b, cc] = field_coefficients(&l, x);
-        let derived = [a + cc * 0.5, b, cc];
+        let mut v: Vec<f64> = x.iter().copied().collect();
+        v.push(x.norm());
+        let vals = tape.eval(&v);
+        let h = |k: usize| SVector::<f64, 4>::from_fn(|i, _| vals[4 * k + i]);
         let pr = [printed::h0(x), printed::h1(x), printed::h2(x)];
         for k in 0..3 {
             for i in 0..4 {
-                part_diff[k][i] = part_diff[k][i].max((derived[k][i] - pr[k][i]).abs());
+                part_diff[k][i] = part_diff[k][i].max((h(k)[i] - pr[k][i]).abs());
             }
         }
+        let raw1 = raw_tape.eval(&v);
+        for i in 0..4 {
+            canonical_residual = canonical_residual.max((raw1[i] - h(1)[i]).abs());
+        }
         for &t in &times {
-            let s = (t / l.eps).sin();
-            let recon = derived[0]
-                + derived[1] * printed::g1(t / l.eps)
-                + derived[2] * printed::g2(t / l.eps);
-            let _ = s;
+            let tau = t / l.eps;
+            let recon = h(0) + h(1) * printed::g1(tau) + h(2) * printed::g2(tau);
             structure_residual = structure_residual.max((recon - field(x, t)).amax());
+            v[4] = l.phase(t);
+            let r = rest_tape.eval(&v);
+            cubic = cubic.max(r.iter().fold(0.0f64, |a, b| a.max(b.abs())));
         }
     }
-    // the corrected h1: fourth component 2 rho
-    let corrected_h1 = |x: &SVector<f64, 4>| {
-        let mut v = printed::h1(x);
-        v[3] = 2.0 * x.norm();
-        v
-    };
-    let mut corrected_diff = 0.0f64;
-    for x in &states {
-        corrected_diff =
-            corrected_diff.max((corrected_h1(x) - field_coefficients(&l, x)[1]).amax());
-    }
-    let names = ["h0", "h1", "h2"];
+    // the exact reduced loop (true sin, cos of (3)): is it of degree <= 2 in s?
+    let true_loop = l.reduced_symbolic(&LawConstants::LAW_5, false);
+    let (_, rest_true) = phase_coefficients(&true_loop, PHASE_VAR, 2);
+    let rest_true_tape = Tape::compile(&rest_true);
+    let cubic_true = states
+        .iter()
+        .zip(&times)
+        .map(|(x, &t)| {
+            let mut v: Vec<f64> = x.iter().copied().collect();
+            v.push(l.phase(t));
+            rest_true_tape
+                .eval(&v)
+                .iter()
+                .fold(0.0f64, |a, b| a.max(b.abs()))
+        })
+        .fold(0.0, f64::max);
+    let pnames = ["h0", "h1", "h2"];
     let mut differing = vec![];
     for k in 0..3 {
         for i in 0..4 {
             if part_diff[k][i] > FORMULA_TOL * 10.0 {
-                differing.push(format!("{}[{}] ({})", names[k], i + 1, POS[i]));
+                differing.push(format!("{}[{}] ({})", pnames[k], i + 1, POS[i]));
             }
         }
     }
-    let structure_ok = structure_residual < FORMULA_TOL * 10.0;
+    let differing7: Vec<&str> = (0..4)
+        .filter(|&i| diff7[i] > FORMULA_TOL * 10.0)
+        .map(|i| POS[i])
+        .collect();
+    let structure_ok = structure_residual < FORMULA_TOL * 10.0 && cubic < FORMULA_TOL * 10.0;
     let whole_ok = whole.max_abs_diff.iter().all(|&d| d < FORMULA_TOL * 10.0);
     let verdict = if !structure_ok {
         Verdict::Inconclusive
@@ -538,6 +664,7 @@ fn decomposition(cfg: &RunConfig) -> Claim {
     } else {
         Verdict::Fails
     };
+    let texts: Vec<String> = parts.iter().map(|h| vector_text(h, false)).collect();
     let mut c = claim(
         "tv.decomposition",
         "Sec. 4, (7)-(8)",
@@ -545,45 +672,78 @@ fn decomposition(cfg: &RunConfig) -> Claim {
          with h0, h1, h2, g1, g2 exactly as printed in (8).",
         verdict,
         format!(
-            "The field of (7) (model (3) with alpha = alpha_d, beta = beta_d of (5), small-angle form) is quadratic in \
-             s = sin(t/eps); its coefficients are read off at s = 0, 1, -1, giving h0 = A + C/2, h1 = B, h2 = C \
-             (reconstruction residual {structure_residual:.1e} at {} states x {} times). The printed sum and each printed \
-             part are compared with the field component by component at {} states in [-2, 2]^4 and {} times.",
-            states.len(),
-            times.len(),
+            "The loop (7) is derived symbolically from model (3) and law (5): (3) over expressions, to first order in beta at \
+             beta = 0 (symbolic derivative), alpha = alpha_d and beta = beta_d of (5) substituted, with s = sin(t/eps) as a \
+             variable. Its s-coefficients c_k = (1/k!) d^k h/ds^k at s = 0 give h0 = c0 + c2/2, h1 = c1, h2 = c2; the third \
+             s-derivative vanishes at every sample (largest {cubic:.1e}), and the reconstruction from the parts matches the \
+             field (residual {structure_residual:.1e}). The printed (7), the printed sum (8) and each printed part are compared \
+             with the derived ones component by component at {} states in [-2, 2]^4 and {} times.",
             states.len(),
             times.len()
         ),
         json!({
             "states": states.len(), "times": times.len(), "eps": EPS,
+            "max_abs_diff_printed_7": fins(&diff7),
+            "differing_components_7": differing7,
             "max_abs_diff_sum": fins(&whole.max_abs_diff),
             "max_abs_diff_h0": fins(&part_diff[0]), "max_abs_diff_h1": fins(&part_diff[1]), "max_abs_diff_h2": fins(&part_diff[2]),
             "differing_components": differing,
             "structure_residual": fin(structure_residual),
-            "corrected_h1_residual": fin(corrected_diff),
+            "third_phase_derivative_max": fin(cubic),
+            "third_phase_derivative_max_true_loop": fin(cubic_true),
+            "derived_h0": texts[0], "derived_h1": texts[1], "derived_h2": texts[2],
+            "canonical_form_residual_h1": fin(canonical_residual),
         }),
     );
     if verdict == Verdict::Fails {
+        let wrong: Vec<String> = (0..3)
+            .filter(|&k| differing.iter().any(|d| d.starts_with(pnames[k])))
+            .map(|k| format!("{} = {}", pnames[k], texts[k]))
+            .collect();
+        let right: Vec<&str> = (0..3)
+            .filter(|&k| !differing.iter().any(|d| d.starts_with(pnames[k])))
+            .map(|k| pnames[k])
+            .collect();
         c.correction = Some(format!(
-            "The decomposition holds with g1 = sin, g2 = sin^2 - 1/2, h0 and h2 as printed, but h1 = (0, 4(x+x1)(y+y1)/rho, 0, 2 rho): \
-             the fourth component is 2 rho(X), not 2/rho(X) (checked: residual {corrected_diff:.1e}). Differing: {differing:?}. \
-             The decomposition is that of the small-angle loop (7); with the true sin, cos of (3) the field is not a finite sum of this form."
+            "The decomposition holds with g1 = sin, g2 = sin^2 - 1/2{}, but {} (derived from (3) and (5); differing from the \
+             printed parts in {}).{}",
+            if right.is_empty() {
+                String::new()
+            } else {
+                format!(" and {} as printed", right.join(", "))
+            },
+            wrong.join(", "),
+            differing.join(", "),
+            if cubic_true > FORMULA_TOL * 10.0 {
+                format!(
+                    " It is the decomposition of the small-angle loop (7): the exact reduced loop with the sin, cos of (3) is \
+                     not of degree 2 in sin(t/eps) (third derivative in it up to {cubic_true:.2e}), so not a sum of this form."
+                )
+            } else {
+                String::new()
+            }
         ));
     }
     c.details = vec![
-        para("The reduced field of (7) derived from (5):"),
-        display(
-            r"\dot x_1 = -4\sin^2(t/\varepsilon)(x + x_1) + \frac{4}{\rho}\sin(t/\varepsilon)(x + x_1)(y + y_1),\quad \dot y_1 = 2\rho\sin(t/\varepsilon) - 2(y + y_1)",
-        ),
-        Block::Para(vec![
-            text("so "),
-            math(
-                r"h_1 = \begin{pmatrix} 0 \\ \frac{4}{\rho}(x + x_1)(y + y_1) \\ 0 \\ 2\rho \end{pmatrix}",
-            ),
-            text(format!(
-                " against the printed 2/rho in the fourth component. Differing components: {differing:?}."
-            )),
-        ]),
+        para(format!(
+            "The printed (7) against the loop derived from (3) and (5): largest differences {} (x, x1, y, y1). The parts of the \
+             derived loop (rho = |(x, x1, y, y1)|):",
+            p(&diff7)
+        )),
+        display(format!(
+            r"h_0 = {},\quad h_1 = {},\quad h_2 = {}",
+            vector_text(&parts[0], true),
+            vector_text(&parts[1], true),
+            vector_text(&parts[2], true)
+        )),
+        para(format!(
+            "Components differing from the printed (8): {}.",
+            if differing.is_empty() {
+                "none".to_string()
+            } else {
+                differing.join(", ")
+            }
+        )),
     ];
     c
 }
@@ -592,6 +752,7 @@ fn decomposition(cfg: &RunConfig) -> Claim {
 
 fn homogeneous(cfg: &RunConfig) -> Claim {
     let l = law(K1, K2, EPS);
+    let d7 = Derived7::new(&l);
     let mut rng = Rng::new(cfg.seed, 64);
     let states = random_pos(&mut rng, cfg.pick(200, 30));
     let lambdas = [1e-3, 0.1, 0.5, 2.0, 10.0, 1e3];
@@ -603,13 +764,7 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
     let mut worst = 0.0f64;
     let mut degrees = vec![];
     for &t in &times {
-        let r = homogeneity_degree(
-            |x| l.reduced_small_angle(t, x),
-            &w4,
-            &states,
-            &lambdas,
-            FLOOR,
-        );
+        let r = homogeneity_degree(|x| d7.eval(t, x), &w4, &states, &lambdas, FLOOR);
         if let Ok(r) = r {
             worst = worst.max(r.max_residual);
             degrees.push(r.degree);
@@ -666,7 +821,7 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
          delta_lambda(X,t) = (lambda x, lambda x1, lambda y, lambda y1, t).",
         verdict,
         format!(
-            "h_i(delta_lambda X, t) compared with lambda^(0 + 1) h_i(X, t) at {} states in [-2,2]^4, {} times and lambda in {}; \
+            "The field of (7) derived from (3) and (5) (tv.decomposition): h_i(delta_lambda X, t) compared with lambda^(0 + 1) h_i(X, t) at {} states in [-2,2]^4, {} times and lambda in {}; \
              the degree is estimated from log ratios (median) and the residual checked at it (tolerance {HOMOG_TOL:e}). \
              Weights of the full 6-state loop and of the exact (true sin/cos) reduced loop are found by searching \
              {{0,1,2}}^n with the x weight 1.",
@@ -752,13 +907,14 @@ fn zero_mean() -> Claim {
 
 fn averaged(cfg: &RunConfig) -> crate::Result<Claim> {
     let l = law(K1, K2, EPS);
+    let d7 = Derived7::new(&l);
     let mut rng = Rng::new(cfg.seed, 66);
     let states = random_pos(&mut rng, cfg.pick(300, 40));
     let n = 64;
     let mut diff = [0.0f64; 4];
     let mut diff_true = [0.0f64; 4];
     for x in &states {
-        let avg = averaging::average(|t| l.reduced_small_angle(t, x), l.period(), n)?;
+        let avg = averaging::average(|t| d7.eval(t, x), l.period(), n)?;
         let avg_true = averaging::average(|t| l.reduced_true(t, x), l.period(), n)?;
         let p9 = printed::eq9(x);
         for i in 0..4 {
@@ -781,7 +937,8 @@ fn averaged(cfg: &RunConfig) -> crate::Result<Claim> {
         "The averaged system of (7)-(8) is (9).",
         if ok { Verdict::Holds } else { Verdict::Fails },
         format!(
-            "The average (1/T) int_0^T h(X, t) dt of the field of (7) (derived from (5), not from the printed (8)) by the \
+            "The average (1/T) int_0^T h(X, t) dt of the field of (7) (derived from (3) and (5) as in tv.decomposition, not from \
+             the printed (7) or (8)) by the \
              trapezoidal rule with {n} nodes (exact: the integrand is a trigonometric polynomial of degree 2 in t/eps) at {} \
              states in [-2,2]^4, compared with (9). Also the average of the exact loop (true sin, cos).",
             states.len()
@@ -811,6 +968,7 @@ fn averaged(cfg: &RunConfig) -> crate::Result<Claim> {
 
 fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
     let l = law(K1, K2, EPS);
+    let d7 = Derived7::new(&l);
     // Jacobian of the *computed* average by AD, at two states (the average is linear iff equal)
     let avg_jac = |x: &SVector<f64, 4>| -> crate::Result<DMatrix<f64>> {
         let mut j = DMatrix::<f64>::zeros(4, 4);
@@ -821,7 +979,7 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
             let n = 64;
             let mut s = SVector::<Dual64, 4>::zeros();
             for k in 0..n {
-                s += l.reduced_small_angle(l.period() * k as f64 / n as f64, &xd);
+                s += d7.eval(l.period() * k as f64 / n as f64, &xd);
             }
             for r in 0..4 {
                 j[(r, c)] = s[r].eps / n as f64;
@@ -873,7 +1031,7 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
         "Sec. 4",
         "The origin of the averaged system (9) is exponentially stable.",
         verdict,
-        "The matrix of the computed average of (7) by AD (checked linear: equal Jacobians at two states), then three \
+        "The matrix of the computed average of (7) (derived from (3) and (5)) by AD (checked linear: equal Jacobians at two states), then three \
          independent tests: eigenvalues (Schur), Routh-Hurwitz minors of the characteristic polynomial (Faddeev-LeVerrier), \
          and the Lyapunov equation A^T P + P A = -I (Kronecker LU) with its residual and lambda_min(P)."
             .into(),
@@ -980,14 +1138,20 @@ fn reduced_factor(l: &TvLaw, pts: &[SVector<f64, 4>], small_angle: bool) -> Opti
     r.ok().map(|r| r.factor_per_period)
 }
 
-/// Largest |component| over the last period, from the initial state `x0`, followed by the
-/// largest |u| and |psi| there: the per-component convergence check (over the whole period,
-/// not only at the stroboscopic times).
-fn last_period_amplitudes(
-    l: &TvLaw,
-    x0: SVector<f64, 6>,
-    periods: usize,
-) -> crate::Result<Vec<f64>> {
+/// What one long simulation shows over its last period (the per-component convergence check,
+/// over the whole period, not only at the stroboscopic times).
+struct LastPeriod {
+    /// Largest |x_i| over the last period.
+    amp: Vec<f64>,
+    /// Largest |u|, |psi| there.
+    inputs: [f64; 2],
+    /// Largest |beta - beta_d| there.
+    beta_tracking: f64,
+    /// |X_i| at the final stroboscopic time `t = N 2 pi eps`.
+    strobe: Vec<f64>,
+}
+
+fn last_period(l: &TvLaw, x0: SVector<f64, 6>, periods: usize) -> crate::Result<LastPeriod> {
     let t1 = l.period() * periods as f64;
     let sol = solve(
         |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
@@ -996,19 +1160,198 @@ fn last_period_amplitudes(
         t1,
         &opts(),
     )?;
-    let mut amp = vec![0.0f64; 8];
+    let mut out = LastPeriod {
+        amp: vec![0.0; 6],
+        inputs: [0.0; 2],
+        beta_tracking: 0.0,
+        strobe: sol.last().iter().map(|v| v.abs()).collect(),
+    };
     for k in 0..=200 {
         let t = (t1 - l.period() + l.period() * k as f64 / 200.0).min(t1);
         let x = sol.at(t)?;
         let xa: [f64; 6] = x.into();
         let u = l.control(t, &xa);
+        let d = l.desired_with_rates(t, &xa);
         for i in 0..6 {
-            amp[i] = amp[i].max(x[i].abs());
+            out.amp[i] = out.amp[i].max(x[i].abs());
         }
-        amp[6] = amp[6].max(u[0].abs());
-        amp[7] = amp[7].max(u[1].abs());
+        out.inputs[0] = out.inputs[0].max(u[0].abs());
+        out.inputs[1] = out.inputs[1].max(u[1].abs());
+        out.beta_tracking = out.beta_tracking.max((xa[5] - d[1]).abs());
     }
-    Ok(amp)
+    Ok(out)
+}
+
+/// Largest `|beta_d(delta_lambda p, t) - beta_d(p, t)|` over sampled `(p, t)` and `lambdas`:
+/// 0 up to rounding when `beta_d` is homogeneous of degree 0.
+fn beta_d_degree0_residual(l: &TvLaw, cfg: &RunConfig, lambdas: &[f64]) -> (f64, usize) {
+    let mut rng = Rng::new(cfg.seed, 72);
+    let states = random_pos(&mut rng, cfg.pick(100, 20));
+    let mut worst = 0.0f64;
+    for x in &states {
+        let t = rng.range(0.0, l.period());
+        let p: [f64; 4] = (*x).into();
+        let b = l.desired(&p, t).1;
+        for &lam in lambdas {
+            let q = p.map(|v| lam * v);
+            worst = worst.max((l.desired(&q, t).1 - b).abs());
+        }
+    }
+    (worst, states.len())
+}
+
+/// Convergence tolerance of the renormalised iteration, per period: rates near the threshold
+/// are a few 1e-3 per period at the bracket ends of the bisection, so 1e-4 resolves their sign.
+const GROWTH_TOL: f64 = 1e-4;
+
+/// Options of the growth-rate iteration: at least 64 periods (the transient of the sphere
+/// dynamics); the cap covers the slowest
+/// convergence met on the eps grid (near the threshold the sphere dynamics aligns slowly).
+fn growth_opts(cfg: &RunConfig) -> GrowthOptions {
+    GrowthOptions {
+        min_periods: 64,
+        max_periods: cfg.pick(1200, 600),
+        tol: GROWTH_TOL,
+    }
+}
+
+/// Starts of the growth iteration: random points on the unit sphere of (x, x1, y, y1, alpha),
+/// beta uniform in `[-BETA_BOX, BETA_BOX]`, from the run's seed.
+fn growth_starts(cfg: &RunConfig, n: usize, stream: u64) -> Vec<Vec<f64>> {
+    let mut zero_box = [0.0; 6];
+    zero_box[5] = BETA_BOX;
+    growth::sphere_starts(&W_FULL, &zero_box, n, &mut Rng::new(cfg.seed, stream))
+}
+
+/// The asymptotic growth rate of the period map of the full loop (3)+(5) on the components of
+/// positive weight (x, x1, y, y1, alpha), by renormalised iteration.
+fn full_growth(
+    l: &TvLaw,
+    starts: &[Vec<f64>],
+    gopts: &GrowthOptions,
+) -> Result<GrowthOutcome, String> {
+    let o = opts();
+    let map = |x: &[f64]| {
+        crate::sim::poincare::period_map(
+            |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
+            0.0,
+            l.period(),
+            SVector::<f64, 6>::from_column_slice(x),
+            &o,
+        )
+        .map(|(y, _)| y.as_slice().to_vec())
+    };
+    growth::growth_rate(map, &W_FULL, l.period(), starts, gopts).map_err(|e| e.to_string())
+}
+
+/// One cell of the growth-rate scan over eps (a sweep cell: serialisable, with a default).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+struct GrowthCell {
+    rate_per_period: Option<f64>,
+    rate_per_time: Option<f64>,
+    spread: Option<f64>,
+    periods: usize,
+    converged: bool,
+    error: Option<String>,
+}
+
+impl GrowthCell {
+    fn of(r: &Result<GrowthOutcome, String>) -> Self {
+        match r {
+            Ok(g) => GrowthCell {
+                rate_per_period: g.rate_per_period.is_finite().then_some(g.rate_per_period),
+                rate_per_time: g.rate_per_time.is_finite().then_some(g.rate_per_time),
+                spread: g.spread.is_finite().then_some(g.spread),
+                periods: g.periods,
+                converged: g.converged,
+                error: None,
+            },
+            Err(e) => GrowthCell {
+                error: Some(e.clone()),
+                ..Default::default()
+            },
+        }
+    }
+    /// `Some(true)` when the rate is negative, `None` when it was not computed.
+    fn decays(&self) -> Option<bool> {
+        self.rate_per_period.map(|r| r < 0.0)
+    }
+    fn json(&self) -> Value {
+        json!({
+            "rate_per_period": self.rate_per_period.map(fin),
+            "rate_per_time": self.rate_per_time.map(fin),
+            "spread": self.spread.map(fin),
+            "periods": self.periods,
+            "converged": self.converged,
+            "error": self.error,
+        })
+    }
+}
+
+/// The threshold eps0 of the asymptotic growth rate: the first sign change (negative to
+/// non-negative) of the rate on `eps_grid`, refined by bisection on the sign of the rate.
+#[derive(Clone, Debug, Default)]
+struct GrowthThreshold {
+    /// The rates on the grid.
+    scan: Vec<GrowthCell>,
+    /// `(eps, cell)` at the ends of the final bracket: rate < 0 at the first, >= 0 at the second.
+    bracket: Option<((f64, GrowthCell), (f64, GrowthCell))>,
+    /// The zero of the secant through the bracket ends.
+    estimate: Option<f64>,
+    steps: usize,
+    /// Why there is no estimate.
+    reason: Option<String>,
+}
+
+fn growth_threshold(cfg: &RunConfig, eps_grid: &[f64], starts: &[Vec<f64>]) -> GrowthThreshold {
+    let gopts = growth_opts(cfg);
+    let cell = |e: f64| GrowthCell::of(&full_growth(&law(K1, K2, e), starts, &gopts));
+    let scan: Vec<GrowthCell> =
+        crate::sweep::map_cells(cfg, "tv.stabilizes/growth-vs-eps", eps_grid.len(), |i| {
+            cell(eps_grid[i])
+        });
+    let mut out = GrowthThreshold {
+        scan: scan.clone(),
+        ..Default::default()
+    };
+    let first = (1..scan.len())
+        .find(|&i| scan[i - 1].decays() == Some(true) && scan[i].decays() == Some(false));
+    let Some(i) = first else {
+        out.reason = Some(match scan.first().and_then(GrowthCell::decays) {
+            Some(true) if scan.iter().all(|c| c.decays() == Some(true)) => format!(
+                "the rate stays negative on the whole grid up to eps = {}",
+                eps_grid.last().copied().unwrap_or(f64::NAN)
+            ),
+            Some(false) => format!("the rate is already >= 0 at eps = {}", eps_grid[0]),
+            _ => "the rate could not be computed on the grid (integration failure)".into(),
+        });
+        return out;
+    };
+    let (mut a, mut ca) = (eps_grid[i - 1], scan[i - 1].clone());
+    let (mut b, mut cb) = (eps_grid[i], scan[i].clone());
+    for _ in 0..cfg.pick(8, 5) {
+        let mid = 0.5 * (a + b);
+        let cm = cell(mid);
+        out.steps += 1;
+        match cm.decays() {
+            Some(true) => (a, ca) = (mid, cm),
+            Some(false) => (b, cb) = (mid, cm),
+            None => {
+                out.reason = Some(format!("the rate could not be computed at eps = {mid}"));
+                break;
+            }
+        }
+    }
+    if let (Some(ra), Some(rb)) = (ca.rate_per_time, cb.rate_per_time) {
+        // secant of the rate per unit time (continuous in eps) through the bracket ends
+        out.estimate = Some(if rb > ra {
+            a + (b - a) * (-ra) / (rb - ra)
+        } else {
+            b
+        });
+    }
+    out.bracket = Some(((a, ca), (b, cb)));
+    out
 }
 
 fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
@@ -1025,49 +1368,63 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             0.05, 0.075, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0,
         ]
     };
-    let mut full = vec![];
-    let mut red_true = vec![];
-    let mut red_small = vec![];
-    for &e in &eps_grid {
-        let l = law(K1, K2, e);
-        full.push(full_factor(&l, &pts).map(|r| r.factor_per_period));
-        red_true.push(reduced_factor(&l, &pts4, false));
-        red_small.push(reduced_factor(&l, &pts4, true));
-    }
-    // eps0 by bisection on the full loop
+    let cells = crate::sweep::map_cells(
+        cfg,
+        "tv.stabilizes/contraction-vs-eps",
+        eps_grid.len(),
+        |i| {
+            let l = law(K1, K2, eps_grid[i]);
+            (
+                full_factor(&l, &pts).map(|r| r.factor_per_period),
+                reduced_factor(&l, &pts4, false),
+                reduced_factor(&l, &pts4, true),
+            )
+        },
+    );
+    let full: Vec<Option<f64>> = cells.iter().map(|c| c.0).collect();
+    let red_true: Vec<Option<f64>> = cells.iter().map(|c| c.1).collect();
+    let red_small: Vec<Option<f64>> = cells.iter().map(|c| c.2).collect();
+    // finite-horizon lower bound: bisection on the N-period contraction of the full loop
     let contracts = |e: f64| -> Result<bool, crate::Error> {
         Ok(full_factor(&law(K1, K2, e), &pts).is_some_and(|r| r.worst_ratio < 1.0))
     };
     let (lo, hi) = (0.02, 2.0);
     let bis = averaging::bisect_threshold(lo, hi, cfg.pick(12, 6), contracts)?;
     let nominal = full_factor(&law(K1, K2, EPS), &pts);
-    // independent check of the estimate: a 4 times denser, differently shifted sphere sample just
-    // below and above eps0 (5 % margins)
+    // independent check of the bound: a 4 times denser, differently shifted sphere sample just
+    // below and above it (5 % margins)
     let dense_pts = full_sphere(cfg, 4 * n_pts, 71);
-    let eps0_check = bis.as_ref().ok().map(|&(e, _)| {
+    let bound_check = bis.as_ref().ok().map(|&(e, _)| {
         let below = full_factor(&law(K1, K2, 0.95 * e), &dense_pts).map(|r| r.factor_per_period);
         let above = full_factor(&law(K1, K2, 1.05 * e), &dense_pts).map(|r| r.factor_per_period);
         (below, above)
     });
+    let eps0_lower = bis.as_ref().ok().map(|p| p.0);
+    // eps0 itself: where the asymptotic growth rate of the period map reaches 0
+    let n_starts = cfg.pick(6, 3);
+    let starts = growth_starts(cfg, n_starts, 73);
+    let thr = growth_threshold(cfg, &eps_grid, &starts);
+    let eps0 = thr.estimate;
+    let growth_nominal =
+        GrowthCell::of(&full_growth(&law(K1, K2, EPS), &starts, &growth_opts(cfg)));
     // per-component check from a small initial state at the nominal eps
     let l = law(K1, K2, EPS);
     let x0 = SVector::<f64, 6>::new(1e-3, 0.0, -1e-3, 0.0, 0.0, 0.0);
     let periods = periods_for(EPS, K1.min(K2)) * 2;
-    let amp_all = last_period_amplitudes(&l, x0, periods)?;
-    let (amp, inputs_amp) = (amp_all[..6].to_vec(), amp_all[6..].to_vec());
-    // the same from a 1000 times smaller initial state: beta (weight 0) keeps its amplitude
-    let amp_small = last_period_amplitudes(&l, x0 * 1e-3, periods)?;
+    let last = last_period(&l, x0, periods)?;
+    let amp = last.amp.clone();
+    // the same from a 1000 times smaller initial state (the weight-0 component is not scaled
+    // by the dilation; its amplitude shows whether it shrinks with the state)
+    let last_small = last_period(&l, x0 * 1e-3, periods)?;
+    let lambdas = [1e-3, 1e3];
+    let (beta_d_residual, beta_d_samples) = beta_d_degree0_residual(&l, cfg, &lambdas);
     // the gains' role: factor per period at eps nominal for k1 = k2 = k
-    let gain_scan: Vec<(f64, Option<f64>)> = [0.1, 0.25, 1.0, 4.0, 16.0]
-        .iter()
-        .map(|&k| {
-            (
-                k,
-                full_factor(&law(k, k, EPS), &pts).map(|r| r.factor_per_period),
-            )
-        })
-        .collect();
-    let all_gains_contract = gain_scan.iter().all(|g| g.1.is_some_and(|f| f < 1.0));
+    let gain_ks = [0.1, 0.25, 1.0, 4.0, 16.0];
+    let gain_scan: Vec<Option<f64>> =
+        crate::sweep::map_cells(cfg, "tv.stabilizes/gain-scan", gain_ks.len(), |i| {
+            full_factor(&law(gain_ks[i], gain_ks[i], EPS), &pts).map(|r| r.factor_per_period)
+        });
+    let all_gains_contract = gain_scan.iter().all(|g| g.is_some_and(|f| f < 1.0));
     let size0 = Dilation { weights: W_FULL }.norm(&x0);
     let converged: Vec<bool> = (0..6)
         .map(|i| {
@@ -1079,14 +1436,25 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
         })
         .collect();
     let not_converging: Vec<&str> = (0..6).filter(|&i| !converged[i]).map(|i| FULL[i]).collect();
-    let eps0 = bis.as_ref().ok().map(|p| p.0);
-    let pos_contracts = nominal.as_ref().is_some_and(|r| r.worst_ratio < 1.0);
-    let verdict = match (eps0, pos_contracts, not_converging.is_empty()) {
-        (None, _, _) => Verdict::Inconclusive,
-        (Some(_), true, true) => Verdict::Holds,
-        (Some(_), _, _) => Verdict::Fails,
+    // two methods on the positive-weight part at the nominal eps: the asymptotic rate and the
+    // finite-horizon contraction; they must agree
+    let by_rate = growth_nominal.decays();
+    let by_contraction = nominal.as_ref().map(|r| r.worst_ratio < 1.0);
+    let pos_stable = match (by_rate, by_contraction) {
+        (Some(a), Some(b)) if a == b => Some(a),
+        _ => None,
+    };
+    let verdict = match (pos_stable, not_converging.is_empty()) {
+        (Some(true), true) => Verdict::Holds,
+        // a component that keeps an amplitude of order 1 from arbitrarily small states: the
+        // origin is not asymptotically stable at this eps
+        (Some(true), false) => Verdict::Fails,
+        _ => Verdict::Inconclusive,
     };
     let nominal_factor = nominal.as_ref().map(|r| r.factor_per_period);
+    let bracket_json = thr.bracket.as_ref().map(|((a, ca), (b, cb))| {
+        json!({"decaying": {"eps": a, "growth": ca.json()}, "not_decaying": {"eps": b, "growth": cb.json()}})
+    });
     let mut c = claim(
         "tv.stabilizes",
         "Sec. 4, Prop. 2",
@@ -1095,19 +1463,35 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
         verdict,
         format!(
             "The full closed loop (3)+(5) is homogeneous of degree 0 for the weights (1,1,1,1,1,0) (tv.homogeneous), so its \
-             period map P commutes with the dilation and the worst ratio |P^N X| / |X| over the unit sphere of \
-             (x, x1, y, y1, alpha) decides exponential stability of those components. {n_pts} Halton points on the sphere \
-             (beta uniform in [-{BETA_BOX}, {BETA_BOX}]), N periods covering {HORIZON_S} s (at least 4), DOP853 rtol {RTOL:e} \
-             atol {ATOL:e}; k1 = {K1}, k2 = {K2}; eps0 by bisection in [{lo}, {hi}]. Every component is then checked over the \
-             whole last of {periods} periods from X0 = (1e-3, 0, -1e-3, 0, 0, 0) at eps = {EPS}, not only at the \
-             stroboscopic times."
+             period map P commutes with the dilation. eps0: the asymptotic growth rate of P on (x, x1, y, y1, alpha) by \
+             renormalised iteration (P, then back to the unit sphere, log of the homogeneous norm accumulated, {n_starts} \
+             random starts, converged when the means over the last two quarters agree to {GROWTH_TOL:e} per period, at most \
+             {} periods), scanned on the eps grid and refined by bisection on its sign. Lower bound: the worst ratio \
+             |P^N X| / |X| over {n_pts} Halton points on the sphere (beta uniform in [-{BETA_BOX}, {BETA_BOX}]), N periods \
+             covering {HORIZON_S} s (at least 4), bisection in [{lo}, {hi}]. DOP853 rtol {RTOL:e} atol {ATOL:e}; k1 = {K1}, \
+             k2 = {K2}. Every component is then checked over the whole last of {periods} periods from \
+             X0 = (1e-3, 0, -1e-3, 0, 0, 0) at eps = {EPS}, not only at the stroboscopic times.",
+            growth_opts(cfg).max_periods
         ),
         json!({
             "eps0_estimate": eps0.map(fin).unwrap_or(Value::Null),
-            "eps0_bracket": bis.as_ref().ok().map(|p| fin(p.1)).unwrap_or(Value::Null),
-            "eps0_check_dense_sphere_points": 4 * n_pts,
-            "eps0_check_factor_at_0.95_eps0": eps0_check.and_then(|c| c.0).map(fin).unwrap_or(Value::Null),
-            "eps0_check_factor_at_1.05_eps0": eps0_check.and_then(|c| c.1).map(fin).unwrap_or(Value::Null),
+            "eps0_bracket": bracket_json,
+            "eps0_bisection_steps": thr.steps,
+            "eps0_reason_none": thr.reason,
+            "growth_starts": n_starts,
+            "growth_tol_per_period": GROWTH_TOL,
+            "growth_max_periods": growth_opts(cfg).max_periods,
+            "growth_scan": thr.scan.iter().map(GrowthCell::json).collect::<Vec<_>>(),
+            "growth_rate_per_time_scan": thr.scan.iter().map(|c| c.rate_per_time.map(fin)).collect::<Vec<_>>(),
+            "growth_nominal": growth_nominal.json(),
+        }),
+    );
+    let more = json!({
+            "eps0_lower_bound": eps0_lower.map(fin).unwrap_or(Value::Null),
+            "eps0_lower_bound_bracket": bis.as_ref().ok().map(|p| fin(p.1)).unwrap_or(Value::Null),
+            "eps0_lower_bound_check_dense_sphere_points": 4 * n_pts,
+            "eps0_lower_bound_check_factor_at_0.95": bound_check.and_then(|c| c.0).map(fin).unwrap_or(Value::Null),
+            "eps0_lower_bound_check_factor_at_1.05": bound_check.and_then(|c| c.1).map(fin).unwrap_or(Value::Null),
             "k1": K1, "k2": K2, "eps_nominal": EPS,
             "sphere_points": n_pts, "beta_box": BETA_BOX, "horizon_s": HORIZON_S,
             "factor_per_period_nominal": nominal_factor.map(fin).unwrap_or(Value::Null),
@@ -1118,95 +1502,47 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             "factor_reduced_true": red_true.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "factor_reduced_small_angle": red_small.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "last_period_max_abs": fins(&amp),
-            "last_period_max_abs_scaled_1e-3": fins(&amp_small[..6]),
-            "last_period_max_abs_u_psi": fins(&inputs_amp),
-            "gain_scan_k": gain_scan.iter().map(|g| g.0).collect::<Vec<_>>(),
-            "gain_scan_factor": gain_scan.iter().map(|g| g.1.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
+            "last_period_max_abs_scaled_1e-3": fins(&last_small.amp),
+            "last_period_max_abs_u_psi": fins(&last.inputs),
+            "last_period_max_abs_beta_minus_beta_d": fin(last.beta_tracking),
+            "final_strobe_abs": fins(&last.strobe),
+            "beta_d_degree0_residual": fin(beta_d_residual),
+            "beta_d_degree0_samples": beta_d_samples,
+            "beta_d_degree0_lambdas": lambdas,
+            "gain_scan_k": gain_ks,
+            "gain_scan_factor": gain_scan.iter().map(|g| g.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "all_sampled_gains_contract": all_gains_contract,
             "initial_size": size0,
             "components_not_converging": not_converging,
             "bisection_error": bis.as_ref().err().cloned().unwrap_or_default(),
-        }),
-    );
-    // The worded explanation below is the one for the case computed on the paper's loop (only beta
-    // fails to converge while the rest contracts); any other failure gets the plain numbers.
-    let only_beta = not_converging == ["beta"] && nominal_factor.is_some_and(|f| f < 1.0);
-    if verdict == Verdict::Fails && !only_beta {
-        c.correction = Some(format!(
-            "Not as stated: components not converging: {}; worst factor per period of (x, x1, y, y1, alpha) at eps = {EPS}: {}; \
-             eps0 estimate {} (k1 = k2 = {K1}).",
-            if not_converging.is_empty() {
-                "none".to_string()
-            } else {
-                not_converging.join(", ")
-            },
-            p(&nominal_factor),
-            p(&eps0),
-        ));
+    });
+    if let (Some(ev), Value::Object(m)) = (c.evidence.as_object_mut(), more) {
+        ev.extend(m);
     }
-    if verdict == Verdict::Fails && only_beta {
-        c.correction = Some(format!(
-            "With k1 = k2 = {K1}: for eps below about {:.3} (bisection) the components (x, x1, y, y1, alpha) converge to 0 \
-             exponentially (worst factor {:.3} per period at eps = {EPS}), but {} does not converge: beta \
-             tracks beta_d = -2 sin(t/eps)(x + x1)/rho, of degree 0, which keeps an amplitude of order 1 however small the \
-             state (largest |beta| over the last period {:.3} from an initial state of size {size0:.1e}); beta vanishes only at the \
-             stroboscopic times t = k 2 pi eps (from a 1000 times smaller state: {:.3}). So (5) does not stabilize the origin of (3); \
-             it stabilizes the position-velocity part and alpha. The gains enter only through e' = -k e of the tracking errors \
-             (alpha - alpha_d, beta - beta_d); at eps = {EPS} {} (k1 = k2 in {}), so large gains are {}needed there; see gain-region.tv.",
-            eps0.unwrap_or(f64::NAN),
-            nominal_factor.unwrap_or(f64::NAN),
-            not_converging.join(", "),
-            amp[5],
-            amp_small[5],
-            if all_gains_contract {
-                "every sampled gain contracts"
-            } else {
-                "some sampled gains do not contract"
-            },
-            p(&gain_scan.iter().map(|g| g.0).collect::<Vec<_>>()),
-            if all_gains_contract { "not " } else { "" }
-        ));
+    if verdict == Verdict::Fails {
+        c.correction = Some(stabilizes_correction(&StabilizesFacts {
+            eps0,
+            eps0_lower,
+            nominal_factor,
+            nominal_rate: growth_nominal.rate_per_time,
+            not_converging: &not_converging,
+            last: &last,
+            last_small: &last_small,
+            size0,
+            beta_d_residual,
+            lambdas: &lambdas,
+            gain_ks: &gain_ks,
+            all_gains_contract,
+        }));
     }
-    let series = |label: &str, v: &[Option<f64>], style| Series {
-        label: label.into(),
-        points: eps_grid
-            .iter()
-            .zip(v)
-            .filter_map(|(&e, f)| f.map(|f| (e, f)))
-            .collect(),
-        style,
-    };
-    let fig = Figure {
-        name: "tv-contraction-vs-eps".into(),
-        caption: format!(
-            "Worst contraction factor per period over the unit sphere against eps (k1 = k2 = {K1}): the full loop (3)+(5), \
-             the exact reduced loop and the small-angle reduced loop (7). Below 1: exponential contraction."
-        ),
-        plot: Plot::Lines(LinePlot {
-            title: "Contraction factor per period".into(),
-            x_label: "eps [s]".into(),
-            y_label: "factor per period [-]".into(),
-            series: vec![
-                series("full loop (3)+(5)", &full, SeriesStyle::Line),
-                series("reduced, true sin/cos", &red_true, SeriesStyle::Dashed),
-                series("reduced (7), small angle", &red_small, SeriesStyle::Points),
-                Series {
-                    label: "1".into(),
-                    points: vec![(eps_grid[0], 1.0), (*eps_grid.last().unwrap_or(&1.0), 1.0)],
-                    style: SeriesStyle::Dashed,
-                },
-            ],
-            vlines: eps0
-                .map(|e| vec![(e, "eps0".to_string())])
-                .unwrap_or_default(),
-            log_y: true,
-            equal_aspect: false,
-        }),
-    };
+    let figs = stabilizes_figures(&eps_grid, &full, &red_true, &red_small, &thr, eps0_lower);
     c.details = vec![
         para(format!(
-            "eps0 estimate {}; worst factor per period at eps = {EPS}: {}, worst sphere point {}.",
+            "eps0 (asymptotic growth rate of the period map reaching 0): {}; finite-horizon lower bound {}. Growth rate at \
+             eps = {EPS}: {} per second; worst factor per period over N periods there: {}, worst sphere point {}.",
             p(&eps0),
+            p(&eps0_lower),
+            p(&growth_nominal.rate_per_time),
             p(&nominal_factor),
             p(&nominal.as_ref().map(|r| r.worst_point.clone()))
         )),
@@ -1228,14 +1564,181 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             )),
         ]),
         para(format!(
-            "The input psi does not vanish either: largest |u|, |psi| over the last period {:.2e}, {:.2e} (Fig. 4).",
-            inputs_amp[0], inputs_amp[1]
+            "Largest |u|, |psi| over the last period: {:.2e}, {:.2e} (Fig. 4).",
+            last.inputs[0], last.inputs[1]
         )),
-        Block::Figure(fig.name.clone()),
+        Block::Figure(figs[1].name.clone()),
+        Block::Figure(figs[0].name.clone()),
         Block::Figure("fig3-tv-states".into()),
         Block::Figure("fig4-tv-inputs".into()),
     ];
-    Ok((c, vec![fig]))
+    Ok((c, figs))
+}
+
+/// The computed values the correction of `tv.stabilizes` is written from.
+struct StabilizesFacts<'a> {
+    eps0: Option<f64>,
+    eps0_lower: Option<f64>,
+    nominal_factor: Option<f64>,
+    nominal_rate: Option<f64>,
+    not_converging: &'a [&'a str],
+    last: &'a LastPeriod,
+    last_small: &'a LastPeriod,
+    size0: f64,
+    beta_d_residual: f64,
+    lambdas: &'a [f64],
+    gain_ks: &'a [f64],
+    all_gains_contract: bool,
+}
+
+/// The corrected statement: each sentence states what a computed value shows, and only when
+/// it shows it.
+fn stabilizes_correction(f: &StabilizesFacts) -> String {
+    let mut s = format!(
+        "With k1 = k2 = {K1}: the components (x, x1, y, y1, alpha) converge to 0 exponentially at eps = {EPS} (growth rate \
+         {} per second, worst factor {} per period); the growth rate reaches 0 at eps0 = {} (finite-horizon lower bound {}). \
+         But {} does not converge: from an initial state of size {:.1e} its largest value over the last period is {}.",
+        p(&f.nominal_rate),
+        p(&f.nominal_factor),
+        p(&f.eps0),
+        p(&f.eps0_lower),
+        f.not_converging.join(", "),
+        f.size0,
+        f.not_converging
+            .iter()
+            .map(|n| format!(
+                "{n}: {:.3}",
+                f.last.amp[FULL.iter().position(|m| m == n).unwrap_or(0)]
+            ))
+            .collect::<Vec<_>>()
+            .join(", "),
+    );
+    if f.not_converging.contains(&"beta") {
+        let (b, bs) = (f.last.amp[5], f.last_small.amp[5]);
+        // beta follows beta_d when the tracking error is small against beta itself
+        if f.last.beta_tracking < CONVERGED_FRACTION * b {
+            s += &format!(
+                " beta follows beta_d of (5) (largest |beta - beta_d| over that period {:.1e}).",
+                f.last.beta_tracking
+            );
+        }
+        if f.beta_d_residual < HOMOG_TOL {
+            s += &format!(
+                " beta_d is homogeneous of degree 0 in (x, x1, y, y1) (unchanged, up to {:.1e}, when the state is scaled by {}), \
+                 so it does not shrink with the state.",
+                f.beta_d_residual,
+                p(&f.lambdas)
+            );
+        }
+        s += &format!(
+            " From a 1000 times smaller initial state the largest |beta| over the last period is {bs:.3} ({:.3} times the \
+             former); at the final stroboscopic time t = N 2 pi eps, |beta| = {:.1e}.",
+            bs / b,
+            f.last.strobe[5]
+        );
+        s += " So (5) does not stabilize the origin of (3) at this eps; it stabilizes (x, x1, y, y1, alpha).";
+    }
+    s += &format!(
+        " At eps = {EPS}, {} of k1 = k2 in {} give a worst factor per period below 1; see gain-region.tv.",
+        if f.all_gains_contract {
+            "all"
+        } else {
+            "not all"
+        },
+        p(&f.gain_ks)
+    );
+    s
+}
+
+fn stabilizes_figures(
+    eps_grid: &[f64],
+    full: &[Option<f64>],
+    red_true: &[Option<f64>],
+    red_small: &[Option<f64>],
+    thr: &GrowthThreshold,
+    eps0_lower: Option<f64>,
+) -> Vec<Figure> {
+    let series = |label: &str, v: &[Option<f64>], style| Series {
+        label: label.into(),
+        points: eps_grid
+            .iter()
+            .zip(v)
+            .filter_map(|(&e, f)| f.map(|f| (e, f)))
+            .collect(),
+        style,
+    };
+    let (e_first, e_last) = (eps_grid[0], *eps_grid.last().unwrap_or(&1.0));
+    let contraction = Figure {
+        name: "tv-contraction-vs-eps".into(),
+        caption: format!(
+            "Worst contraction factor per period over N periods on the unit sphere against eps (k1 = k2 = {K1}): the full \
+             loop (3)+(5), the exact reduced loop and the small-angle reduced loop (7). Below 1: contraction over the horizon \
+             (a finite-horizon test; its threshold is the lower bound of eps0)."
+        ),
+        plot: Plot::Lines(LinePlot {
+            title: "Contraction factor per period".into(),
+            x_label: "eps [s]".into(),
+            y_label: "factor per period [-]".into(),
+            series: vec![
+                series("full loop (3)+(5)", full, SeriesStyle::Line),
+                series("reduced, true sin/cos", red_true, SeriesStyle::Dashed),
+                series("reduced (7), small angle", red_small, SeriesStyle::Points),
+                Series {
+                    label: "1".into(),
+                    points: vec![(e_first, 1.0), (e_last, 1.0)],
+                    style: SeriesStyle::Dashed,
+                },
+            ],
+            vlines: eps0_lower
+                .map(|e| vec![(e, "lower bound".to_string())])
+                .unwrap_or_default(),
+            log_y: true,
+            equal_aspect: false,
+        }),
+    };
+    let mut rates: Vec<(f64, f64)> = eps_grid
+        .iter()
+        .zip(&thr.scan)
+        .filter_map(|(&e, c)| c.rate_per_time.map(|r| (e, r)))
+        .collect();
+    if let Some(((a, ca), (b, cb))) = &thr.bracket {
+        rates.extend(ca.rate_per_time.map(|r| (*a, r)));
+        rates.extend(cb.rate_per_time.map(|r| (*b, r)));
+    }
+    rates.sort_by(|x, y| x.0.total_cmp(&y.0));
+    rates.dedup_by(|x, y| x.0 == y.0);
+    let growth = Figure {
+        name: "tv-growth-vs-eps".into(),
+        caption: format!(
+            "Asymptotic growth rate per second of the period map of the full loop (3)+(5) on (x, x1, y, y1, alpha) against \
+             eps (k1 = k2 = {K1}), by renormalised iteration (largest over the starts; the bisection points included). \
+             Below 0: exponential stability of those components; eps0 where it reaches 0."
+        ),
+        plot: Plot::Lines(LinePlot {
+            title: "Asymptotic growth rate".into(),
+            x_label: "eps [s]".into(),
+            y_label: "growth rate [1/s]".into(),
+            series: vec![
+                Series {
+                    label: "full loop (3)+(5)".into(),
+                    points: rates,
+                    style: SeriesStyle::Line,
+                },
+                Series {
+                    label: "0".into(),
+                    points: vec![(e_first, 0.0), (e_last, 0.0)],
+                    style: SeriesStyle::Dashed,
+                },
+            ],
+            vlines: thr
+                .estimate
+                .map(|e| vec![(e, "eps0".to_string())])
+                .unwrap_or_default(),
+            log_y: false,
+            equal_aspect: false,
+        }),
+    };
+    vec![contraction, growth]
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1271,32 +1774,33 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
     }
     let dil = Dilation { weights: W_FULL };
     let o = opts();
-    let ratios = crate::parallel::map(cells.len() * pts.len(), |j| {
-        let (k1, k2, e) = cells[j / pts.len()];
-        let l = law(k1, k2, e);
-        let x0 = pts[j % pts.len()];
-        let n = periods_for(e, k1.min(k2));
-        crate::sim::poincare::iterate_map(
-            |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
-            0.0,
-            l.period(),
-            n,
-            x0,
-            &o,
-        )
-        .map(|(x, _)| dil.norm(&x) / dil.norm(&x0))
-        .unwrap_or(f64::INFINITY)
-    });
-    let factors: Vec<f64> = cells
-        .iter()
-        .enumerate()
-        .map(|(c, &(k1, k2, e))| {
-            let worst = ratios[c * pts.len()..(c + 1) * pts.len()]
+    // one sweep cell per grid cell: the worst ratio over the sphere points, as a factor per
+    // period (None when an integration fails, then shown as infinite: not contracting)
+    let factors: Vec<Option<f64>> =
+        crate::sweep::map_cells(cfg, "gain-region.tv/grids", cells.len(), |c| {
+            let (k1, k2, e) = cells[c];
+            let l = law(k1, k2, e);
+            let n = periods_for(e, k1.min(k2));
+            let worst = pts
                 .iter()
-                .copied()
-                .fold(0.0, f64::max);
-            worst.powf(1.0 / periods_for(e, k1.min(k2)) as f64)
-        })
+                .map(|x0| {
+                    crate::sim::poincare::iterate_map(
+                        |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
+                        0.0,
+                        l.period(),
+                        n,
+                        *x0,
+                        &o,
+                    )
+                    .ok()
+                    .map(|(x, _)| dil.norm(&x) / dil.norm(x0))
+                })
+                .try_fold(0.0, |w: f64, r| r.map(|r| w.max(r)))?;
+            Some(worst.powf(1.0 / n as f64))
+        });
+    let factors: Vec<f64> = factors
+        .into_iter()
+        .map(|f| f.unwrap_or(f64::INFINITY))
         .collect();
     const CAP: f64 = 3.0; // colour range of the heatmaps
     let z1: Vec<Vec<f64>> = (0..eps_grid.len())
@@ -1475,4 +1979,48 @@ fn figures_3_4() -> crate::Result<Vec<Figure>> {
             ]),
         },
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quick(seed: u64) -> RunConfig {
+        RunConfig {
+            seed,
+            quick: true,
+            ..RunConfig::default()
+        }
+    }
+
+    #[test]
+    fn linearization_samples_follow_the_seed() {
+        let a = linearization(&quick(0));
+        let b = linearization(&quick(1));
+        let key = "max_abs_diff_printed_vs_nonlinear";
+        assert_ne!(a.evidence[key], b.evidence[key]);
+        assert_eq!(a.verdict, b.verdict);
+        assert_eq!(linearization(&quick(1)).evidence, b.evidence);
+    }
+
+    #[test]
+    fn decomposition_correction_is_the_derived_h1() {
+        let c = decomposition(&quick(0));
+        // by hand: h1 = (0, 4 (x + x1)(y + y1)/rho, 0, 2 rho), printed with 2/rho: only h1[4]
+        assert_eq!(c.verdict, Verdict::Fails, "{:?}", c.evidence);
+        assert_eq!(c.evidence["differing_components"], json!(["h1[4] (y1)"]));
+        assert_eq!(c.evidence["differing_components_7"], json!([]));
+        let h1 = c.evidence["derived_h1"].as_str().unwrap();
+        assert!(h1.ends_with(", 0, 2*rho)"), "{h1}");
+        let corr = c.correction.unwrap();
+        assert!(corr.contains(h1), "{corr}");
+        assert!(c.evidence["canonical_form_residual_h1"].as_f64().unwrap() < 1e-12);
+        // the exact reduced loop is not of degree 2 in sin(t/eps)
+        assert!(
+            c.evidence["third_phase_derivative_max_true_loop"]
+                .as_f64()
+                .unwrap()
+                > 1e-3
+        );
+    }
 }

@@ -113,8 +113,14 @@ pub enum GrowthError<E> {
     #[error("bad growth options: {0}")]
     BadOptions(String),
     #[error("the period map failed at start {start}, period {period}: {error}")]
-    Map { start: usize, period: usize, error: E },
-    #[error("the period map returned a non-finite or wrongly sized point at start {start}, period {period}")]
+    Map {
+        start: usize,
+        period: usize,
+        error: E,
+    },
+    #[error(
+        "the period map returned a non-finite or wrongly sized point at start {start}, period {period}"
+    )]
     NonFinite { start: usize, period: usize },
 }
 

@@ -28,8 +28,14 @@
 //! - [`TvLaw::closed_loop`]: the full six-state system (3) under (5).
 //! - [`TvLaw::reduced_true`]: (3) with `alpha = alpha_d`, `beta = beta_d` substituted (the
 //!   exact reduced loop, `x1' = alpha_d sin(beta_d)/m`, `y1' = alpha_d cos(beta_d)/m`).
-//! - [`TvLaw::reduced_small_angle`]: the paper's (7), `x1' = alpha_d beta_d / m`,
-//!   `y1' = alpha_d / m` (the small-angle approximation `sin b = b`, `cos b = 1`).
+//! - [`TvLaw::reduced_small_angle`]: model (3) to first order in `beta` at 0 (the small-angle
+//!   step), then `alpha = alpha_d`, `beta = beta_d`: what the paper's (7) should be (it reads
+//!   the model; the printed (7) is compared with it in `paper::tv`).
+//! - [`TvLaw::reduced_symbolic`]: the same two reduced loops as expressions (model (3) over
+//!   [`Expr`], the law substituted), in `(x, x1, y, y1)` and the phase `s = sin(t/eps)`.
+//!
+//! The law is written once, [`TvLaw::desired_at_phase`], generic over the scalar and with its
+//! three constants 2 as [`LawConstants`] (made parameters by `gain-region.averaged`).
 //!
 //! Since `e_alpha = alpha - alpha_d` obeys `e_alpha' = u - alpha_d' = -k1 e_alpha` exactly (and
 //! `e_beta' = -k2 e_beta`), the full loop is the exact reduced loop driven by exponentially
@@ -39,6 +45,36 @@ use nalgebra::SVector;
 use num_dual::{Dual, DualNum};
 
 use super::{X4Params, augmented};
+use crate::expr::Expr;
+use crate::scalar::Scalar;
+
+/// The three constants of (5), `alpha_d = A m rho s - K m (y + y1)`,
+/// `beta_d = -B s (x + x1) / rho`: the law prints `A = K = B = 2` ([`LawConstants::LAW_5`]);
+/// other values are the generalized law that `gain-region.averaged` varies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawConstants {
+    /// `A`, the dither amplitude of `alpha_d`.
+    pub amplitude: f64,
+    /// `K`, the feedback on `y + y1` in `alpha_d`.
+    pub feedback: f64,
+    /// `B`, the constant of `beta_d`.
+    pub beta_gain: f64,
+}
+
+impl LawConstants {
+    /// The constants of law (5) as written.
+    pub const LAW_5: LawConstants = LawConstants {
+        amplitude: 2.0,
+        feedback: 2.0,
+        beta_gain: 2.0,
+    };
+}
+
+impl Default for LawConstants {
+    fn default() -> Self {
+        LawConstants::LAW_5
+    }
+}
 
 /// Law (5) with its gains `k1`, `k2` and its period parameter `eps` (period `2 pi eps`).
 #[derive(Clone, Copy, Debug)]
@@ -49,27 +85,48 @@ pub struct TvLaw {
     pub eps: f64,
 }
 
+/// Variable index of the phase `s = sin(t/eps)` in the symbolic reduced loops
+/// ([`TvLaw::reduced_symbolic`]); `0..4` are `(x, x1, y, y1)`.
+pub const PHASE_VAR: usize = 4;
+
 impl TvLaw {
     /// The closed-loop period `2 pi eps`.
     pub fn period(&self) -> f64 {
         2.0 * std::f64::consts::PI * self.eps
     }
 
-    /// `(alpha_d, beta_d)` of (5) at the position-velocity `p = (x, x1, y, y1)` and time `t`
-    /// (generic, so that `t` may carry a derivative). See the module docs for `rho = 0`.
-    pub fn desired<S: DualNum<Primitive = f64> + Copy>(&self, p: &[S; 4], t: S) -> (S, S) {
+    /// The phase `s = sin(t/eps)`: law (5) depends on time only through it.
+    pub fn phase<S: Scalar>(&self, t: S) -> S {
+        (t / S::cst(self.eps)).sin()
+    }
+
+    /// `(alpha_d, beta_d)` of the law with constants `c` at the position-velocity
+    /// `p = (x, x1, y, y1)` and phase `s` (any scalar: numbers, duals, expressions). The one
+    /// place where the law is written. See the module docs for `rho = 0` (an expression whose
+    /// value is not a constant takes the `rho > 0` branch).
+    pub fn desired_at_phase<S: Scalar>(&self, c: &LawConstants, p: &[S; 4], s: S) -> (S, S) {
         let m = self.params.mass_kg;
-        let [x, x1, y, y1] = *p;
-        let s = (t / self.eps).sin();
-        let rho2 = x * x + x1 * x1 + y * y + y1 * y1;
-        if rho2.re() <= 0.0 {
+        let [x, x1, y, y1] = p.clone();
+        let rho2 = x.clone() * x.clone()
+            + x1.clone() * x1.clone()
+            + y.clone() * y.clone()
+            + y1.clone() * y1.clone();
+        let sy = y + y1;
+        if rho2.value() <= 0.0 {
             // Convention at rho = 0 (module docs): rho = 0, beta_d = 0, with zero derivatives.
-            return ((y + y1) * (-2.0 * m), S::zero());
+            return (sy * S::cst(-c.feedback * m), S::cst(0.0));
         }
         let rho = rho2.sqrt();
-        let alpha_d = rho * s * (2.0 * m) - (y + y1) * (2.0 * m);
-        let beta_d = -(s * (x + x1)) * 2.0 / rho;
+        let alpha_d =
+            rho.clone() * s.clone() * S::cst(c.amplitude * m) - sy * S::cst(c.feedback * m);
+        let beta_d = -(s * (x + x1)) * S::cst(c.beta_gain) / rho;
         (alpha_d, beta_d)
+    }
+
+    /// `(alpha_d, beta_d)` of (5) at the position-velocity `p = (x, x1, y, y1)` and time `t`
+    /// (generic, so that `t` may carry a derivative). See the module docs for `rho = 0`.
+    pub fn desired<S: Scalar>(&self, p: &[S; 4], t: S) -> (S, S) {
+        self.desired_at_phase(&LawConstants::LAW_5, p, self.phase(t))
     }
 
     /// `(alpha_d, beta_d, d/dt alpha_d, d/dt beta_d)` at the full state `X` and time `t`, the
@@ -122,16 +179,65 @@ impl TvLaw {
         SVector::<T, 4>::new(f[0], f[1], f[2], f[3])
     }
 
-    /// The paper's reduced loop (7): `x1' = alpha_d beta_d / m`, `y1' = alpha_d / m` (the
-    /// small-angle approximation of [`TvLaw::reduced_true`]).
+    /// The small-angle reduced loop: model (3) to first order in `beta` at `beta = 0` (value
+    /// plus `beta` times the `beta`-derivative, taken by a nested dual number), with
+    /// `alpha = alpha_d`, `beta = beta_d` of the law with constants `c` at phase `s`. This reads
+    /// the model; the paper's (7) is compared with it, not used.
+    pub fn reduced_small_angle_at_phase<T: DualNum<Primitive = f64> + Copy>(
+        &self,
+        c: &LawConstants,
+        p: &SVector<T, 4>,
+        s: T,
+    ) -> SVector<T, 4> {
+        let pa: [T; 4] = (*p).into();
+        let (ad, bd) = self.desired_at_phase(c, &pa, s);
+        let lift = |v: T| Dual::new(v, T::zero());
+        let xa = [
+            lift(pa[0]),
+            lift(pa[1]),
+            lift(pa[2]),
+            lift(pa[3]),
+            lift(ad),
+            Dual::new(T::zero(), T::one()),
+        ];
+        let zero = [lift(T::zero()), lift(T::zero())];
+        let f = augmented(&self.params, &xa[..], &zero[..]);
+        SVector::<T, 4>::from_fn(|i, _| f[i].re + bd * f[i].eps)
+    }
+
+    /// [`TvLaw::reduced_small_angle_at_phase`] of law (5) at time `t`.
     pub fn reduced_small_angle<T: DualNum<Primitive = f64> + Copy>(
         &self,
         t: f64,
         p: &SVector<T, 4>,
     ) -> SVector<T, 4> {
-        let m = self.params.mass_kg;
-        let pa: [T; 4] = (*p).into();
-        let (ad, bd) = self.desired(&pa, T::from(t));
-        SVector::<T, 4>::new(pa[1], ad * bd / m, pa[3], ad / m)
+        self.reduced_small_angle_at_phase(&LawConstants::LAW_5, p, T::from(self.phase(t)))
+    }
+
+    /// The reduced loops as expressions, derived symbolically: model (3) evaluated over
+    /// [`Expr`] at the state `(x, x1, y, y1, alpha, beta)`, to first order in `beta` at
+    /// `beta = 0` by symbolic differentiation when `small_angle`, then `alpha := alpha_d`,
+    /// `beta := beta_d` of the law with constants `c` substituted. Variables of the result:
+    /// `0..4` = `(x, x1, y, y1)`, [`PHASE_VAR`] = the phase `s = sin(t/eps)`.
+    pub fn reduced_symbolic(&self, c: &LawConstants, small_angle: bool) -> Vec<Expr> {
+        let xs = Expr::vars(0, 6);
+        let zero = [Expr::zero(), Expr::zero()];
+        let f = augmented(&self.params, &xs, &zero);
+        let beta0 = [(5, Expr::zero())];
+        let p: [Expr; 4] = std::array::from_fn(Expr::var);
+        let (ad, bd) = self.desired_at_phase(c, &p, Expr::var(PHASE_VAR));
+        f[..4]
+            .iter()
+            .map(|fi| {
+                let model = if small_angle {
+                    fi.substitute(&beta0) + Expr::var(5) * fi.diff(5).substitute(&beta0)
+                } else {
+                    fi.clone()
+                };
+                // simultaneous substitution: the phase variable inside alpha_d, beta_d is not
+                // the alpha of the model
+                model.substitute(&[(4, ad.clone()), (5, bd.clone())])
+            })
+            .collect()
     }
 }
