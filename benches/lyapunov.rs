@@ -1,7 +1,9 @@
 //! Region of attraction of the reversed Van der Pol oscillator with the quadratic V of its
 //! linearization and multiplier degree 4: solve time, validation time and level found (printed
-//! once before the timed runs), then criterion timings of the whole validated computation and
-//! of the linear certificate of the averaged system (9).
+//! once before the timed runs), then criterion timings of the whole validated computation
+//! (Drake's RegionOfAttraction with Clarabel, fixed V, takes 7.4 ms per call on this kind of
+//! machine, unvalidated), of the degree-6 V search (target: under 2 s), and of the linear
+//! certificate of the averaged system (9).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
@@ -45,6 +47,21 @@ fn bench(c: &mut Criterion) {
     g.bench_function("roa/vdp-reversed/quadratic-V/multiplier-4", |b| {
         b.iter(|| roa::max_level(&f, &v, 4))
     });
+    // The V search of degree 6 (continued from degrees 2 and 4), multipliers of degree 6.
+    if let Ok(Ok(gr)) = nlcheck::lyapunov::grow::grow(&f, 6, 6, roa::SEARCH_ITERATIONS) {
+        eprintln!(
+            "vdp-reversed, searched V of degree 6: certified area {:.4} ({}), {} validated steps; {}",
+            gr.volume.value,
+            gr.volume.method,
+            gr.history.len(),
+            gr.stop
+        );
+    }
+    g.sample_size(10);
+    g.bench_function("roa/vdp-reversed/search-degree-6/multiplier-6", |b| {
+        b.iter(|| nlcheck::lyapunov::grow::grow(&f, 6, 6, roa::SEARCH_ITERATIONS))
+    });
+    g.sample_size(20);
     let a = DMatrix::from_row_slice(
         4,
         4,

@@ -13,8 +13,7 @@ pub fn verify_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<RunResu
         .extend(crate::lie::checks::accessibility_claims(sys, cfg));
     part.claims
         .extend(crate::controllability::generic_checks(sys, cfg)?);
-    part.claims
-        .extend(crate::lyapunov::model::roa_claim_for_model(model, cfg)?);
+    part.extend(crate::lyapunov::model::roa_part_for_model(model, cfg)?);
     Ok(RunResults {
         schema: 1,
         tool: Tool::default(),

@@ -408,3 +408,260 @@ fn falsifier_solver_level_above_the_truth_never_validates() {
             .is_err()
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Conditioning, any solver status, the growing V search (issue 13).
+// ---------------------------------------------------------------------------------------------
+
+/// `p` compiled to f64 terms (test-side evaluator, shares nothing with the library's).
+fn compile(p: &Poly) -> Vec<(Vec<u32>, f64)> {
+    p.terms()
+        .iter()
+        .map(|(e, c)| (e.clone(), c.to_f64().unwrap()))
+        .collect()
+}
+
+fn ev(t: &[(Vec<u32>, f64)], x: &[f64]) -> f64 {
+    t.iter()
+        .map(|(e, c)| {
+            c * e
+                .iter()
+                .zip(x)
+                .map(|(&k, &v)| v.powi(k as i32))
+                .product::<f64>()
+        })
+        .sum()
+}
+
+/// The true level of a V for a planar field by rays, for any degrees: on each ray, the first
+/// radius where `V'` turns non-negative (log scan from `r_lo`, then bisection); the level is
+/// the least V there. Dense angles, then golden-section refinement around the best one.
+fn ray_level_general(f: &[Poly], v: &Poly, r_lo: f64, r_hi: f64) -> f64 {
+    let (vt, vdt) = (compile(v), compile(&v.lie(f)));
+    let on_ray = |th: f64| {
+        let u = [th.cos(), th.sin()];
+        let at = |r: f64| ev(&vdt, &[r * u[0], r * u[1]]);
+        let steps = 3000;
+        let ratio = (r_hi / r_lo).powf(1.0 / steps as f64);
+        let mut r = r_lo;
+        for _ in 0..steps {
+            let r2 = r * ratio;
+            if at(r2) >= 0.0 {
+                let (mut a, mut b) = (r, r2);
+                for _ in 0..80 {
+                    let m = 0.5 * (a + b);
+                    if at(m) >= 0.0 { b = m } else { a = m }
+                }
+                return ev(&vt, &[b * u[0], b * u[1]]);
+            }
+            r = r2;
+        }
+        f64::INFINITY
+    };
+    let n = 4000;
+    let (mut best, mut arg) = (f64::INFINITY, 0.0);
+    for k in 0..n {
+        let th = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+        let l = on_ray(th);
+        if l < best {
+            best = l;
+            arg = th;
+        }
+    }
+    let h = 2.0 * std::f64::consts::PI / n as f64;
+    let (mut a, mut b) = (arg - h, arg + h);
+    for _ in 0..60 {
+        let m1 = a + (b - a) * 0.381_966;
+        let m2 = a + (b - a) * 0.618_034;
+        if on_ray(m1) < on_ray(m2) {
+            b = m2
+        } else {
+            a = m1
+        }
+    }
+    best.min(on_ray(0.5 * (a + b)))
+}
+
+#[test]
+fn general_ray_level_agrees_with_the_quadratic_one() {
+    let (f, v) = (vdp_reversed(), vdp_v());
+    let a = ray_level(&f, &v);
+    let b = ray_level_general(&f, &v, 1e-3, 100.0);
+    assert!((a - b).abs() < 1e-7 * a, "{a} vs {b}");
+}
+
+/// Independent check of a certificate: V' < 0 at sampled states of `{V < level}` in the box.
+fn sampled_decrease(f: &[Poly], v: &Poly, level: f64, half: f64, seed: u64) -> usize {
+    let (vt, vdt) = (compile(v), compile(&v.lie(f)));
+    let mut rng = nlcheck::rng::Rng::new(seed, 11);
+    let n = f.len();
+    let mut inside = 0;
+    for _ in 0..40_000 {
+        let x: Vec<f64> = (0..n).map(|_| rng.range(-half, half)).collect();
+        let vx = ev(&vt, &x);
+        if vx < level && x.iter().any(|c| c.abs() > 1e-3 * half) {
+            inside += 1;
+            assert!(ev(&vdt, &x) < 0.0, "V' >= 0 at {x:?}, V = {vx} < {level}");
+        }
+    }
+    inside
+}
+
+/// Degree-7 dynamics with coefficients in the tens: x1' = -10 x1 + 20 x2 + 40 x1^7 + 30 x1 x2^6,
+/// x2' = -20 x1 - 10 x2 + 60 x2^7 + 20 x1^6 x2, V = x1^2 + x2^2 (V' = -20 |x|^2 + degree-8
+/// terms). The level is known by rays only.
+fn large_coefficients() -> (Vec<Poly>, Poly) {
+    let f = vec![
+        poly(
+            2,
+            &[(&[1, 0], -10), (&[0, 1], 20), (&[7, 0], 40), (&[1, 6], 30)],
+        ),
+        poly(
+            2,
+            &[(&[1, 0], -20), (&[0, 1], -10), (&[0, 7], 60), (&[6, 1], 20)],
+        ),
+    ];
+    (f, poly(2, &[(&[2, 0], 1), (&[0, 2], 1)]))
+}
+
+#[test]
+fn large_coefficient_degree_seven_level_is_sound_and_close() {
+    let (f, v) = large_coefficients();
+    let truth = ray_level_general(&f, &v, 1e-4, 10.0);
+    let c = level_of(&roa::max_level(&f, &v, 2).unwrap()).clone();
+    eprintln!(
+        "degree 7: truth {truth} level {} (solver {} {}, bisection {}, scaling {:?})",
+        c.level_f64, c.solver_level, c.solver_status, c.bisection_steps, c.scaling
+    );
+    assert!(
+        c.level_f64 <= truth,
+        "certified {} above the truth {truth}",
+        c.level_f64
+    );
+    assert!(
+        c.level_f64 > 0.95 * truth,
+        "certified {} far below {truth}",
+        c.level_f64
+    );
+    assert!(sampled_decrease(&f, &v, c.level_f64, 1.0, 5) > 100);
+}
+
+#[test]
+fn falsifier_small_true_level() {
+    // x_i' = -x_i + 100 x_i^3, V = |x|^2: V' = -2 sum x_i^2 (1 - 100 x_i^2) and the true level
+    // is exactly 1/100 (on the axes). A certified level above 1/100 fails the test.
+    let f = vec![
+        poly(2, &[(&[1, 0], -1), (&[3, 0], 100)]),
+        poly(2, &[(&[0, 1], -1), (&[0, 3], 100)]),
+    ];
+    let v = poly(2, &[(&[2, 0], 1), (&[0, 2], 1)]);
+    let c = level_of(&roa::max_level(&f, &v, 2).unwrap()).clone();
+    let truth = Q::new(1.into(), 100.into());
+    eprintln!("small level: {} ({})", c.level_f64, c.solver_status);
+    assert!(c.level <= truth, "certified {} above 1/100", c.level);
+    assert!(c.level_f64 > 0.0099, "{}", c.level_f64);
+    let over = &truth * Q::new(1_000_001.into(), 1_000_000.into());
+    assert!(roa::certify_level(&f, &v, 2, &over).unwrap().is_err());
+    assert!((ray_level_general(&f, &v, 1e-5, 1.0) - 0.01).abs() < 1e-9);
+}
+
+#[test]
+fn units_do_not_change_the_validated_level() {
+    // x -> 1000 x (and 1e-3 x): the level of the transformed V must be the same number (up
+    // to the bisection/back-off tolerance), the verdict the same.
+    let (f, v) = (vdp_reversed(), vdp_v());
+    let base = level_of(&roa::max_level(&f, &v, 4).unwrap()).level_f64;
+    for k in [10i32, -10] {
+        // x = 2^k z: f_z(z) = 2^-k f(2^k z), V_z(z) = V(2^k z).
+        let sc = nlcheck::lyapunov::scale::Scaling {
+            state: vec![k, k],
+            v: 0,
+            time: 0,
+        };
+        let (fz, vz) = (sc.field(&f), sc.v(&v));
+        let c = level_of(&roa::max_level(&fz, &vz, 4).unwrap()).level_f64;
+        assert!((c - base).abs() < 1e-3 * base, "2^{k}: {c} vs {base}");
+    }
+}
+
+/// The area enclosed by the limit cycle of the reversed Van der Pol oscillator: the stable
+/// cycle of x1' = x2, x2' = -x1 + (1 - x1^2) x2 (time reversed), by RK4 and the shoelace rule.
+fn vdp_cycle_area() -> f64 {
+    let g = |x: [f64; 2]| [x[1], -x[0] + (1.0 - x[0] * x[0]) * x[1]];
+    let step = |x: [f64; 2], h: f64| {
+        let k1 = g(x);
+        let k2 = g([x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1]]);
+        let k3 = g([x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1]]);
+        let k4 = g([x[0] + h * k3[0], x[1] + h * k3[1]]);
+        [
+            x[0] + h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            x[1] + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        ]
+    };
+    let h = 1e-4;
+    let mut x = [2.0, 0.0];
+    for _ in 0..(60.0 / h) as usize {
+        x = step(x, h);
+    }
+    // One turn: from an upward crossing of x2 = 0 to the next.
+    while !(x[1] < 0.0 && step(x, h)[1] >= 0.0) {
+        x = step(x, h);
+    }
+    x = step(x, h);
+    let start = x;
+    let mut area = 0.0;
+    let mut prev = x;
+    loop {
+        x = step(x, h);
+        area += prev[0] * x[1] - x[0] * prev[1];
+        if prev[1] < 0.0 && x[1] >= 0.0 && x[0] * start[0] > 0.0 {
+            break;
+        }
+        prev = x;
+    }
+    (0.5 * area).abs()
+}
+
+fn grown(deg: u32, mult: u32) -> roa::RoaReport {
+    let spec = RoaSpec {
+        lyapunov: None,
+        lyapunov_degree: deg,
+        multiplier_degree: mult,
+        equilibrium: vec![],
+    };
+    roa::roa(&vdp_reversed(), &spec, &RunConfig::default()).unwrap()
+}
+
+#[test]
+fn vdp_region_grows_with_the_degree_of_v() {
+    let truth = vdp_cycle_area();
+    assert!((truth - 13.72).abs() < 0.01, "cycle area {truth}");
+    let mut prev = 0.0;
+    let mut areas = vec![];
+    for (deg, mult) in [(2, 4), (4, 4), (6, 6)] {
+        let t = std::time::Instant::now();
+        let rep = grown(deg, mult);
+        let c = level_of(&rep.outcome).clone();
+        let vol = rep.volume.clone().expect("volume").value;
+        eprintln!(
+            "degree {deg}: level {} area {vol:.3} ({:.1}% of {truth:.3}) in {:?}; stop: {}; history {:?}",
+            c.level_f64,
+            100.0 * vol / truth,
+            t.elapsed(),
+            rep.search_stop,
+            rep.search_history
+        );
+        assert!(rep.positivity.is_ok());
+        assert!(sampled_decrease(&vdp_reversed(), &rep.v, c.level_f64, 3.0, deg as u64) > 100);
+        assert!(vol >= prev, "degree {deg}: area {vol} below {prev}");
+        assert!(vol < truth, "certified area {vol} above the true {truth}");
+        prev = vol;
+        areas.push(vol);
+    }
+    assert!(areas[1] > areas[0] * 1.05, "{areas:?}");
+    assert!(
+        areas[2] > 0.75 * truth,
+        "degree 6 certifies {:.1}%",
+        100.0 * areas[2] / truth
+    );
+}

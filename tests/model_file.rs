@@ -321,7 +321,7 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 12] = [
+const ALL_MODELS: [&str; 14] = [
     "x4-augmented",
     "unicycle",
     "brockett-integrator",
@@ -334,6 +334,8 @@ const ALL_MODELS: [&str; 12] = [
     "vdp-reversed",
     "vdp-reversed-search",
     "cubic-pair",
+    "vdp-reversed-degree6",
+    "roa-large-coefficients",
 ];
 
 #[test]

@@ -22,11 +22,15 @@
 //! The build is hermetic: Clarabel's dense linear algebra comes from `crates/dense-lapack`
 //! (Rust), patched in for `blas-src`/`lapack-src` (see the root `Cargo.toml`).
 pub mod exact;
+pub mod figure;
 pub mod gain;
+pub mod grow;
 pub mod linear;
 pub mod model;
 pub mod poly;
+pub mod region;
 pub mod roa;
+pub mod scale;
 pub mod sdp;
 pub mod sos;
 pub mod svec;

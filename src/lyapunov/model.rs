@@ -3,11 +3,12 @@
 
 use super::exact;
 use super::poly::Poly;
+use super::roa::LevelOutcome;
 use super::roa::{self, RoaSpec};
 use crate::config::RunConfig;
 use crate::expr::{Expr, Node};
 use crate::model_file::ModelFile;
-use crate::results::Claim;
+use crate::results::{Claim, Part};
 use num_traits::{ToPrimitive, Zero};
 
 /// An expression that is not a polynomial in the states (the offending construct, in words).
@@ -88,8 +89,17 @@ pub fn poly_from_expr(e: &Expr, n_states: usize, inputs: &[f64]) -> Result<Poly,
 /// [`crate::Error::Input`] (exit status 2) for non-polynomial dynamics or candidate, else as
 /// [`roa::roa_claim`].
 pub fn roa_claim_for_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<Option<Claim>> {
+    Ok(roa_part_for_model(model, cfg)?.claims.into_iter().next())
+}
+
+/// The `lyapunov.roa` claim and, for 2 and 3 states with a validated level, the figure of the
+/// certified set against the true region ([`super::figure`]). Empty without a `[roa]` section.
+///
+/// # Errors
+/// As [`roa_claim_for_model`].
+pub fn roa_part_for_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<Part> {
     let Some(spec) = &model.roa else {
-        return Ok(None);
+        return Ok(Part::default());
     };
     let sys = &model.system;
     let n = sys.states.len();
@@ -114,5 +124,24 @@ pub fn roa_claim_for_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<
         multiplier_degree: spec.multiplier_degree,
         equilibrium: sys.x_eq.clone(),
     };
-    roa::roa_claim(&f, &sys.states, &rspec, cfg).map(Some)
+    let rep = roa::roa(&f, &rspec, cfg)?;
+    let mut part = Part::default();
+    part.claims.push(roa::claim_of(&rep, &sys.states, &rspec));
+    if let LevelOutcome::Validated(c) = &rep.outcome {
+        let eq = if rspec.equilibrium.is_empty() {
+            vec![0.0; n]
+        } else {
+            rspec.equilibrium.clone()
+        };
+        let title = format!("{}: certified region of attraction", sys.name);
+        part.figures.extend(super::figure::roa_figure(
+            &rep.field,
+            &rep.v,
+            c.level_f64,
+            &eq,
+            &sys.states,
+            &title,
+        ));
+    }
+    Ok(part)
 }

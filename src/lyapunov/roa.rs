@@ -18,15 +18,19 @@
 //! ([`super::sos::validate_gram`]). If anything fails the level is backed off and the check
 //! repeated; only a level that passed is reported.
 //!
-//! **Search of V** ([`search`]): V-s iteration from the quadratic Lyapunov function of the
-//! linearization ([`super::linear`]): alternately the level (and multiplier `s`) for fixed `V`,
-//! and a new `V` for fixed `s` and level, minimizing the integral of `V` over the unit box (to
-//! enlarge the sublevel set) subject to the same SOS condition and `V - eps x^T x` SOS.
+//! The solver's status never decides: whatever it reports, its point is a candidate that is
+//! rounded and validated exactly; when no back-off of its level validates, levels are bisected
+//! (only certified levels count), and the outcome is inconclusive only when nothing validates.
+//! Problems are conditioned first ([`super::scale`]: states to the unit box of the region,
+//! V and the field normalised, by powers of two, so nothing is approximated).
+//!
+//! **Search of V** ([`super::grow`]): a V-s iteration from the Lyapunov-equation solution of
+//! the linearization that grows the certified region, degree by degree.
 
 use super::exact::{self, Q, QMat};
-use super::linear::{self, LinearOutcome};
 use super::poly::{Mono, Poly, monomials};
-use super::sdp::{LinExpr, Sdp, SdpStatus};
+use super::scale::{self, Scaling};
+use super::sdp::{LinExpr, Sdp};
 use super::sos::{self, Gram, LinPoly};
 use crate::config::RunConfig;
 use crate::results::{Claim, Verdict, display, para};
@@ -51,8 +55,6 @@ pub struct RoaSpec {
 /// Upper bound on the level in the SDP (keeps it bounded for globally decreasing V; a
 /// level this large is reported as found, after validation).
 pub const RHO_CAP: f64 = 1e6;
-/// Relative back-offs of the level tried in turn until validation succeeds.
-pub const BACKOFFS: [f64; 8] = [1e-7, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3];
 /// Grid of the rounded level: `2^-30`.
 pub const LEVEL_BITS: u32 = 30;
 
@@ -79,6 +81,12 @@ pub struct LevelCertificate {
     /// Largest change of a Gram entry by the exact projection.
     pub projection_change: f64,
     pub timing: Timing,
+    /// The conditioning used (the multiplier and `m` refer to the scaled coordinates).
+    pub scaling: Scaling,
+    /// The status of the solver's level SDP (the certificate never depends on it).
+    pub solver_status: String,
+    /// Bisection steps taken (0: a back-off of the solver's level validated).
+    pub bisection_steps: usize,
 }
 
 /// Wall-clock times (s) (for benchmarks; never in `results.json`).
@@ -109,12 +117,19 @@ struct LevelSdp {
     p: Gram,
 }
 
+/// Smallest eigenvalue kept by the Gram matrices of the level-maximising SDP, so that its
+/// own point survives rounding and exact projection (validated directly, without a second
+/// solve). In the conditioned coordinates (V about 1 at the level, coefficients about 1) this
+/// costs a relative level of the same order; solver residuals are about 1e-8.
+pub const LEVEL_GRAM_MARGIN: f64 = 1e-6;
+
 fn gram_with_margin(sdp: &mut Sdp, basis: Vec<Mono>, t: Option<usize>) -> Gram {
     let var = sdp.sym(basis.len());
     let mut e = var.expr();
-    if let Some(t) = t {
-        for i in 0..basis.len() {
-            e.get_mut(i, i).add_term(t, -1.0);
+    for i in 0..basis.len() {
+        match t {
+            Some(t) => e.get_mut(i, i).add_term(t, -1.0),
+            None => e.get_mut(i, i).constant -= LEVEL_GRAM_MARGIN,
         }
     }
     sdp.psd(&e);
@@ -203,12 +218,53 @@ fn floor_dyadic(x: f64, bits: u32) -> Option<Q> {
     Some(k / Q::from_integer(num_bigint::BigInt::one() << bits))
 }
 
+/// Relative back-offs of the solver's level tried before bisection.
+pub const FAST_BACKOFFS: [f64; 4] = [1e-7, 1e-5, 1e-3, 1e-2];
+/// Bisection steps on certified levels when no back-off of the solver's level validates.
+pub const BISECTION_STEPS: usize = 14;
+/// Bisection stops when the bracket is this tight (relative): a level within 0.1 % of the
+/// largest certifiable one is as good as the solver's own accuracy on hard instances.
+pub const BISECTION_REL_TOL: f64 = 1e-3;
+
 /// The largest validated level of a fixed `v` for `x' = f(x)` with multiplier degree
-/// `mult_deg` (see the module documentation).
+/// `mult_deg` (see the module documentation). The problem is first conditioned
+/// ([`super::scale::choose`]); the certificate is exact in the original coordinates.
 ///
 /// # Errors
 /// Only internal failures of the solver setup.
 pub fn max_level(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<LevelOutcome> {
+    let sc = scale::choose(f, v, 1.0);
+    max_level_scaled(f, v, mult_deg, &sc)
+}
+
+/// [`max_level`] with a given scaling.
+///
+/// # Errors
+/// Only internal failures of the solver setup.
+pub fn max_level_scaled(
+    f: &[Poly],
+    v: &Poly,
+    mult_deg: u32,
+    sc: &Scaling,
+) -> crate::Result<LevelOutcome> {
+    let (ft, vt) = (sc.field(f), sc.v(v));
+    Ok(match level_in(&ft, &vt, mult_deg)? {
+        LevelOutcome::Validated(mut c) => {
+            c.v = v.clone();
+            c.level = sc.level_original(&c.level);
+            c.level_f64 = c.level.to_f64().unwrap_or(f64::NAN);
+            c.solver_level *= 2f64.powi(sc.v);
+            c.scaling = sc.clone();
+            LevelOutcome::Validated(c)
+        }
+        other => other,
+    })
+}
+
+/// The validated level in the given (already conditioned) coordinates: the solver's level and
+/// its back-offs, then bisection on certified levels. Whatever the solver's status, its point
+/// is only a candidate: exact validation decides.
+pub(crate) fn level_in(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<LevelOutcome> {
     let mult_deg = mult_deg - mult_deg % 2;
     let vd = v.lie(f);
     let m = choose_m(v, &vd, mult_deg);
@@ -218,76 +274,174 @@ pub fn max_level(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<LevelOutc
         Err(why) => return Ok(LevelOutcome::Inconclusive(why)),
     };
     let sol = lvl.sdp.solve().map_err(crate::Error::Internal)?;
-    let mut solve = t0.elapsed().as_secs_f64();
-    if sol.status != SdpStatus::Solved {
-        return Ok(LevelOutcome::Inconclusive(format!(
-            "level SDP: solver status {:?}",
-            sol.status
-        )));
-    }
+    let mut timing = Timing {
+        solve: t0.elapsed().as_secs_f64(),
+        validate: 0.0,
+    };
+    let status = format!("{:?}", sol.status);
     let rho_star = sol.x[lvl.rho.expect("rho variable")];
-    if rho_star.is_nan() || rho_star <= 0.0 {
-        return Ok(LevelOutcome::Inconclusive(format!(
-            "level SDP gives no positive level (rho = {rho_star:e})"
-        )));
-    }
-    let n = v.n_vars();
-    let w = xxm(n, m);
-    let mut validate = 0.0;
+    let w = xxm(v.n_vars(), m);
     let mut failures = vec![];
-    for &b in &BACKOFFS {
-        let Some(rho_q) = floor_dyadic(rho_star * (1.0 - b), LEVEL_BITS) else {
-            break;
-        };
-        if !rho_q.is_positive() {
-            break;
+    let ctx = LevelCtx {
+        v,
+        vd: &vd,
+        w: &w,
+        mult_deg,
+        m,
+    };
+    let attempt = |rho_q: &Q, timing: &mut Timing| ctx.attempt(rho_q, timing);
+    let found = |rho_q: Q, rho_f: f64, s: Poly, cert: sos::GramCertificate, backoff, steps| {
+        LevelCertificate {
+            v: v.clone(),
+            level: rho_q,
+            level_f64: rho_f,
+            solver_level: rho_star,
+            backoff,
+            multiplier: s,
+            m,
+            gram_sizes: (cert.gram.len(), ctx.s_basis().len()),
+            min_pivot: cert.definiteness.min_pivot,
+            projection_change: cert.projection_change,
+            timing: Timing::default(),
+            scaling: Scaling::identity(v.n_vars()),
+            solver_status: status.clone(),
+            bisection_steps: steps,
         }
-        let rho_f = rho_q.to_f64().unwrap_or(f64::NAN);
-        let t1 = Instant::now();
-        let centre = match build_level_sdp(v, &vd, mult_deg, m, Rho::Centre(rho_f)) {
-            Ok(c) => c,
-            Err(why) => return Ok(LevelOutcome::Inconclusive(why)),
-        };
-        let csol = centre.sdp.solve().map_err(crate::Error::Internal)?;
-        solve += t1.elapsed().as_secs_f64();
-        if csol.status != SdpStatus::Solved {
-            failures.push(format!(
-                "back-off {b:e}: centring SDP status {:?}",
-                csol.status
-            ));
-            continue;
-        }
-        let t2 = Instant::now();
-        let checked = validate_level(v, &vd, &w, &rho_q, &centre, &csol.x);
-        validate += t2.elapsed().as_secs_f64();
-        match checked {
-            Ok((s_exact, cert)) => {
-                return Ok(LevelOutcome::Validated(LevelCertificate {
-                    v: v.clone(),
-                    level: rho_q,
-                    level_f64: rho_f,
-                    solver_level: rho_star,
-                    backoff: b,
-                    multiplier: s_exact,
-                    m,
-                    gram_sizes: (centre.p.basis.len(), centre.s.basis.len()),
-                    min_pivot: cert.definiteness.min_pivot,
-                    projection_change: cert.projection_change,
-                    timing: Timing { solve, validate },
-                }));
+    };
+    let finite = rho_star.is_finite() && rho_star > 0.0;
+    if finite {
+        // The maximising point itself (its Gram matrices keep a margin): no second solve.
+        if let Some(rho_q) = floor_dyadic(rho_star, LEVEL_BITS).filter(|q| q.is_positive())
+            && sol.x.iter().all(|x| x.is_finite())
+        {
+            let t2 = Instant::now();
+            let direct = validate_level(v, &vd, &w, &rho_q, &lvl, &sol.x);
+            timing.validate += t2.elapsed().as_secs_f64();
+            match direct {
+                Ok((s, cert)) => {
+                    let rf = rho_q.to_f64().unwrap_or(f64::NAN);
+                    let mut c = found(rho_q, rf, s, cert, 0.0, 0);
+                    c.timing = timing;
+                    return Ok(LevelOutcome::Validated(c));
+                }
+                Err(why) => failures.push(format!("solver point: {why}")),
             }
-            Err(why) => failures.push(format!("back-off {b:e}: {why}")),
         }
+        for &b in &FAST_BACKOFFS {
+            let Some(rho_q) = floor_dyadic(rho_star * (1.0 - b), LEVEL_BITS) else {
+                break;
+            };
+            if !rho_q.is_positive() {
+                break;
+            }
+            match attempt(&rho_q, &mut timing) {
+                Ok((s, cert)) => {
+                    let rf = rho_q.to_f64().unwrap_or(f64::NAN);
+                    let mut c = found(rho_q, rf, s, cert, b, 0);
+                    c.timing = timing;
+                    return Ok(LevelOutcome::Validated(c));
+                }
+                Err(why) => failures.push(format!("back-off {b:e}: {why}")),
+            }
+        }
+    }
+    // Bisection on certified levels below the smallest level tried (or below the ray
+    // estimate, an upper bound of the true level along sampled rays, if the solver gave none).
+    let mut hi = if finite {
+        rho_star * (1.0 - FAST_BACKOFFS[FAST_BACKOFFS.len() - 1])
+    } else {
+        match scale::ray_estimate(f, v) {
+            Some((l, _)) if l.is_finite() => l,
+            _ => {
+                return Ok(LevelOutcome::Inconclusive(format!(
+                    "level SDP: solver status {status}, no level (rho = {rho_star:e}) and no finite ray estimate to bisect below"
+                )));
+            }
+        }
+    };
+    let mut best: Option<LevelCertificate> = None;
+    for step in 1..=BISECTION_STEPS {
+        let lo = best.as_ref().map_or(0.0, |c| c.level_f64);
+        let mid = if best.is_some() {
+            0.5 * (lo + hi)
+        } else {
+            0.5 * hi
+        };
+        let Some(rho_q) = floor_dyadic(mid, LEVEL_BITS).filter(|q| q.is_positive()) else {
+            break;
+        };
+        match attempt(&rho_q, &mut timing) {
+            Ok((s, cert)) => {
+                let rf = rho_q.to_f64().unwrap_or(f64::NAN);
+                best = Some(found(rho_q, rf, s, cert, 1.0 - rf / rho_star.max(rf), step));
+            }
+            Err(why) => {
+                if best.is_none() && step == BISECTION_STEPS {
+                    failures.push(format!("bisection down to {mid:.3e}: {why}"));
+                }
+                hi = mid;
+            }
+        }
+        if let Some(c) = &best
+            && hi - c.level_f64 <= BISECTION_REL_TOL * hi
+        {
+            break;
+        }
+    }
+    if let Some(mut c) = best {
+        c.timing = timing;
+        return Ok(LevelOutcome::Validated(c));
     }
     Ok(LevelOutcome::Inconclusive(format!(
-        "no level passed exact validation (solver level {rho_star:.6}): {}",
+        "no level passed exact validation (solver status {status}, solver level {rho_star:.6}): {}",
         failures.join("; ")
     )))
 }
 
-/// Try to certify one given level `rho` exactly (no back-off): the centring SDP at `rho`,
-/// then the exact validation of [`max_level`]. `Ok(Err(why))` when it does not validate; a
-/// level above the true limit can never validate, whatever the solver says.
+struct LevelCtx<'a> {
+    v: &'a Poly,
+    vd: &'a Poly,
+    w: &'a Poly,
+    mult_deg: u32,
+    m: u32,
+}
+
+impl LevelCtx<'_> {
+    fn s_basis(&self) -> Vec<Mono> {
+        monomials(self.v.n_vars(), 0, self.mult_deg / 2)
+    }
+    /// The centring SDP at `rho_q` and exact validation of its point, whatever its status.
+    fn attempt(
+        &self,
+        rho_q: &Q,
+        timing: &mut Timing,
+    ) -> Result<(Poly, sos::GramCertificate), String> {
+        let rho_f = rho_q.to_f64().unwrap_or(f64::NAN);
+        let t1 = Instant::now();
+        let centre = build_level_sdp(self.v, self.vd, self.mult_deg, self.m, Rho::Centre(rho_f))?;
+        let csol = centre
+            .sdp
+            .solve()
+            .map_err(|e| format!("centring SDP setup: {e}"))?;
+        timing.solve += t1.elapsed().as_secs_f64();
+        if csol.x.iter().any(|x| !x.is_finite()) {
+            return Err(format!(
+                "centring SDP status {:?}, non-finite point",
+                csol.status
+            ));
+        }
+        let t2 = Instant::now();
+        let r = validate_level(self.v, self.vd, self.w, rho_q, &centre, &csol.x)
+            .map_err(|e| format!("{e} (centring SDP status {:?})", csol.status));
+        timing.validate += t2.elapsed().as_secs_f64();
+        r
+    }
+}
+
+/// Try to certify one given level `rho` exactly (no back-off): the centring SDP at `rho`
+/// (in the coordinates of [`max_level`]'s scaling), then the exact validation. `Ok(Err(why))`
+/// when it does not validate; a level above the true limit can never validate, whatever the
+/// solver says.
 ///
 /// # Errors
 /// Only internal failures of the solver setup.
@@ -297,20 +451,21 @@ pub fn certify_level(
     mult_deg: u32,
     rho: &Q,
 ) -> crate::Result<Result<Poly, String>> {
+    let sc = scale::choose(f, v, 1.0);
+    let (f, v) = (sc.field(f), sc.v(v));
+    let rho = sc.level_scaled(rho);
     let mult_deg = mult_deg - mult_deg % 2;
-    let vd = v.lie(f);
-    let m = choose_m(v, &vd, mult_deg);
-    let rho_f = rho.to_f64().unwrap_or(f64::NAN);
-    let centre = match build_level_sdp(v, &vd, mult_deg, m, Rho::Centre(rho_f)) {
-        Ok(c) => c,
-        Err(why) => return Ok(Err(why)),
-    };
-    let sol = centre.sdp.solve().map_err(crate::Error::Internal)?;
-    if sol.status != SdpStatus::Solved {
-        return Ok(Err(format!("centring SDP status {:?}", sol.status)));
-    }
+    let vd = v.lie(&f);
+    let m = choose_m(&v, &vd, mult_deg);
     let w = xxm(v.n_vars(), m);
-    Ok(validate_level(v, &vd, &w, rho, &centre, &sol.x).map(|(s, _)| s))
+    let ctx = LevelCtx {
+        v: &v,
+        vd: &vd,
+        w: &w,
+        mult_deg,
+        m,
+    };
+    Ok(ctx.attempt(&rho, &mut Timing::default()).map(|(s, _)| s))
 }
 
 fn validate_level(
@@ -374,10 +529,10 @@ pub fn positive_definite(v: &Poly) -> Result<String, String> {
     Err("could not prove V positive definite".into())
 }
 
-/// Number of V-s iterations of [`search`] (each two SDPs).
-pub const SEARCH_ITERATIONS: usize = 4;
-/// Margin of positivity in the V step: `V - eps x^T x` SOS.
-const V_STEP_EPS: f64 = 1e-6;
+/// Number of V steps of the search ([`super::grow`]) per degree (full run; quick runs use
+/// [`SEARCH_ITERATIONS_QUICK`]).
+pub const SEARCH_ITERATIONS: usize = 30;
+pub const SEARCH_ITERATIONS_QUICK: usize = 8;
 
 /// The linear part `A = Df(0)` of a polynomial field.
 pub fn linear_part(f: &[Poly]) -> DMatrix<f64> {
@@ -387,115 +542,6 @@ pub fn linear_part(f: &[Poly]) -> DMatrix<f64> {
         e[j] = 1;
         f[i].coeff(&e).to_f64().unwrap_or(f64::NAN)
     })
-}
-
-/// V-s search of a Lyapunov function of degree `deg` (see the module documentation). Returns
-/// the final V (exact, coefficients rounded to dyadic rationals) and the solver's level
-/// after each iteration, or why it could not start.
-///
-/// # Errors
-/// Only internal failures of the solver setup.
-pub fn search(
-    f: &[Poly],
-    deg: u32,
-    mult_deg: u32,
-    iterations: usize,
-) -> crate::Result<Result<(Poly, Vec<f64>), String>> {
-    let n = f.len();
-    let a = linear_part(f);
-    let LinearOutcome::Certified(c) = linear::certify(&a, 0.0)? else {
-        return Ok(Err(
-            "the linearization has no validated quadratic Lyapunov function".into(),
-        ));
-    };
-    let scale = c.p.trace();
-    let mut v = Poly::zero(n);
-    for i in 0..n {
-        for j in 0..n {
-            let mut e = vec![0; n];
-            e[i] += 1;
-            e[j] += 1;
-            v.add_term(e, exact::exact(c.p[(i, j)] / scale).unwrap_or_else(Q::zero));
-        }
-    }
-    let mult_deg = mult_deg - mult_deg % 2;
-    let deg = deg.max(2) - deg.max(2) % 2;
-    let mut history = vec![];
-    for _ in 0..iterations {
-        // Level step.
-        let vd = v.lie(f);
-        let m = choose_m(&v, &vd, mult_deg);
-        let Ok(lvl) = build_level_sdp(&v, &vd, mult_deg, m, Rho::Maximize) else {
-            break;
-        };
-        let sol = lvl.sdp.solve().map_err(crate::Error::Internal)?;
-        if sol.status != SdpStatus::Solved {
-            break;
-        }
-        let rho = sol.x[lvl.rho.expect("rho variable")];
-        history.push(rho);
-        let qs = exact::round_symmetric(&lvl.s.value(&sol.x), sos::GRAM_BITS);
-        let Some(qs) = qs else { break };
-        let s = sos::gram_to_poly(n, &lvl.s.basis, &qs);
-        // V step with s and rho fixed.
-        match v_step(f, &s, rho, deg, m)? {
-            Some(nv) => v = nv,
-            None => break,
-        }
-    }
-    Ok(Ok((v, history)))
-}
-
-fn v_step(f: &[Poly], s: &Poly, rho: f64, deg: u32, m: u32) -> crate::Result<Option<Poly>> {
-    let n = f.len();
-    let mut sdp = Sdp::new();
-    let monos = monomials(n, 2, deg);
-    let coef: Vec<usize> = monos.iter().map(|_| sdp.scalar_index()).collect();
-    let mut v_lin = LinPoly::new();
-    let mut vd_lin = LinPoly::new();
-    for (e, &k) in monos.iter().zip(&coef) {
-        v_lin.entry(e.clone()).or_default().add_term(k, 1.0);
-        let lie = Poly::monomial(e.clone(), Q::one()).lie(f);
-        for (e2, c) in lie.terms() {
-            vd_lin
-                .entry(e2.clone())
-                .or_default()
-                .add_term(k, c.to_f64().unwrap_or(f64::NAN));
-        }
-    }
-    let w = xxm(n, m);
-    let mut p = sos::lin_mul(&v_lin, &w);
-    sos::lin_add(&mut p, &sos::lin_const(&w), -rho);
-    sos::lin_add(&mut p, &sos::lin_mul(&vd_lin, s), -1.0);
-    let basis = sos::newton_basis(n, &sos::lin_support(&p));
-    if sos::add_sos(&mut sdp, &p, basis).is_err() {
-        return Ok(None);
-    }
-    let mut pos = v_lin.clone();
-    sos::lin_add(&mut pos, &sos::lin_const(&Poly::norm2(n)), -V_STEP_EPS);
-    if sos::add_sos(&mut sdp, &pos, monomials(n, 1, deg / 2)).is_err() {
-        return Ok(None);
-    }
-    // Minimize the integral of V over [-1, 1]^n: prod_i 2/(e_i + 1) for even exponents.
-    let mut obj = LinExpr::default();
-    for (e, &k) in monos.iter().zip(&coef) {
-        if e.iter().all(|p| p % 2 == 0) {
-            obj.add_term(k, e.iter().map(|&p| 2.0 / (p as f64 + 1.0)).product());
-        }
-    }
-    sdp.minimize(obj);
-    let sol = sdp.solve().map_err(crate::Error::Internal)?;
-    if sol.status != SdpStatus::Solved {
-        return Ok(None);
-    }
-    let mut v = Poly::zero(n);
-    for (e, &k) in monos.iter().zip(&coef) {
-        let Some(c) = exact::round_dyadic(sol.x[k], LEVEL_BITS) else {
-            return Ok(None);
-        };
-        v.add_term(e.clone(), c);
-    }
-    Ok(Some(v))
 }
 
 /// `p(x + e)`: the polynomial in coordinates centred at `e`.
@@ -521,8 +567,15 @@ pub struct RoaReport {
     pub v: Poly,
     pub searched: bool,
     pub search_levels: Vec<f64>,
+    /// The search's validated steps (degree, iteration, level, volume) and why it stopped.
+    pub search_history: Vec<super::grow::Step>,
+    pub search_stop: String,
     pub positivity: Result<String, String>,
     pub outcome: LevelOutcome,
+    /// Area/volume of the certified set (with how it was computed).
+    pub volume: Option<super::region::Volume>,
+    /// The field in the analysis coordinates (shifted to the equilibrium).
+    pub field: Vec<Poly>,
 }
 
 /// Run the `[roa]` analysis on polynomial dynamics (state coordinates of the model).
@@ -558,50 +611,85 @@ pub fn roa(dynamics: &[Poly], spec: &RoaSpec, cfg: &RunConfig) -> crate::Result<
             v: Poly::zero(n),
             searched: false,
             search_levels: vec![],
+            search_history: vec![],
+            search_stop: String::new(),
+            volume: None,
+            field: f,
             positivity: Err("not analysed".into()),
             outcome: LevelOutcome::Inconclusive(format!(
                 "the equilibrium is not exactly an equilibrium of the polynomial field (component {i} is {c:e} there)"
             )),
         });
     }
-    let (v, searched, search_levels) = match &spec.lyapunov {
+    match &spec.lyapunov {
         Some(v) => {
             if v.n_vars() != n {
                 return Err(crate::Error::Input(
                     "[roa]: lyapunov has the wrong number of variables".into(),
                 ));
             }
-            (shift(v, &eq).ok_or_else(bad)?, false, vec![])
+            let v = shift(v, &eq).ok_or_else(bad)?;
+            let positivity = positive_definite(&v);
+            let outcome = if positivity.is_ok() {
+                max_level(&f, &v, spec.multiplier_degree)?
+            } else {
+                LevelOutcome::Inconclusive("V is not proven positive definite".into())
+            };
+            let volume = match &outcome {
+                LevelOutcome::Validated(c) => super::region::volume(&v, c.level_f64),
+                LevelOutcome::Inconclusive(_) => None,
+            };
+            Ok(RoaReport {
+                v,
+                searched: false,
+                search_levels: vec![],
+                search_history: vec![],
+                search_stop: String::new(),
+                positivity,
+                outcome,
+                volume,
+                field: f,
+            })
         }
         None => {
-            let iters = cfg.pick(SEARCH_ITERATIONS, 2);
-            match search(&f, spec.lyapunov_degree, spec.multiplier_degree, iters)? {
-                Ok((v, h)) => (v, true, h),
+            let iters = cfg.pick(SEARCH_ITERATIONS, SEARCH_ITERATIONS_QUICK);
+            let grown = super::grow::grow(&f, spec.lyapunov_degree, spec.multiplier_degree, iters)?;
+            let g = match grown {
+                Ok(g) => g,
                 Err(why) => {
                     return Ok(RoaReport {
                         v: Poly::zero(n),
                         searched: true,
                         search_levels: vec![],
+                        search_history: vec![],
+                        search_stop: why.clone(),
                         positivity: Err("not analysed".into()),
                         outcome: LevelOutcome::Inconclusive(why),
+                        volume: None,
+                        field: f,
                     });
                 }
-            }
+            };
+            let v = g.best.v.clone();
+            let positivity = positive_definite(&v);
+            let outcome = if positivity.is_ok() {
+                LevelOutcome::Validated(g.best)
+            } else {
+                LevelOutcome::Inconclusive("the searched V is not proven positive definite".into())
+            };
+            Ok(RoaReport {
+                v,
+                searched: true,
+                search_levels: g.history.iter().map(|s| s.level).collect(),
+                search_history: g.history,
+                search_stop: g.stop,
+                positivity,
+                outcome,
+                volume: Some(g.volume),
+                field: f,
+            })
         }
-    };
-    let positivity = positive_definite(&v);
-    let outcome = if positivity.is_ok() {
-        max_level(&f, &v, spec.multiplier_degree)?
-    } else {
-        LevelOutcome::Inconclusive("V is not proven positive definite".into())
-    };
-    Ok(RoaReport {
-        v,
-        searched,
-        search_levels,
-        positivity,
-        outcome,
-    })
+    }
 }
 
 fn shifted_names(states: &[String], eq: &[f64]) -> Vec<String> {
@@ -663,7 +751,12 @@ pub fn roa_claim(
     cfg: &RunConfig,
 ) -> crate::Result<Claim> {
     let rep = roa(dynamics, spec, cfg)?;
-    let n = dynamics.len();
+    Ok(claim_of(&rep, states, spec))
+}
+
+/// The `lyapunov.roa` claim of a finished analysis.
+pub fn claim_of(rep: &RoaReport, states: &[String], spec: &RoaSpec) -> Claim {
+    let n = rep.field.len();
     let eq = if spec.equilibrium.is_empty() {
         vec![0.0; n]
     } else {
@@ -686,12 +779,27 @@ pub fn roa_claim(
         "lyapunov_degree": rep.v.degree(),
         "positivity": match &rep.positivity { Ok(s) | Err(s) => s.clone() },
     });
+    if rep.searched {
+        evidence["search_history"] = json!(rep
+            .search_history
+            .iter()
+            .map(|s| json!({"degree": s.degree, "iteration": s.iteration, "level_scaled": s.level, "volume": s.volume}))
+            .collect::<Vec<_>>());
+        evidence["search_stop"] = json!(rep.search_stop);
+    }
+    if let Some(vol) = &rep.volume {
+        evidence["volume"] = json!(vol.value);
+        evidence["volume_method"] = json!(vol.method);
+    }
     let (verdict, method, details) = match &rep.outcome {
         LevelOutcome::Validated(c) => {
             evidence["level"] = json!(c.level_f64);
             if let Some(vol) = quadratic_volume(&rep.v, c.level_f64) {
                 evidence["region_volume"] = json!(vol);
             }
+            evidence["scaling"] = c.scaling.to_json(&names);
+            evidence["solver_status"] = json!(c.solver_status);
+            evidence["bisection_steps"] = json!(c.bisection_steps);
             evidence["level_exact"] = json!(c.level.to_string());
             evidence["solver_level"] = json!(c.solver_level);
             evidence["backoff"] = json!(c.backoff);
@@ -702,12 +810,22 @@ pub fn roa_claim(
             evidence["validation"] = json!(
                 "exact: multiplier Gram rounded to 2^-40 and PSD by rational LDL^T; main Gram rounded, projected exactly onto the SOS identity, PSD by rational LDL^T"
             );
+            let how = if c.bisection_steps > 0 {
+                format!(
+                    "found by bisection on certified levels ({} steps)",
+                    c.bisection_steps
+                )
+            } else if c.backoff == 0.0 {
+                "the solver's point validated directly".to_string()
+            } else {
+                format!("backed off by {:e}", c.backoff)
+            };
             let method = format!(
-                "SOS program (Clarabel): maximize rho with (x^T x)^{} (V - rho) - s V' and s SOS; \
-                 level rounded down and backed off by {:e}, then validated exactly",
-                c.m, c.backoff
+                "SOS program (Clarabel, status {}): maximize rho with (x^T x)^{} (V - rho) - s V' and s SOS, \
+                 in states scaled to the unit box of the region by powers of two; level rounded down, {how}, then validated exactly",
+                c.solver_status, c.m
             );
-            let details = vec![
+            let mut details = vec![
                 para(format!(
                     "Every state x != 0 with V(x) < {} satisfies V'(x) < 0, so each sublevel set {{V <= c}}, c < {}, lies in the region of attraction. V = {v_str}.",
                     c.level_f64, c.level_f64
@@ -717,10 +835,31 @@ pub fn roa_claim(
                     c.m, c.level_f64
                 )),
                 para(format!(
-                    "The solver's level was {:.8}; the reported level is the largest rounded-down value that passed exact validation (back-off {:e}).",
-                    c.solver_level, c.backoff
+                    "The solver's level was {:.8} (status {}); the reported level is the largest rounded-down value that passed exact validation ({how}).",
+                    c.solver_level, c.solver_status
                 )),
             ];
+            if let Some(vol) = &rep.volume {
+                details.push(para(format!(
+                    "The certified set has {} {:.4} ({}).",
+                    if n == 2 { "area" } else { "volume" },
+                    vol.value,
+                    vol.method
+                )));
+            }
+            if rep.searched && !rep.search_history.is_empty() {
+                let steps: Vec<String> = rep
+                    .search_history
+                    .iter()
+                    .map(|s| format!("degree {} step {}: {:.4}", s.degree, s.iteration, s.volume))
+                    .collect();
+                details.push(para(format!(
+                    "V was searched (V-s iteration from the Lyapunov-equation solution of the linearization, degree by degree); certified {} after each validated step: {}. Stopped: {}.",
+                    if n == 2 { "area" } else { "volume" },
+                    steps.join(", "),
+                    rep.search_stop
+                )));
+            }
             (Verdict::Holds, method, details)
         }
         LevelOutcome::Inconclusive(why) => {
@@ -733,7 +872,7 @@ pub fn roa_claim(
             )
         }
     };
-    Ok(Claim {
+    Claim {
         id: "lyapunov.roa".into(),
         source: "model file [roa]".into(),
         statement:
@@ -744,5 +883,5 @@ pub fn roa_claim(
         evidence,
         correction: None,
         details,
-    })
+    }
 }

@@ -59,11 +59,41 @@ fn dim(v: c_int) -> Option<usize> {
     usize::try_from(v).ok()
 }
 
-/// BLAS has no `info`: an invalid argument is reported as the reference `xerbla` reports it,
-/// and the process aborts rather than return an untouched output as a result.
-fn xerbla(name: &str, arg: i32) -> ! {
+/// BLAS has no `info`: an invalid argument is reported as the reference `xerbla` reports it
+/// (on stderr). The process is **not** aborted (no abort may be reachable from input): the
+/// caller's output is poisoned with NaN where its extent is known ([`poison_mat`],
+/// [`poison_vec`]), so that an untouched output is never mistaken for a result; a solver then
+/// sees non-finite numbers and reports a numerical failure.
+fn xerbla(name: &str, arg: i32) {
     eprintln!(" ** On entry to {name} parameter number {arg} had an illegal value");
-    std::process::abort()
+}
+
+/// A leading dimension: negative is invalid (`None`, then refused by the routine's check as
+/// an argument error), never a wrapped `usize`.
+fn ld_of(v: c_int) -> usize {
+    dim(v).unwrap_or(0)
+}
+
+/// NaN into the `rows x cols` output with leading dimension `ld`, if that extent is valid.
+fn poison_mat<T: crate::Real>(c: &mut [T], rows: usize, cols: usize, ld: usize) {
+    if ld < rows.max(1) || c.len() < ld * cols.saturating_sub(1) + rows {
+        return;
+    }
+    for j in 0..cols {
+        for i in 0..rows {
+            c[i + j * ld] = T::narrow(f64::NAN);
+        }
+    }
+}
+
+/// NaN into the strided output vector (its slice already has the extent of `len` and `inc`).
+fn poison_vec<T: crate::Real>(y: &mut [T], inc: c_int) {
+    if inc == 0 {
+        return;
+    }
+    for v in y.iter_mut().step_by(inc.unsigned_abs() as usize) {
+        *v = T::narrow(f64::NAN);
+    }
 }
 
 macro_rules! blas_exports {
@@ -92,9 +122,15 @@ macro_rules! blas_exports {
             // SAFETY: scalar arguments are valid pointers (Fortran convention).
             unsafe {
                 let (ta, tb) = (*transa as u8, *transb as u8);
-                let m = dim(*m).unwrap_or_else(|| xerbla(name, 3));
-                let n = dim(*n).unwrap_or_else(|| xerbla(name, 4));
-                let k = dim(*k).unwrap_or_else(|| xerbla(name, 5));
+                let Some(m) = dim(*m) else {
+                    return xerbla(name, 3);
+                };
+                let Some(n) = dim(*n) else {
+                    return xerbla(name, 4);
+                };
+                let Some(k) = dim(*k) else {
+                    return xerbla(name, 5);
+                };
                 let tra = !matches!(ta.to_ascii_uppercase(), b'N');
                 let trb = !matches!(tb.to_ascii_uppercase(), b'N');
                 let a = if tra {
@@ -108,11 +144,12 @@ macro_rules! blas_exports {
                     mat(b, *ldb, k, n)
                 };
                 let c = mat_mut(c, *ldc, m, n);
-                let (lda, ldb, ldc) = (*lda as usize, *ldb as usize, *ldc as usize);
+                let (lda, ldb, ldc) = (ld_of(*lda), ld_of(*ldb), ld_of(*ldc));
                 if let Err(e) =
                     routines::gemm(ta, tb, m, n, k, *alpha, a, lda, b, ldb, *beta, c, ldc)
                 {
-                    xerbla(name, e)
+                    xerbla(name, e);
+                    poison_mat(c, m, n, ldc);
                 }
             }
         }
@@ -139,17 +176,22 @@ macro_rules! blas_exports {
             // SAFETY: scalar arguments are valid pointers (Fortran convention).
             unsafe {
                 let t = *trans as u8;
-                let m = dim(*m).unwrap_or_else(|| xerbla(name, 2));
-                let n = dim(*n).unwrap_or_else(|| xerbla(name, 3));
+                let Some(m) = dim(*m) else {
+                    return xerbla(name, 2);
+                };
+                let Some(n) = dim(*n) else {
+                    return xerbla(name, 3);
+                };
                 let tr = !matches!(t.to_ascii_uppercase(), b'N');
                 let (lx, ly) = if tr { (m, n) } else { (n, m) };
                 let a = mat(a, *lda, m, n);
                 let x = vec_ref(x, lx, *incx);
                 let y = vec_mut(y, ly, *incy);
                 if let Err(e) =
-                    routines::gemv(t, m, n, *alpha, a, *lda as usize, x, *incx, *beta, y, *incy)
+                    routines::gemv(t, m, n, *alpha, a, ld_of(*lda), x, *incx, *beta, y, *incy)
                 {
-                    xerbla(name, e)
+                    xerbla(name, e);
+                    poison_vec(y, *incy);
                 }
             }
         }
@@ -174,15 +216,18 @@ macro_rules! blas_exports {
             let name = stringify!($symv);
             // SAFETY: scalar arguments are valid pointers (Fortran convention).
             unsafe {
-                let n = dim(*n).unwrap_or_else(|| xerbla(name, 2));
+                let Some(n) = dim(*n) else {
+                    return xerbla(name, 2);
+                };
                 let a = mat(a, *lda, n, n);
                 let x = vec_ref(x, n, *incx);
                 let y = vec_mut(y, n, *incy);
                 let u = *uplo as u8;
                 if let Err(e) =
-                    routines::symv(u, n, *alpha, a, *lda as usize, x, *incx, *beta, y, *incy)
+                    routines::symv(u, n, *alpha, a, ld_of(*lda), x, *incx, *beta, y, *incy)
                 {
-                    xerbla(name, e)
+                    xerbla(name, e);
+                    poison_vec(y, *incy);
                 }
             }
         }
@@ -208,8 +253,12 @@ macro_rules! blas_exports {
             // SAFETY: scalar arguments are valid pointers (Fortran convention).
             unsafe {
                 let (u, t) = (*uplo as u8, *trans as u8);
-                let n = dim(*n).unwrap_or_else(|| xerbla(name, 3));
-                let k = dim(*k).unwrap_or_else(|| xerbla(name, 4));
+                let Some(n) = dim(*n) else {
+                    return xerbla(name, 3);
+                };
+                let Some(k) = dim(*k) else {
+                    return xerbla(name, 4);
+                };
                 let tr = !matches!(t.to_ascii_uppercase(), b'N');
                 let a = if tr {
                     mat(a, *lda, k, n)
@@ -217,9 +266,10 @@ macro_rules! blas_exports {
                     mat(a, *lda, n, k)
                 };
                 let c = mat_mut(c, *ldc, n, n);
-                let (lda, ldc) = (*lda as usize, *ldc as usize);
+                let (lda, ldc) = (ld_of(*lda), ld_of(*ldc));
                 if let Err(e) = routines::syrk(u, t, n, k, *alpha, a, lda, *beta, c, ldc) {
-                    xerbla(name, e)
+                    xerbla(name, e);
+                    poison_mat(c, n, n, ldc);
                 }
             }
         }
@@ -247,16 +297,21 @@ macro_rules! blas_exports {
             // SAFETY: scalar arguments are valid pointers (Fortran convention).
             unsafe {
                 let (u, t) = (*uplo as u8, *trans as u8);
-                let n = dim(*n).unwrap_or_else(|| xerbla(name, 3));
-                let k = dim(*k).unwrap_or_else(|| xerbla(name, 4));
+                let Some(n) = dim(*n) else {
+                    return xerbla(name, 3);
+                };
+                let Some(k) = dim(*k) else {
+                    return xerbla(name, 4);
+                };
                 let tr = !matches!(t.to_ascii_uppercase(), b'N');
                 let (r, c_) = if tr { (k, n) } else { (n, k) };
                 let a = mat(a, *lda, r, c_);
                 let b = mat(b, *ldb, r, c_);
                 let c = mat_mut(c, *ldc, n, n);
-                let (lda, ldb, ldc) = (*lda as usize, *ldb as usize, *ldc as usize);
+                let (lda, ldb, ldc) = (ld_of(*lda), ld_of(*ldb), ld_of(*ldc));
                 if let Err(e) = routines::syr2k(u, t, n, k, *alpha, a, lda, b, ldb, *beta, c, ldc) {
-                    xerbla(name, e)
+                    xerbla(name, e);
+                    poison_mat(c, n, n, ldc);
                 }
             }
         }

@@ -24,11 +24,20 @@
 //!
 //! What is not implemented returns an error instead of a wrong answer: `?gesdd` with
 //! `jobz = 'A'` or `'O'`, `?gesvd` with `'A'` or `'O'`. A BLAS routine given an invalid argument
-//! prints the reference BLAS `xerbla` message and aborts (BLAS has no `info`; silently returning
-//! would hand back an unchanged output as if it were the result).
+//! prints the reference BLAS `xerbla` message and poisons its output with NaN where the
+//! output's extent is known (BLAS has no `info`; silently returning would hand back an
+//! unchanged output as if it were the result). Nothing aborts: the reference `xerbla` calls
+//! `abort`, which no `catch_unwind` can catch, and input must never reach such a path. A
+//! negative dimension or leading dimension is an argument error (`info < 0`), never a wrapped
+//! `usize`.
 //!
-//! The eigen and singular value decompositions use nalgebra's `SymmetricEigen` (implicit QR) and
-//! `SVD` (Golub-Kahan); everything else is written out here.
+//! The eigen and singular value decompositions run on **faer** 0.24 (in `f64`; the `s` routines
+//! widen and round back): `self_adjoint_eigen` / `self_adjoint_eigenvalues` and `thin_svd` /
+//! `singular_values`, whose iterations are bounded and report non-convergence as an error
+//! (`info > 0` here). Non-finite input is refused before any iteration with `info > 0` (by all
+//! decompositions: `?syevr`, `?gesdd`, `?gesvd`, `?potrf`, `?gesv`): nalgebra's eigensolver and
+//! SVD, used before, have no iteration bound and could loop on NaN. The level-3 products stay
+//! the loops written out here (Clarabel's blocks are small; see `benches/lyapunov.rs`).
 //!
 //! The safe, slice-based functions in [`routines`] are what the exported symbols call, and what
 //! the tests exercise against reference results.

@@ -5,21 +5,37 @@
 //! is invalid, as the reference `xerbla` reports it; LAPACK routines return `Ok(info)` with
 //! `info > 0` for numerical failures as LAPACK defines them.
 
-use nalgebra::{DMatrix, RealField};
+use nalgebra::RealField;
 
 /// The scalar types provided: `f32` (the `s` routines) and `f64` (the `d` routines).
 pub trait Real: RealField + Copy {
     /// The value as an `f64` (for workspace sizes written into `work[0]`).
     fn from_count(n: usize) -> Self;
+    /// Widening to `f64` (the decompositions run in `f64` on faer).
+    fn widen(self) -> f64;
+    /// Narrowing from `f64` (rounding to nearest).
+    fn narrow(x: f64) -> Self;
 }
 impl Real for f32 {
     fn from_count(n: usize) -> Self {
         n as f32
     }
+    fn widen(self) -> f64 {
+        f64::from(self)
+    }
+    fn narrow(x: f64) -> Self {
+        x as f32
+    }
 }
 impl Real for f64 {
     fn from_count(n: usize) -> Self {
         n as f64
+    }
+    fn widen(self) -> f64 {
+        self
+    }
+    fn narrow(x: f64) -> Self {
+        x
     }
 }
 
@@ -383,6 +399,10 @@ pub fn gesv<T: Real>(
     if !check_ld(ldb, n) {
         return Err(7);
     }
+    // Non-finite input: no factorization (info = the first column holding one).
+    if let Some(j) = (0..n).find(|&j| (0..n).any(|i| !a[i + j * lda].is_finite())) {
+        return Ok(j as i32 + 1);
+    }
     let mut info = 0;
     for j in 0..n {
         let mut p = j;
@@ -467,7 +487,7 @@ pub struct SyevrOut<'a, T> {
 
 /// Eigenvalues (and, with `jobz = V`, eigenvectors) of the symmetric matrix in the `uplo`
 /// triangle of `a`: all of them (`range = A`), those in `(vl, vu]` (`range = V`) or those with
-/// 1-based indices `il..=iu` (`range = I`). `abstol` is accepted and ignored (the QR iteration
+/// 1-based indices `il..=iu` (`range = I`). `abstol` is accepted and ignored (faer's solver
 /// runs to full precision). With `lwork = -1` or `liwork = -1` only the workspace sizes are
 /// written into `work[0]` and `iwork[0]`.
 pub fn syevr<T: Real>(
@@ -520,32 +540,46 @@ pub fn syevr<T: Real>(
     if (out.liwork as i64) < liw as i64 {
         return Err(20);
     }
-    let s = DMatrix::from_fn(n, n, |i, j| sym(a, lda, up, i, j));
-    let eig = nalgebra::SymmetricEigen::new(s);
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| {
-        eig.eigenvalues[i]
-            .partial_cmp(&eig.eigenvalues[j])
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    if order.iter().any(|&i| !eig.eigenvalues[i].is_finite()) {
-        // LAPACK's internal failure code: the iteration did not produce an answer.
+    // Non-finite input: the decomposition fails (LAPACK's info > 0), before any iteration.
+    let s = faer::Mat::<f64>::from_fn(n, n, |i, j| sym(a, lda, up, i, j).widen());
+    if (0..n).any(|j| (0..n).any(|i| !s[(i, j)].is_finite())) {
         return Ok(1);
     }
+    // faer's self-adjoint eigensolver (tridiagonalisation + divide and conquer / QR with an
+    // iteration bound): ascending eigenvalues, or an error on non-convergence.
+    let (values, vectors): (Vec<f64>, Option<faer::Mat<f64>>) = if wantz {
+        match s.self_adjoint_eigen(faer::Side::Lower) {
+            Ok(e) => (
+                (0..n).map(|i| e.S().column_vector()[i]).collect(),
+                Some(e.U().to_owned()),
+            ),
+            Err(_) => return Ok(1),
+        }
+    } else {
+        match s.self_adjoint_eigenvalues(faer::Side::Lower) {
+            Ok(v) => (v, None),
+            Err(_) => return Ok(1),
+        }
+    };
+    if values.iter().any(|x| !x.is_finite()) {
+        return Ok(1);
+    }
+    let eigenvalues: Vec<T> = values.iter().map(|&x| T::narrow(x)).collect();
+    let order: Vec<usize> = (0..n).collect();
     let chosen: Vec<usize> = match rng {
         b'A' => order,
         b'V' => order
             .into_iter()
-            .filter(|&i| eig.eigenvalues[i] > vl && eig.eigenvalues[i] <= vu)
+            .filter(|&i| eigenvalues[i] > vl && eigenvalues[i] <= vu)
             .collect(),
         _ => order[il as usize - 1..iu as usize].to_vec(),
     };
     *out.m = chosen.len() as i32;
     for (c, &i) in chosen.iter().enumerate() {
-        out.w[c] = eig.eigenvalues[i];
-        if wantz {
+        out.w[c] = eigenvalues[i];
+        if let Some(u) = &vectors {
             for r in 0..n {
-                out.z[r + c * out.ldz] = eig.eigenvectors[(r, i)];
+                out.z[r + c * out.ldz] = T::narrow(u[(r, i)]);
             }
             if out.isuppz.len() >= 2 * c + 2 {
                 out.isuppz[2 * c] = 1;
@@ -607,33 +641,38 @@ pub fn svd<T: Real>(
     if k == 0 {
         return Ok(0);
     }
-    let mat = DMatrix::from_fn(m, n, |i, j| a[i + j * lda]);
-    let want = job == SvdJob::Thin;
-    let Some(svd) = nalgebra::SVD::try_new(mat, want, want, T::default_epsilon(), 0) else {
+    let mat = faer::Mat::<f64>::from_fn(m, n, |i, j| a[i + j * lda].widen());
+    // Non-finite input: the decomposition fails (info > 0) before any iteration.
+    if (0..n).any(|j| (0..m).any(|i| !mat[(i, j)].is_finite())) {
         return Ok(1);
-    };
-    let mut order: Vec<usize> = (0..k).collect();
-    order.sort_by(|&i, &j| {
-        svd.singular_values[j]
-            .partial_cmp(&svd.singular_values[i])
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    for (c, &i) in order.iter().enumerate() {
-        let sv = svd.singular_values[i];
-        if !sv.is_finite() {
+    }
+    if job == SvdJob::None {
+        let Ok(sv) = mat.singular_values() else {
+            return Ok(1);
+        };
+        if sv.iter().any(|x| !x.is_finite()) {
             return Ok(1);
         }
-        out.s[c] = sv;
-        if want {
-            let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) else {
-                return Ok(1);
-            };
-            for r in 0..m {
-                out.u[r + c * out.ldu] = u[(r, i)];
-            }
-            for col in 0..n {
-                out.vt[c + col * out.ldvt] = vt[(i, col)];
-            }
+        for (c, &x) in sv.iter().enumerate().take(k) {
+            out.s[c] = T::narrow(x);
+        }
+        return Ok(0);
+    }
+    // faer's thin SVD: singular values nonnegative, non-increasing.
+    let Ok(svd) = mat.thin_svd() else {
+        return Ok(1);
+    };
+    let (u, v, sv) = (svd.U(), svd.V(), svd.S().column_vector());
+    for c in 0..k {
+        if !sv[c].is_finite() {
+            return Ok(1);
+        }
+        out.s[c] = T::narrow(sv[c]);
+        for r in 0..m {
+            out.u[r + c * out.ldu] = T::narrow(u[(r, c)]);
+        }
+        for col in 0..n {
+            out.vt[c + col * out.ldvt] = T::narrow(v[(col, c)]);
         }
     }
     Ok(0)

@@ -1002,3 +1002,190 @@ fn gesdd_gesvd_reference_and_reconstruction() {
     }
     assert_eq!(info, -1);
 }
+
+/// Non-finite input: every decomposition returns `info > 0` at once (no iteration on NaN, no
+/// hang, no abort).
+#[test]
+fn non_finite_input_fails_the_decompositions() {
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let n = 4usize;
+        let ni = n as c_int;
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            a[i + i * n] = 2.0;
+        }
+        a[1 + 2 * n] = bad;
+        a[2 + n] = bad;
+        // syevr (both jobs), with adequate workspace.
+        for jobz in [b'V', b'N'] {
+            let mut aa = a.clone();
+            let (mut w, mut z, mut isuppz) = (vec![0.0; n], vec![0.0; n * n], vec![0; 2 * n]);
+            let (mut work, mut iwork) = (vec![0.0; 26 * n], vec![0; 10 * n]);
+            let (lwork, liwork) = ((26 * n) as c_int, (10 * n) as c_int);
+            let (mut m, mut info) = (0, 0);
+            unsafe {
+                dsyevr_(
+                    &ch(jobz),
+                    &ch(b'A'),
+                    &ch(b'U'),
+                    &ni,
+                    aa.as_mut_ptr(),
+                    &ni,
+                    &0.0,
+                    &0.0,
+                    &0,
+                    &0,
+                    &-1.0,
+                    &mut m,
+                    w.as_mut_ptr(),
+                    z.as_mut_ptr(),
+                    &ni,
+                    isuppz.as_mut_ptr(),
+                    work.as_mut_ptr(),
+                    &lwork,
+                    iwork.as_mut_ptr(),
+                    &liwork,
+                    &mut info,
+                );
+            }
+            assert!(info > 0, "dsyevr {jobz} with {bad}: info {info}");
+        }
+        // gesdd / gesvd.
+        let mut aa = a.clone();
+        let (mut s, mut u, mut vt) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
+        let mut work = vec![0.0; 1000];
+        let mut iwork = vec![0; 8 * n];
+        let mut info = 0;
+        unsafe {
+            dgesdd_(
+                &ch(b'S'),
+                &ni,
+                &ni,
+                aa.as_mut_ptr(),
+                &ni,
+                s.as_mut_ptr(),
+                u.as_mut_ptr(),
+                &ni,
+                vt.as_mut_ptr(),
+                &ni,
+                work.as_mut_ptr(),
+                &1000,
+                iwork.as_mut_ptr(),
+                &mut info,
+            );
+        }
+        assert!(info > 0, "dgesdd with {bad}: info {info}");
+        let mut aa = a.clone();
+        info = 0;
+        unsafe {
+            dgesvd_(
+                &ch(b'N'),
+                &ch(b'N'),
+                &ni,
+                &ni,
+                aa.as_mut_ptr(),
+                &ni,
+                s.as_mut_ptr(),
+                u.as_mut_ptr(),
+                &ni,
+                vt.as_mut_ptr(),
+                &ni,
+                work.as_mut_ptr(),
+                &1000,
+                &mut info,
+            );
+        }
+        assert!(info > 0, "dgesvd with {bad}: info {info}");
+        // potrf and gesv.
+        let mut aa = a.clone();
+        unsafe { dpotrf_(&ch(b'L'), &ni, aa.as_mut_ptr(), &ni, &mut info) };
+        assert!(info > 0, "dpotrf with {bad}: info {info}");
+        let mut aa = a.clone();
+        let mut ipiv = vec![0; n];
+        let mut b = vec![1.0; n];
+        unsafe {
+            dgesv_(
+                &ni,
+                &1,
+                aa.as_mut_ptr(),
+                &ni,
+                ipiv.as_mut_ptr(),
+                b.as_mut_ptr(),
+                &ni,
+                &mut info,
+            )
+        };
+        assert!(info > 0, "dgesv with {bad}: info {info}");
+    }
+}
+
+/// Negative dimensions and leading dimensions are argument errors (`info < 0` in LAPACK; in
+/// BLAS a message and a NaN-poisoned output where its extent is known), never a wrapped usize,
+/// a panic or an abort.
+#[test]
+fn negative_dimensions_are_argument_errors() {
+    let n = 3usize;
+    let ni = n as c_int;
+    let mut a = vec![1.0; n * n];
+    let mut info = 0;
+    unsafe { dpotrf_(&ch(b'L'), &-1, a.as_mut_ptr(), &ni, &mut info) };
+    assert_eq!(info, -2);
+    unsafe { dpotrf_(&ch(b'L'), &ni, a.as_mut_ptr(), &-3, &mut info) };
+    assert_eq!(info, -4);
+    let mut ipiv = vec![0; n];
+    let mut b = vec![1.0; n];
+    unsafe {
+        dgesv_(
+            &ni,
+            &1,
+            a.as_mut_ptr(),
+            &-3,
+            ipiv.as_mut_ptr(),
+            b.as_mut_ptr(),
+            &ni,
+            &mut info,
+        )
+    };
+    assert_eq!(info, -4);
+    // BLAS: a negative leading dimension of A; C (valid extent) comes back NaN, not untouched.
+    let (x, y) = (vec![1.0; n * n], vec![1.0; n * n]);
+    let mut c = vec![7.0; n * n];
+    unsafe {
+        dgemm_(
+            &ch(b'N'),
+            &ch(b'N'),
+            &ni,
+            &ni,
+            &ni,
+            &1.0,
+            x.as_ptr(),
+            &-3,
+            y.as_ptr(),
+            &ni,
+            &0.0,
+            c.as_mut_ptr(),
+            &ni,
+        );
+    }
+    assert!(c.iter().all(|v| v.is_nan()), "{c:?}");
+    // A negative m: nothing is written (the extent is unknown), and the process survives.
+    let mut c = vec![7.0; n * n];
+    unsafe {
+        dgemm_(
+            &ch(b'N'),
+            &ch(b'N'),
+            &-1,
+            &ni,
+            &ni,
+            &1.0,
+            x.as_ptr(),
+            &ni,
+            y.as_ptr(),
+            &ni,
+            &0.0,
+            c.as_mut_ptr(),
+            &ni,
+        );
+    }
+    assert!(c.iter().all(|v| *v == 7.0));
+}
