@@ -34,8 +34,7 @@ pub fn verify_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<RunResu
             .extend(crate::lie::checks::accessibility_claims(sys, cfg));
         part.claims
             .extend(crate::controllability::generic_checks(sys, cfg)?);
-        part.claims
-            .extend(crate::lyapunov::model::roa_claim_for_model(model, cfg)?);
+        part.extend(crate::lyapunov::model::roa_part_for_model(model, cfg)?);
     }
     if let Some(cl) = crate::closed_loop::ClosedLoop::from_model(model) {
         part.extend(crate::claims::periodic::closed_loop_part(&cl, cfg)?);

@@ -321,7 +321,7 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 17] = [
+const ALL_MODELS: [&str; 19] = [
     "markus-yamabe",
     "mathieu",
     "linear-gains",
@@ -339,6 +339,8 @@ const ALL_MODELS: [&str; 17] = [
     "vdp-reversed",
     "vdp-reversed-search",
     "cubic-pair",
+    "vdp-reversed-degree6",
+    "roa-large-coefficients",
 ];
 
 #[test]
