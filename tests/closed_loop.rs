@@ -178,7 +178,7 @@ fn mathieu_periodic_stable_verdicts() {
 #[test]
 fn routh_hurwitz_region_of_the_linear_loop() {
     let cl = model("linear-gains");
-    let g = gain_region(&cl, GainFamily::TimeInvariant, &quick())
+    let g = gain_region(&cl, GainFamily::TimeInvariant, &RunConfig::default())
         .unwrap()
         .unwrap();
     assert!(g.certified, "{}", g.method);
@@ -191,8 +191,8 @@ fn routh_hurwitz_region_of_the_linear_loop() {
         }
         assert!(inside(0.5 * (l0 + h0), 0.5 * (l1 + h1)));
     }
-    // the region is half of [0, 4]^2; the certified boxes cover most of it
-    assert!(g.certified_fraction > 0.3 && g.certified_fraction < 0.5, "{}", g.certified_fraction);
+    // the region is 2/3 of [0, 4] x [0, 6]; the certified boxes cover most of it
+    assert!(g.certified_fraction > 0.5 && g.certified_fraction < 2.0 / 3.0, "{}", g.certified_fraction);
     // the exact grid agrees with the closed form away from the boundary
     let pts: Vec<(f64, f64)> = g.axes[0]
         .iter()

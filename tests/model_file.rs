@@ -812,6 +812,9 @@ fn normal(t: &Tree) -> Tree {
         Tree::Neg(x) => Tree::Neg(b(x)),
         Tree::Powi(x, n) => Tree::Powi(b(x), *n),
         Tree::Func(f, x) => Tree::Func(*f, b(x)),
+        Tree::Cmp(op, x, y) => Tree::Cmp(*op, b(x), b(y)),
+        Tree::If(c, x, y) => Tree::If(b(c), b(x), b(y)),
+        Tree::Der(x) => Tree::Der(b(x)),
     }
 }
 
@@ -1132,13 +1135,14 @@ fn version_2_errors_name_file_key_line_and_column() {
         (v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 == 0, 1, 0)\"]\n"), "v2.toml:8:", &["unexpected character '='"]),
         (v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 > 0, 1)\"]\n"), "v2.toml:8:", &["if takes 3, got 2"]),
     ];
+    let mut wrong = Vec::new();
     for (src, pos, phrases) in &cases {
         let m = v2_err(src);
-        assert!(m.starts_with(pos), "expected position {pos}: {m}\n{src}");
-        for ph in *phrases {
-            assert!(m.contains(ph), "missing '{ph}' in: {m}\n{src}");
+        if !m.starts_with(pos) || phrases.iter().any(|ph| !m.contains(ph)) {
+            wrong.push(format!("expected {pos} {phrases:?}: {m}"));
         }
     }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
 #[test]

@@ -832,9 +832,12 @@ pub(crate) fn expr_residuals(f: &[Expr], point: &[f64]) -> (Vec<f64>, Vec<f64>) 
             let mut vars = point.to_vec();
             vars.resize(tape.n_vars().max(point.len()), 0.0);
             tape.eval_f64(&vars, &mut regs, &mut out);
+            // Non-finite registers can only come from the untaken branch of an `if` (otherwise
+            // the output is not finite either, and fails the check).
             let scale = regs
                 .iter()
-                .fold(0.0_f64, |m, r| if m.is_nan() || r.is_nan() { f64::NAN } else { m.max(r.abs()) });
+                .filter(|r| r.is_finite())
+                .fold(0.0_f64, |m, r| m.max(r.abs()));
             (out[0], scale)
         })
         .unzip()

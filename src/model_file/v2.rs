@@ -429,10 +429,7 @@ impl Ctx<'_> {
             };
             self.err(&span, &key, e.message)
         };
-        let mut field = Vec::with_capacity(n);
-        for i in 0..n {
-            field.push(r.closed(Sym::Field(i)).map_err(locate)?);
-        }
+        // Laws first, so that an algebraic loop is reported at the law.
         let law = match &law_trees {
             Some(_) => Some(
                 (0..m)
@@ -442,6 +439,10 @@ impl Ctx<'_> {
             ),
             None => None,
         };
+        let mut field = Vec::with_capacity(n);
+        for i in 0..n {
+            field.push(r.closed(Sym::Field(i)).map_err(locate)?);
+        }
         let definitions = (0..def_trees.len())
             .map(|k| r.closed(Sym::Def(k)).map(|e| (def_names[k].clone(), e)))
             .collect::<std::result::Result<Vec<_>, _>>()
