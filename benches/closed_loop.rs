@@ -36,7 +36,14 @@ fn one_period(c: &mut Criterion) {
     };
     c.bench_function("x4 loop one period eps=0.1 dop853: Rust law", |b| {
         b.iter(|| {
-            solve_final(|t, x: &SVector<f64, 6>| law.closed_loop(t, x), 0.0, black_box(x0), law.period(), &o).unwrap()
+            solve_final(
+                |t, x: &SVector<f64, 6>| law.closed_loop(t, x),
+                0.0,
+                black_box(x0),
+                law.period(),
+                &o,
+            )
+            .unwrap()
         })
     });
     let p = cl.nominal.clone();
@@ -68,13 +75,23 @@ fn six_state_loop() -> ClosedLoop {
         let (x, v) = (Expr::var(2 * k), Expr::var(2 * k + 1));
         let other = Expr::var((2 * k + 2) % 6);
         f.push(v.clone());
-        let stiff = Expr::add(Expr::cst(0.5 + 0.2 * k as f64), Expr::mul(Expr::cst(0.3), cos(t.clone())));
+        let stiff = Expr::add(
+            Expr::cst(0.5 + 0.2 * k as f64),
+            Expr::mul(Expr::cst(0.3), cos(t.clone())),
+        );
         f.push(Expr::sub(
             Expr::sub(Expr::mul(Expr::cst(-0.1), v), Expr::mul(stiff, x)),
             Expr::mul(Expr::cst(0.05), other),
         ));
     }
-    let mut cl = ClosedLoop::new("mathieu3", (0..6).map(|i| format!("x{i}")).collect(), vec![], vec![], f, vec![0.0; 6]);
+    let mut cl = ClosedLoop::new(
+        "mathieu3",
+        (0..6).map(|i| format!("x{i}")).collect(),
+        vec![],
+        vec![],
+        f,
+        vec![0.0; 6],
+    );
     cl.period = Some(Expr::cst(2.0 * std::f64::consts::PI));
     cl
 }

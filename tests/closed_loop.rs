@@ -70,13 +70,21 @@ fn markus_yamabe_multipliers_are_the_closed_form_ones() {
     let logs = sorted_logs(&f.log_multipliers);
     assert!((logs[0] - PI / 2.0).abs() < 1e-8, "{logs:?}");
     assert!((logs[1] + PI).abs() < 1e-8, "{logs:?}");
-    assert!((f.multipliers[0][0] + (PI / 2.0).exp()).abs() < 1e-6, "{:?}", f.multipliers);
+    assert!(
+        (f.multipliers[0][0] + (PI / 2.0).exp()).abs() < 1e-6,
+        "{:?}",
+        f.multipliers
+    );
     // the frozen matrix is Hurwitz at every time, and so is the average ...
     let a = averaged(&cl, &cl.nominal).unwrap();
     let want = [[-0.25, 1.0], [-1.0, -0.25]];
     for i in 0..2 {
         for j in 0..2 {
-            assert!((a.spectrum.a[i][j] - want[i][j]).abs() < 1e-12, "{:?}", a.spectrum.a);
+            assert!(
+                (a.spectrum.a[i][j] - want[i][j]).abs() < 1e-12,
+                "{:?}",
+                a.spectrum.a
+            );
         }
     }
     assert!(a.spectrum.hurwitz);
@@ -85,7 +93,11 @@ fn markus_yamabe_multipliers_are_the_closed_form_ones() {
     let e0 = t.eps0_estimate.expect("stability is lost in range");
     assert!(e0 > 0.05 && e0 <= 1.0, "{e0}");
     let [lo, hi] = t.bracket.unwrap();
-    let rate = |e: f64| floquet_at(&cl, &cl.params_with(0, e)).unwrap().log_spectral_radius;
+    let rate = |e: f64| {
+        floquet_at(&cl, &cl.params_with(0, e))
+            .unwrap()
+            .log_spectral_radius
+    };
     assert!(rate(lo) < 0.0 && rate(hi) >= -UNIT_CIRCLE_TOL, "{lo} {hi}");
 }
 
@@ -148,7 +160,11 @@ fn mathieu_chart_points() {
     assert!(at(0.25, 0.5, 0.05).log_spectral_radius > 0.05);
     // Undamped, inside a stability region: multipliers on the unit circle (not asymptotic).
     let f = at(0.5, 0.1, 0.0);
-    assert!(f.log_spectral_radius.abs() < 1e-8, "{}", f.log_spectral_radius);
+    assert!(
+        f.log_spectral_radius.abs() < 1e-8,
+        "{}",
+        f.log_spectral_radius
+    );
     // Damped there: a complex pair whose moduli are both exp(-pi c) (Liouville: product
     // exp(-2 pi c)).
     let f = at(0.5, 0.1, 0.1);
@@ -161,17 +177,29 @@ fn mathieu_chart_points() {
 fn mathieu_periodic_stable_verdicts() {
     let mut cl = model("mathieu");
     let part = nlcheck::claims::periodic::closed_loop_part(&cl, &quick()).unwrap();
-    let stable = part.claims.iter().find(|c| c.id == "periodic.stable").unwrap();
+    let stable = part
+        .claims
+        .iter()
+        .find(|c| c.id == "periodic.stable")
+        .unwrap();
     assert_eq!(stable.verdict, Verdict::Fails, "{}", stable.method);
     // multipliers on the unit circle are not asymptotic stability
     cl.nominal = vec![0.5, 0.1, 0.0];
     cl.gains.clear();
     let part = nlcheck::claims::periodic::closed_loop_part(&cl, &quick()).unwrap();
-    let stable = part.claims.iter().find(|c| c.id == "periodic.stable").unwrap();
+    let stable = part
+        .claims
+        .iter()
+        .find(|c| c.id == "periodic.stable")
+        .unwrap();
     assert_eq!(stable.verdict, Verdict::Fails);
     cl.nominal = vec![0.5, 0.1, 0.1];
     let part = nlcheck::claims::periodic::closed_loop_part(&cl, &quick()).unwrap();
-    let stable = part.claims.iter().find(|c| c.id == "periodic.stable").unwrap();
+    let stable = part
+        .claims
+        .iter()
+        .find(|c| c.id == "periodic.stable")
+        .unwrap();
     assert_eq!(stable.verdict, Verdict::Holds);
 }
 
@@ -192,7 +220,11 @@ fn routh_hurwitz_region_of_the_linear_loop() {
         assert!(inside(0.5 * (l0 + h0), 0.5 * (l1 + h1)));
     }
     // the region is 2/3 of [0, 4] x [0, 6]; the certified boxes cover most of it
-    assert!(g.certified_fraction > 0.5 && g.certified_fraction < 2.0 / 3.0, "{}", g.certified_fraction);
+    assert!(
+        g.certified_fraction > 0.5 && g.certified_fraction < 2.0 / 3.0,
+        "{}",
+        g.certified_fraction
+    );
     // the exact grid agrees with the closed form away from the boundary
     let pts: Vec<(f64, f64)> = g.axes[0]
         .iter()
@@ -218,10 +250,15 @@ fn backstepping_law_with_der_and_its_linearization() {
     let s = linearization(&cl, &cl.nominal).unwrap();
     let mut re: Vec<f64> = s.eigenvalues.iter().map(|z| z[0]).collect();
     re.sort_by(f64::total_cmp);
-    assert!((re[0] + 3.0).abs() < 1e-12 && (re[1] + 1.0).abs() < 1e-12, "{re:?}");
+    assert!(
+        (re[0] + 3.0).abs() < 1e-12 && (re[1] + 1.0).abs() < 1e-12,
+        "{re:?}"
+    );
     assert!(s.hurwitz);
     // the gain region: Hurwitz iff k > 0 (eigenvalues -1, -k)
-    let g = gain_region(&cl, GainFamily::TimeInvariant, &quick()).unwrap().unwrap();
+    let g = gain_region(&cl, GainFamily::TimeInvariant, &quick())
+        .unwrap()
+        .unwrap();
     assert!(g.certified);
     for b in &g.boxes {
         assert!(b.low["k"] >= 0.0, "{b:?}");
@@ -245,7 +282,10 @@ law = ["-x - der(r)"]
     assert_eq!(e.exit_code(), 2);
     let m = e.to_string();
     assert!(m.starts_with("loop.toml:9:"), "{m}");
-    assert!(m.contains("algebraic loop") && m.contains("feedback.law[0]") && m.contains("dynamics[0]"), "{m}");
+    assert!(
+        m.contains("algebraic loop") && m.contains("feedback.law[0]") && m.contains("dynamics[0]"),
+        "{m}"
+    );
 }
 
 #[test]

@@ -1092,48 +1092,195 @@ fn version_2_errors_name_file_key_line_and_column() {
     let law = "[feedback]\nlaw = [\"-x1 - k*x2\"]\n";
     let cases: Vec<(String, &str, &[&str])> = vec![
         // time used without `time`
-        (v2_file(("time = \"t\"\n", ""), "[feedback]\nlaw = [\"-x1 + sin(t)\"]\n"), "v2.toml:7:", &["feedback.law[0]", "unknown name 't'", "declares it"]),
+        (
+            v2_file(
+                ("time = \"t\"\n", ""),
+                "[feedback]\nlaw = [\"-x1 + sin(t)\"]\n",
+            ),
+            "v2.toml:7:",
+            &["feedback.law[0]", "unknown name 't'", "declares it"],
+        ),
         // unknown name in a law, with a suggestion
-        (v2_file(("", ""), "[feedback]\nlaw = [\"-x1 - kk*x2\"]\n"), "v2.toml:8:13:", &["feedback.law[0]", "unknown name 'kk'"]),
+        (
+            v2_file(("", ""), "[feedback]\nlaw = [\"-x1 - kk*x2\"]\n"),
+            "v2.toml:8:15:",
+            &["feedback.law[0]", "unknown name 'kk'"],
+        ),
         // wrong number of laws
-        (v2_file(("", ""), "[feedback]\nlaw = [\"-x1\", \"x2\"]\n"), "v2.toml:8:7:", &["feedback.law", "expected 1 expressions", "found 2"]),
+        (
+            v2_file(("", ""), "[feedback]\nlaw = [\"-x1\", \"x2\"]\n"),
+            "v2.toml:8:7:",
+            &["feedback.law", "expected 1 expressions", "found 2"],
+        ),
         // unknown key in [feedback]
-        (v2_file(("", ""), "[feedback]\nlaws = [\"-x1\"]\n"), "v2.toml:8:1:", &["unknown key 'laws'", "did you mean 'law'"]),
+        (
+            v2_file(("", ""), "[feedback]\nlaws = [\"-x1\"]\n"),
+            "v2.toml:8:1:",
+            &["unknown key 'laws'", "did you mean 'law'"],
+        ),
         // [periodic] without time
-        (v2_file(("time = \"t\"\n", ""), &format!("{law}[periodic]\nperiod = \"2*pi\"\n")), "v2.toml:", &["periodic", "needs the file to declare time"]),
+        (
+            v2_file(
+                ("time = \"t\"\n", ""),
+                &format!("{law}[periodic]\nperiod = \"2*pi\"\n"),
+            ),
+            "v2.toml:",
+            &["periodic", "needs the file to declare time"],
+        ),
         // period using a state
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*x1\"\n")), "v2.toml:10:", &["periodic.period", "unknown name 'x1'"]),
+        (
+            v2_file(
+                ("", ""),
+                &format!("{law}[periodic]\nperiod = \"2*pi*x1\"\n"),
+            ),
+            "v2.toml:10:",
+            &["periodic.period", "unknown name 'x1'"],
+        ),
         // non-positive period
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"eps - 0.5\"\n")), "v2.toml:10:", &["periodic.period", "finite and positive"]),
+        (
+            v2_file(
+                ("", ""),
+                &format!("{law}[periodic]\nperiod = \"eps - 0.5\"\n"),
+            ),
+            "v2.toml:10:",
+            &["periodic.period", "finite and positive"],
+        ),
         // small not a parameter
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"epsilon\"\n")), "v2.toml:11:9:", &["periodic.small", "'epsilon' is not a parameter"]),
+        (
+            v2_file(
+                ("", ""),
+                &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"epsilon\"\n"),
+            ),
+            "v2.toml:11:9:",
+            &["periodic.small", "'epsilon' is not a parameter"],
+        ),
         // nominal outside range
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [0.01, 0.1]\n")), "v2.toml:12:9:", &["periodic.range", "outside range"]),
+        (
+            v2_file(
+                ("", ""),
+                &format!(
+                    "{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [0.01, 0.1]\n"
+                ),
+            ),
+            "v2.toml:12:9:",
+            &["periodic.range", "outside range"],
+        ),
         // low > high in range
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [1.0, 0.1]\n")), "v2.toml:12:9:", &["periodic.range", "0 < low <= high"]),
+        (
+            v2_file(
+                ("", ""),
+                &format!(
+                    "{law}[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [1.0, 0.1]\n"
+                ),
+            ),
+            "v2.toml:12:9:",
+            &["periodic.range", "0 < low <= high"],
+        ),
         // weights of the wrong length and negative
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nweights = [1]\n")), "v2.toml:11:11:", &["periodic.weights", "expected 2 numbers"]),
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nweights = [1, -1]\n")), "v2.toml:11:11:", &["periodic.weights[1]", ">= 0"]),
+        (
+            v2_file(
+                ("", ""),
+                &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nweights = [1]\n"),
+            ),
+            "v2.toml:11:11:",
+            &["periodic.weights", "expected 2 numbers"],
+        ),
+        (
+            v2_file(
+                ("", ""),
+                &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\nweights = [1, -1]\n"),
+            ),
+            "v2.toml:11:11:",
+            &["periodic.weights[1]", ">= 0"],
+        ),
         // non-finite numbers
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\ninitial = [[1.0, nan]]\n")), "v2.toml:11:", &["periodic.initial[0][1]", "not finite"]),
+        (
+            v2_file(
+                ("", ""),
+                &format!("{law}[periodic]\nperiod = \"2*pi*eps\"\ninitial = [[1.0, nan]]\n"),
+            ),
+            "v2.toml:11:",
+            &["periodic.initial[0][1]", "not finite"],
+        ),
         // [gains] naming a non-parameter, low > high
-        (v2_file(("", ""), &format!("{law}[gains]\nkk = [0.0, 1.0]\n")), "v2.toml:10:1:", &["gains.kk", "'kk' is not a parameter", "did you mean 'k'"]),
-        (v2_file(("", ""), &format!("{law}[gains]\nk = [2.0, 1.0]\n")), "v2.toml:10:5:", &["gains.k", "low = 2 is above high = 1"]),
-        (v2_file(("", ""), &format!("{law}[gains]\nk = [0.0, inf]\n")), "v2.toml:10:", &["gains.k[1]", "not finite"]),
+        (
+            v2_file(("", ""), &format!("{law}[gains]\nkk = [0.0, 1.0]\n")),
+            "v2.toml:10:1:",
+            &["gains.kk", "'kk' is not a parameter", "did you mean 'k'"],
+        ),
+        (
+            v2_file(("", ""), &format!("{law}[gains]\nk = [2.0, 1.0]\n")),
+            "v2.toml:10:5:",
+            &["gains.k", "low = 2 is above high = 1"],
+        ),
+        (
+            v2_file(("", ""), &format!("{law}[gains]\nk = [0.0, inf]\n")),
+            "v2.toml:10:",
+            &["gains.k[1]", "not finite"],
+        ),
         // definitions: unknown names, later definitions, duplicates, der outside
-        (v2_file(("", ""), "[definitions]\nr = \"x1 + s\"\ns = \"x2\"\n"), "v2.toml:8:", &["definitions.r", "unknown name 's'"]),
-        (v2_file(("", ""), "[definitions]\nx1 = \"x2\"\n"), "v2.toml:8:1:", &["definitions.x1", "already used by states[0]"]),
-        (v2_file(("", ""), "[definitions]\nt = \"x2\"\n"), "v2.toml:8:1:", &["definitions.t", "already used by time"]),
-        (v2_file(("time = \"t\"", "time = \"k\""), ""), "v2.toml:5:8:", &["time", "already used by parameters.k"]),
-        (v2_file(("", ""), &format!("{law}[periodic]\nperiod = \"der(eps)\"\n")), "v2.toml:10:", &["periodic.period", "der(...) is not allowed here"]),
+        (
+            v2_file(("", ""), "[definitions]\nr = \"x1 + s\"\ns = \"x2\"\n"),
+            "v2.toml:8:",
+            &["definitions.r", "unknown name 's'"],
+        ),
+        (
+            v2_file(("", ""), "[definitions]\nx1 = \"x2\"\n"),
+            "v2.toml:8:1:",
+            &["definitions.x1", "already used by states[0]"],
+        ),
+        (
+            v2_file(("", ""), "[definitions]\nt = \"x2\"\n"),
+            "v2.toml:8:1:",
+            &["definitions.t", "already used by time"],
+        ),
+        (
+            v2_file(("time = \"t\"", "time = \"k\""), ""),
+            "v2.toml:5:8:",
+            &["time", "already used by parameters.k"],
+        ),
+        (
+            v2_file(
+                ("", ""),
+                &format!("{law}[periodic]\nperiod = \"der(eps)\"\n"),
+            ),
+            "v2.toml:10:",
+            &["periodic.period", "der(...) is not allowed here"],
+        ),
         // an algebraic loop through der
-        (v2_file(("", ""), "[definitions]\nv = \"x2\"\n[feedback]\nlaw = [\"-x1 - der(v)\"]\n"), "v2.toml:11:", &["algebraic loop", "feedback.law[0]", "dynamics[1]"]),
+        (
+            v2_file(
+                ("", ""),
+                "[definitions]\nv = \"x2\"\n[feedback]\nlaw = [\"-x1 - der(v)\"]\n",
+            ),
+            "v2.toml:10:8:",
+            &["algebraic loop", "feedback.law[0]", "dynamics[1]"],
+        ),
         // a law that needs its own value
-        (v2_file(("", ""), "[feedback]\nlaw = [\"-x1 - u\"]\n"), "v2.toml:8:", &["algebraic loop", "feedback.law[0] (the input 'u') needs feedback.law[0]"]),
+        (
+            v2_file(("", ""), "[feedback]\nlaw = [\"-x1 - u\"]\n"),
+            "v2.toml:8:",
+            &[
+                "algebraic loop",
+                "feedback.law[0] (the input 'u') needs feedback.law[0]",
+            ],
+        ),
         // comparisons do not chain; '=' is not a comparison
-        (v2_file(("", ""), "[feedback]\nlaw = [\"if(0 < x1 < 1, 1, 0)\"]\n"), "v2.toml:8:", &["comparisons do not chain"]),
-        (v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 == 0, 1, 0)\"]\n"), "v2.toml:8:", &["unexpected character '='"]),
-        (v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 > 0, 1)\"]\n"), "v2.toml:8:", &["if takes 3, got 2"]),
+        (
+            v2_file(("", ""), "[feedback]\nlaw = [\"if(0 < x1 < 1, 1, 0)\"]\n"),
+            "v2.toml:8:",
+            &["comparisons do not chain"],
+        ),
+        (
+            v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 == 0, 1, 0)\"]\n"),
+            "v2.toml:8:",
+            &["unexpected character '='"],
+        ),
+        (
+            v2_file(("", ""), "[feedback]\nlaw = [\"if(x1 > 0, 1)\"]\n"),
+            "v2.toml:8:",
+            &["if takes 3, got 2"],
+        ),
     ];
     let mut wrong = Vec::new();
     for (src, pos, phrases) in &cases {

@@ -117,9 +117,7 @@ pub fn differentiable_at_eq(cl: &ClosedLoop, p: &[f64]) -> Result<(), String> {
     for t in sample_times(cl, p, 8) {
         let j0 = cl.jacobian(&cl.x_eq, t, p);
         if !j0.iter().all(|v| v.is_finite()) {
-            return Err(format!(
-                "dF/dx is not finite at x_e (t = {t:.4})"
-            ));
+            return Err(format!("dF/dx is not finite at x_e (t = {t:.4})"));
         }
         let size = j0.amax().max(1.0);
         // the coordinate directions, both signs, and the diagonal
@@ -131,7 +129,11 @@ pub fn differentiable_at_eq(cl: &ClosedLoop, p: &[f64]) -> Result<(), String> {
                 dirs.push(v);
             }
         }
-        dirs.push((0..n).map(|i| if i % 2 == 0 { 1.0 } else { -0.5 }).collect());
+        dirs.push(
+            (0..n)
+                .map(|i| if i % 2 == 0 { 1.0 } else { -0.5 })
+                .collect(),
+        );
         for v in dirs {
             let x: Vec<f64> = cl.x_eq.iter().zip(&v).map(|(a, b)| a + d * b).collect();
             let j1 = cl.jacobian(&x, t, p);
@@ -200,7 +202,13 @@ pub struct AveragedOutcome {
 
 /// The Jacobian of the averaged field `(1/T) sum_k F(x, t_k)` at `x`, by forward AD through
 /// the tape (exact derivatives of the quadrature).
-fn averaged_jacobian(cl: &ClosedLoop, x: &[f64], p: &[f64], period: f64, nodes: usize) -> DMatrix<f64> {
+fn averaged_jacobian(
+    cl: &ClosedLoop,
+    x: &[f64],
+    p: &[f64],
+    period: f64,
+    nodes: usize,
+) -> DMatrix<f64> {
     let n = cl.n();
     let mut a = DMatrix::zeros(n, n);
     let pd: Vec<Dual64> = p.iter().map(|&v| Dual64::from(v)).collect();
@@ -233,7 +241,8 @@ pub fn averaged(cl: &ClosedLoop, p: &[f64]) -> Result<AveragedOutcome, String> {
         (
             averaged_jacobian(cl, &cl.x_eq, p, period, nodes),
             averaged_jacobian(cl, &cl.x_eq, p, period, 2 * nodes),
-            "the average over one period of dF/dx at x_e (forward AD through the compiled field)".to_string(),
+            "the average over one period of dF/dx at x_e (forward AD through the compiled field)"
+                .to_string(),
         )
     } else {
         let n = cl.n();
@@ -314,7 +323,11 @@ pub fn floquet_at(cl: &ClosedLoop, p: &[f64]) -> Result<FloquetOutcome, String> 
         };
         floquet(&a, 0.0, period, &opts).map_err(|e| e.to_string())?
     }, _ => return Err(format!("{n} states: the integrating analyses handle at most {MAX_STATES}")));
-    let lm: Vec<[f64; 2]> = report.log_multipliers.iter().map(|&(l, a)| [l, a]).collect();
+    let lm: Vec<[f64; 2]> = report
+        .log_multipliers
+        .iter()
+        .map(|&(l, a)| [l, a])
+        .collect();
     Ok(FloquetOutcome {
         period,
         multipliers: pairs(&report.multipliers()),
@@ -402,7 +415,8 @@ pub fn threshold(cl: &ClosedLoop, cfg: &RunConfig) -> Option<ThresholdOutcome> {
         ..Default::default()
     };
     let first_lost = cells.iter().position(|c| lost(c) == Some(true));
-    let all_known_before = first_lost.is_some_and(|i| cells[..i].iter().all(|c| lost(c) == Some(false)));
+    let all_known_before =
+        first_lost.is_some_and(|i| cells[..i].iter().all(|c| lost(c) == Some(false)));
     match first_lost {
         Some(0) => {
             out.eps0_estimate = Some(grid[0]);
@@ -509,7 +523,11 @@ fn grid_points(axes: &[Vec<f64>]) -> Vec<Vec<f64>> {
 ///
 /// # Errors
 /// Certification errors of the SDP layer.
-pub fn gain_region(cl: &ClosedLoop, family: GainFamily, cfg: &RunConfig) -> crate::Result<Option<GainRegionOutcome>> {
+pub fn gain_region(
+    cl: &ClosedLoop,
+    family: GainFamily,
+    cfg: &RunConfig,
+) -> crate::Result<Option<GainRegionOutcome>> {
     if cl.gains.is_empty() {
         return Ok(None);
     }
@@ -522,8 +540,12 @@ pub fn gain_region(cl: &ClosedLoop, family: GainFamily, cfg: &RunConfig) -> crat
         2 => cfg.pick(25, 9),
         _ => cfg.pick(9, 5),
     };
-    let axes: Vec<Vec<f64>> = (0..d).map(|i| log_space(low[i], high[i], per_axis)).collect();
-    let log_axes = (0..d).map(|i| low[i] > 0.0 && high[i] / low[i] >= 20.0).collect();
+    let axes: Vec<Vec<f64>> = (0..d)
+        .map(|i| log_space(low[i], high[i], per_axis))
+        .collect();
+    let log_axes = (0..d)
+        .map(|i| low[i] > 0.0 && high[i] / low[i] >= 20.0)
+        .collect();
     let pts = grid_points(&axes);
     let params_at = |k: &[f64]| {
         let mut p = cl.nominal.clone();
@@ -560,7 +582,8 @@ pub fn gain_region(cl: &ClosedLoop, family: GainFamily, cfg: &RunConfig) -> crat
             None => GainCell::default(),
         }
     });
-    let stable_fraction = cells.iter().filter(|c| c.stable == Some(true)).count() as f64 / cells.len().max(1) as f64;
+    let stable_fraction =
+        cells.iter().filter(|c| c.stable == Some(true)).count() as f64 / cells.len().max(1) as f64;
     let mut out = GainRegionOutcome {
         family,
         names: names.clone(),
@@ -577,11 +600,16 @@ pub fn gain_region(cl: &ClosedLoop, family: GainFamily, cfg: &RunConfig) -> crat
         return Ok(Some(out));
     }
     // Certified boxes where the family is multi-affine in the gains.
-    let fam = MultiAffine::interpolate(d, |k| matrix(k).unwrap_or_else(|| DMatrix::from_element(cl.n(), cl.n(), f64::NAN)));
+    let fam = MultiAffine::interpolate(d, |k| {
+        matrix(k).unwrap_or_else(|| DMatrix::from_element(cl.n(), cl.n(), f64::NAN))
+    });
     let residual = pts
         .iter()
         .filter_map(|k| matrix(k).map(|a| (fam.eval(k) - &a).amax() / a.amax().max(1.0)))
-        .fold(0.0_f64, |m, r| if r.is_nan() { f64::INFINITY } else { m.max(r) });
+        .fold(
+            0.0_f64,
+            |m, r| if r.is_nan() { f64::INFINITY } else { m.max(r) },
+        );
     let what = match family {
         GainFamily::TimeInvariant => "the linearization at x_e",
         _ => "the averaged linearization at x_e (computed by the trapezoidal rule)",
@@ -638,10 +666,17 @@ pub struct HomogeneityOutcome {
     pub samples: usize,
 }
 
-fn homogeneity_residual(cl: &ClosedLoop, p: &[f64], w: &[f64], pts: &[(Vec<f64>, f64)]) -> (Option<f64>, f64) {
+fn homogeneity_residual(
+    cl: &ClosedLoop,
+    p: &[f64],
+    w: &[f64],
+    pts: &[(Vec<f64>, f64)],
+) -> (Option<f64>, f64) {
     let n = cl.n();
     let dil = |x: &[f64], l: f64| -> Vec<f64> {
-        (0..n).map(|i| cl.x_eq[i] + l.powf(w[i]) * (x[i] - cl.x_eq[i])).collect()
+        (0..n)
+            .map(|i| cl.x_eq[i] + l.powf(w[i]) * (x[i] - cl.x_eq[i]))
+            .collect()
     };
     let mut est = Vec::new();
     let mut vals = Vec::new();

@@ -5,8 +5,8 @@
 use serde_json::{Value, json};
 
 use crate::analyses::periodic::{
-    self as an, AveragedOutcome, EquilibriumOutcome, FloquetOutcome, GainFamily,
-    GainRegionOutcome, Spectrum, ThresholdOutcome, UNIT_CIRCLE_TOL,
+    self as an, AveragedOutcome, EquilibriumOutcome, FloquetOutcome, GainFamily, GainRegionOutcome,
+    Spectrum, ThresholdOutcome, UNIT_CIRCLE_TOL,
 };
 use crate::closed_loop::ClosedLoop;
 use crate::config::RunConfig;
@@ -19,7 +19,14 @@ use crate::results::{
 
 const SOURCE: &str = "model file";
 
-fn claim(id: &str, statement: String, verdict: Verdict, method: String, evidence: Value, details: Vec<Block>) -> Claim {
+fn claim(
+    id: &str,
+    statement: String,
+    verdict: Verdict,
+    method: String,
+    evidence: Value,
+    details: Vec<Block>,
+) -> Claim {
     Claim {
         id: id.into(),
         source: SOURCE.into(),
@@ -83,13 +90,15 @@ pub fn closed_loop_part(cl: &ClosedLoop, cfg: &RunConfig) -> crate::Result<Part>
             (None, Ok(a)) => {
                 part.claims.push(averaged_claim(st, &a, cl));
                 if a.spectrum.hurwitz {
-                    part.claims.push(lyapunov_claim(&a.spectrum, "the averaged linearization")?);
+                    part.claims
+                        .push(lyapunov_claim(&a.spectrum, "the averaged linearization")?);
                 }
             }
         }
     }
     if cl.period.is_some() {
-        part.claims.push(homogeneous_claim(cl, &an::homogeneity(cl, &p, cfg.seed)));
+        part.claims
+            .push(homogeneous_claim(cl, &an::homogeneity(cl, &p, cfg.seed)));
         part.claims.push(match blocked {
             Some(why) => inconclusive("periodic.stable", stable_statement(cl), why),
             None => stable_claim(cl, &p),
@@ -126,9 +135,21 @@ pub fn closed_loop_part(cl: &ClosedLoop, cfg: &RunConfig) -> crate::Result<Part>
 }
 
 fn equilibrium_claim(cl: &ClosedLoop, eq: &EquilibriumOutcome) -> Claim {
-    let verdict = if eq.holds { Verdict::Holds } else { Verdict::Fails };
+    let verdict = if eq.holds {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
     let when = if eq.times > 1 {
-        format!("at {} times equally spaced over {}", eq.times, if cl.period.is_some() { "one period" } else { "[0, 10)" })
+        format!(
+            "at {} times equally spaced over {}",
+            eq.times,
+            if cl.period.is_some() {
+                "one period"
+            } else {
+                "[0, 10)"
+            }
+        )
     } else {
         "(the loop does not depend on time)".to_string()
     };
@@ -137,7 +158,11 @@ fn equilibrium_claim(cl: &ClosedLoop, eq: &EquilibriumOutcome) -> Claim {
         num(eq.max_residual),
         num(eq.max_relative),
         an::EQUILIBRIUM_REL_TOL,
-        if eq.holds { String::new() } else { format!(", worst at t = {}", num(eq.worst_time)) }
+        if eq.holds {
+            String::new()
+        } else {
+            format!(", worst at t = {}", num(eq.worst_time))
+        }
     );
     claim(
         "closed-loop.equilibrium",
@@ -156,7 +181,18 @@ fn equilibrium_claim(cl: &ClosedLoop, eq: &EquilibriumOutcome) -> Claim {
 }
 
 fn spectrum_text(s: &Spectrum) -> String {
-    let ev: Vec<String> = s.eigenvalues.iter().map(|z| format!("{} {} {}i", num(z[0]), if z[1] < 0.0 { "-" } else { "+" }, num(z[1].abs()))).collect();
+    let ev: Vec<String> = s
+        .eigenvalues
+        .iter()
+        .map(|z| {
+            format!(
+                "{} {} {}i",
+                num(z[0]),
+                if z[1] < 0.0 { "-" } else { "+" },
+                num(z[1].abs())
+            )
+        })
+        .collect();
     format!(
         "Eigenvalues: {}; spectral abscissa {}. The Routh-Hurwitz test, in exact rational arithmetic on the matrix as computed, says {}.",
         ev.join(", "),
@@ -165,8 +201,18 @@ fn spectrum_text(s: &Spectrum) -> String {
     )
 }
 
-fn spectrum_claim(id: &str, statement: String, s: &Spectrum, _cl: &ClosedLoop, what: &str) -> Claim {
-    let verdict = if s.hurwitz { Verdict::Holds } else { Verdict::Fails };
+fn spectrum_claim(
+    id: &str,
+    statement: String,
+    s: &Spectrum,
+    _cl: &ClosedLoop,
+    what: &str,
+) -> Claim {
+    let verdict = if s.hurwitz {
+        Verdict::Holds
+    } else {
+        Verdict::Fails
+    };
     claim(
         id,
         statement,
@@ -183,10 +229,19 @@ fn spectrum_claim(id: &str, statement: String, s: &Spectrum, _cl: &ClosedLoop, w
 }
 
 fn averaged_claim(statement: String, a: &AveragedOutcome, cl: &ClosedLoop) -> Claim {
-    let mut c = spectrum_claim("averaged.hurwitz", statement, &a.spectrum, cl, &format!(
-        "A_avg: {}, trapezoidal rule with {} nodes per period (spectrally exact for smooth periodic integrands; change with {} nodes: {:.1e})",
-        a.how, a.nodes, 2 * a.nodes, a.quadrature_change
-    ));
+    let mut c = spectrum_claim(
+        "averaged.hurwitz",
+        statement,
+        &a.spectrum,
+        cl,
+        &format!(
+            "A_avg: {}, trapezoidal rule with {} nodes per period (spectrally exact for smooth periodic integrands; change with {} nodes: {:.1e})",
+            a.how,
+            a.nodes,
+            2 * a.nodes,
+            a.quadrature_change
+        ),
+    );
     if let Value::Object(m) = &mut c.evidence {
         m.insert("A_avg".into(), json!(a.spectrum.a));
         m.insert("nodes".into(), json!(a.nodes));
@@ -200,7 +255,9 @@ fn lyapunov_claim(s: &Spectrum, what: &str) -> crate::Result<Claim> {
     let st = format!("A quadratic Lyapunov function certifies {what}.");
     let method = "SDP (Clarabel) for P, rounded to dyadic rationals and validated exactly: P > 0 and -(A^T P + P A + 2 decay P) > 0 by rational LDL^T; decay bisected".to_string();
     Ok(match linear::best_decay(&a)? {
-        Some(DecayBisection { best, failed_above, .. }) => claim(
+        Some(DecayBisection {
+            best, failed_above, ..
+        }) => claim(
             "lyapunov.quadratic",
             st,
             Verdict::Holds,
@@ -218,17 +275,26 @@ fn lyapunov_claim(s: &Spectrum, what: &str) -> crate::Result<Claim> {
                 num(failed_above)
             ))],
         ),
-        None => inconclusive("lyapunov.quadratic", st, "the SDP answer did not validate exactly, so there is no certificate; a solver with more precision would decide"),
+        None => inconclusive(
+            "lyapunov.quadratic",
+            st,
+            "the SDP answer did not validate exactly, so there is no certificate; a solver with more precision would decide",
+        ),
     })
 }
 
 fn stable_statement(cl: &ClosedLoop) -> String {
-    format!("{} is asymptotically stable for the periodic closed loop at the parameters of the file.", at_eq(cl))
+    format!(
+        "{} is asymptotically stable for the periodic closed loop at the parameters of the file.",
+        at_eq(cl)
+    )
 }
 
 fn linear_field(cl: &ClosedLoop) -> bool {
     let n = cl.n();
-    cl.jacobian_exprs().iter().all(|e| (0..n).all(|i| !e.depends_on(i)))
+    cl.jacobian_exprs()
+        .iter()
+        .all(|e| (0..n).all(|i| !e.depends_on(i)))
 }
 
 fn stable_claim(cl: &ClosedLoop, p: &[f64]) -> Claim {
@@ -237,7 +303,9 @@ fn stable_claim(cl: &ClosedLoop, p: &[f64]) -> Claim {
         Err(why) => inconclusive(
             "periodic.stable",
             st,
-            &format!("no Floquet multipliers: {why}; the contraction of the homogeneous Poincare map would decide (not computed for model files on this branch)"),
+            &format!(
+                "no Floquet multipliers: {why}; the contraction of the homogeneous Poincare map would decide (not computed for model files on this branch)"
+            ),
         ),
         Ok(f) => floquet_claim(st, &f, linear_field(cl)),
     }
@@ -254,12 +322,26 @@ fn floquet_claim(st: String, f: &FloquetOutcome, linear: bool) -> Claim {
     } else {
         (Verdict::Inconclusive, "the largest multiplier lies on the unit circle (critical case): the linearization decides nothing about the nonlinear loop".to_string())
     };
-    let mults: Vec<String> = f.multipliers.iter().map(|z| format!("{} {} {}i", num(z[0]), if z[1] < 0.0 { "-" } else { "+" }, num(z[1].abs()))).collect();
+    let mults: Vec<String> = f
+        .multipliers
+        .iter()
+        .map(|z| {
+            format!(
+                "{} {} {}i",
+                num(z[0]),
+                if z[1] < 0.0 { "-" } else { "+" },
+                num(z[1].abs())
+            )
+        })
+        .collect();
     claim(
         "periodic.stable",
         st,
         verdict,
-        format!("Floquet multipliers of x' = dF/dx(x_e, t) x over the period {} (periodic QR of 32 short-interval transition matrices, Dop853 rtol 1e-12; |log|mu|| <= {UNIT_CIRCLE_TOL:.0e} counts as on the unit circle)", num(f.period)),
+        format!(
+            "Floquet multipliers of x' = dF/dx(x_e, t) x over the period {} (periodic QR of 32 short-interval transition matrices, Dop853 rtol 1e-12; |log|mu|| <= {UNIT_CIRCLE_TOL:.0e} counts as on the unit circle)",
+            num(f.period)
+        ),
         json!({
             "spectral_radius": f.spectral_radius,
             "log_spectral_radius": f.log_spectral_radius,
@@ -283,11 +365,23 @@ fn threshold_analysis(t: &ThresholdOutcome) -> Analysis {
     let summary = match (t.eps0_estimate, complete) {
         (Some(e), _) => format!(
             "The asymptotic growth rate (log spectral radius of the monodromy) crosses zero at {} = {} (bracket [{}, {}]): stability is lost there.",
-            t.small, num(e), num(t.bracket.map_or(e, |b| b[0])), num(t.bracket.map_or(e, |b| b[1]))
+            t.small,
+            num(e),
+            num(t.bracket.map_or(e, |b| b[0])),
+            num(t.bracket.map_or(e, |b| b[1]))
         ),
-        (None, true) => format!("The loop is asymptotically stable at every {} of the grid over [{}, {}]: no threshold in range.", t.small, num(t.range[0]), num(t.range[1])),
+        (None, true) => format!(
+            "The loop is asymptotically stable at every {} of the grid over [{}, {}]: no threshold in range.",
+            t.small,
+            num(t.range[0]),
+            num(t.range[1])
+        ),
         (None, false) => {
-            let why = t.cells.iter().find_map(|c| c.error.clone()).unwrap_or_default();
+            let why = t
+                .cells
+                .iter()
+                .find_map(|c| c.error.clone())
+                .unwrap_or_default();
             format!("No threshold could be computed: {why}.")
         }
     };
@@ -322,9 +416,15 @@ fn gain_analysis(g: &GainRegionOutcome) -> Analysis {
             100.0 * g.stable_fraction
         )
     } else if g.family == GainFamily::Periodic {
-        format!("Estimate (not certified): {:.1}% of the grid points have all Floquet multipliers inside the unit circle.", 100.0 * g.stable_fraction)
+        format!(
+            "Estimate (not certified): {:.1}% of the grid points have all Floquet multipliers inside the unit circle.",
+            100.0 * g.stable_fraction
+        )
     } else {
-        format!("No box is certified (see method); {:.1}% of the grid points are stable (exact Routh-Hurwitz).", 100.0 * g.stable_fraction)
+        format!(
+            "No box is certified (see method); {:.1}% of the grid points are stable (exact Routh-Hurwitz).",
+            100.0 * g.stable_fraction
+        )
     };
     Analysis {
         id: "gain-region".into(),
@@ -353,12 +453,19 @@ fn homogeneous_claim(cl: &ClosedLoop, h: &an::HomogeneityOutcome) -> Claim {
         (false, false) => Verdict::Fails,
         (false, true) => Verdict::Inconclusive,
     };
-    let w = h.weights.as_ref().map(|w| w.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", "));
+    let w = h
+        .weights
+        .as_ref()
+        .map(|w| w.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", "));
     let text = match (ok, h.searched) {
         (true, s) => format!(
             "F(x_e + L(x - x_e), t) = lambda^d L F(x, t) with L = diag(lambda^r), r = ({}){}, degree d = {}, at {} sampled states and times for lambda = 1/2 and 2: largest relative residual {:.1e}.",
             w.unwrap_or_default(),
-            if s { " (found by search over r_i in {0, 1, 2})" } else { " (as given)" },
+            if s {
+                " (found by search over r_i in {0, 1, 2})"
+            } else {
+                " (as given)"
+            },
             num(h.degree.unwrap_or(f64::NAN)),
             h.samples,
             h.max_residual
@@ -375,9 +482,15 @@ fn homogeneous_claim(cl: &ClosedLoop, h: &an::HomogeneityOutcome) -> Claim {
     };
     claim(
         "periodic.homogeneous",
-        format!("The closed-loop field of {} is homogeneous with respect to a dilation about x_e.", cl.name),
+        format!(
+            "The closed-loop field of {} is homogeneous with respect to a dilation about x_e.",
+            cl.name
+        ),
         verdict,
-        format!("ratios |F_i(dilated x)| / |F_i(x)| at 24 seeded states in x_e + [-1, 1]^n and times over one period give the degree (median); the identity is then checked at every sample, relative tolerance {:.0e}", an::HOMOGENEITY_TOL),
+        format!(
+            "ratios |F_i(dilated x)| / |F_i(x)| at 24 seeded states in x_e + [-1, 1]^n and times over one period give the degree (median); the identity is then checked at every sample, relative tolerance {:.0e}",
+            an::HOMOGENEITY_TOL
+        ),
         json!({
             "weights": h.weights,
             "degree": h.degree,
@@ -390,12 +503,19 @@ fn homogeneous_claim(cl: &ClosedLoop, h: &an::HomogeneityOutcome) -> Claim {
 }
 
 fn slug(cl: &ClosedLoop) -> String {
-    cl.name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect()
+    cl.name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect()
 }
 
 fn simulation_figure(cl: &ClosedLoop, p: &[f64]) -> Figure {
     let n = cl.n();
-    let trajs: Vec<an::Trajectory> = cl.initial.iter().map(|x0| an::simulate(cl, p, x0)).collect();
+    let trajs: Vec<an::Trajectory> = cl
+        .initial
+        .iter()
+        .map(|x0| an::simulate(cl, p, x0))
+        .collect();
     let panels = (0..n)
         .map(|i| LinePlot {
             title: format!("{}(t)", cl.states[i]),
@@ -419,8 +539,16 @@ fn simulation_figure(cl: &ClosedLoop, p: &[f64]) -> Figure {
         caption: format!(
             "Closed loop simulated from the initial states of [periodic] over {} {} (DOP853, rtol 1e-9){}.",
             an::SIMULATED_PERIODS,
-            if cl.period.is_some() { "periods" } else { "time units" },
-            if failed.is_empty() { String::new() } else { format!("; integration stopped: {}", failed.join("; ")) }
+            if cl.period.is_some() {
+                "periods"
+            } else {
+                "time units"
+            },
+            if failed.is_empty() {
+                String::new()
+            } else {
+                format!("; integration stopped: {}", failed.join("; "))
+            }
         ),
         plot: Plot::Panels(panels),
     }
@@ -445,7 +573,11 @@ fn multiplier_figure(cl: &ClosedLoop, f: &FloquetOutcome) -> Figure {
             x_label: "Re mu".into(),
             y_label: "Im mu".into(),
             series: vec![
-                Series { label: "unit circle".into(), points: circle, style: SeriesStyle::Dashed },
+                Series {
+                    label: "unit circle".into(),
+                    points: circle,
+                    style: SeriesStyle::Dashed,
+                },
                 Series {
                     label: "multipliers".into(),
                     points: f.multipliers.iter().map(|z| (z[0], z[1])).collect(),
@@ -480,7 +612,11 @@ fn threshold_figure(cl: &ClosedLoop, t: &ThresholdOutcome) -> Figure {
             x_label: t.small.clone(),
             y_label: "log spectral radius per period".into(),
             series: vec![
-                Series { label: "log rho(M)".into(), points: pts, style: SeriesStyle::Line },
+                Series {
+                    label: "log rho(M)".into(),
+                    points: pts,
+                    style: SeriesStyle::Line,
+                },
                 Series {
                     label: "0 (unit circle)".into(),
                     points: vec![(t.range[0], 0.0), (t.range[1], 0.0)],
@@ -495,26 +631,45 @@ fn threshold_figure(cl: &ClosedLoop, t: &ThresholdOutcome) -> Figure {
 
 fn axis(g: &GainRegionOutcome, i: usize) -> (Vec<f64>, String) {
     if g.log_axes[i] {
-        (g.axes[i].iter().map(|v| v.log10()).collect(), format!("log10 {}", g.names[i]))
+        (
+            g.axes[i].iter().map(|v| v.log10()).collect(),
+            format!("log10 {}", g.names[i]),
+        )
     } else {
         (g.axes[i].clone(), g.names[i].clone())
     }
 }
 
 fn gain_figures(cl: &ClosedLoop, g: &GainRegionOutcome) -> Vec<Figure> {
-    let value = if g.family == GainFamily::Periodic { "log spectral radius" } else { "spectral abscissa" };
+    let value = if g.family == GainFamily::Periodic {
+        "log spectral radius"
+    } else {
+        "spectral abscissa"
+    };
     match g.names.len() {
         1 => {
             let (x, xl) = axis(g, 0);
-            let pts = x.iter().zip(&g.cells).filter_map(|(x, c)| c.value.map(|v| (*x, v))).collect();
+            let pts = x
+                .iter()
+                .zip(&g.cells)
+                .filter_map(|(x, c)| c.value.map(|v| (*x, v)))
+                .collect();
             vec![Figure {
                 name: format!("{}-gain-region", slug(cl)),
-                caption: format!("{value} of the {} family against {} (stable below 0).", family_word(g), g.names[0]),
+                caption: format!(
+                    "{value} of the {} family against {} (stable below 0).",
+                    family_word(g),
+                    g.names[0]
+                ),
                 plot: Plot::Lines(LinePlot {
                     title: "gain region".into(),
                     x_label: xl,
                     y_label: value.into(),
-                    series: vec![Series { label: value.into(), points: pts, style: SeriesStyle::Line }],
+                    series: vec![Series {
+                        label: value.into(),
+                        points: pts,
+                        style: SeriesStyle::Line,
+                    }],
                     ..Default::default()
                 }),
             }]
@@ -525,11 +680,23 @@ fn gain_figures(cl: &ClosedLoop, g: &GainRegionOutcome) -> Vec<Figure> {
             let ny = y.len();
             // cells are row-major with the last axis fastest: cell (ix, iy) at ix * ny + iy
             let z: Vec<Vec<f64>> = (0..ny)
-                .map(|iy| (0..x.len()).map(|ix| g.cells[ix * ny + iy].value.unwrap_or(f64::NAN)).collect())
+                .map(|iy| {
+                    (0..x.len())
+                        .map(|ix| g.cells[ix * ny + iy].value.unwrap_or(f64::NAN))
+                        .collect()
+                })
                 .collect();
             let mut figs = vec![Figure {
                 name: format!("{}-gain-map", slug(cl)),
-                caption: format!("{value} of the {} family on the gain grid; the level 0 is the stability boundary{}.", family_word(g), if g.certified { "" } else { " (an estimate between grid points)" }),
+                caption: format!(
+                    "{value} of the {} family on the gain grid; the level 0 is the stability boundary{}.",
+                    family_word(g),
+                    if g.certified {
+                        ""
+                    } else {
+                        " (an estimate between grid points)"
+                    }
+                ),
                 plot: Plot::Heatmap(Heatmap {
                     title: "gain region".into(),
                     x_label: xl.clone(),
@@ -542,12 +709,28 @@ fn gain_figures(cl: &ClosedLoop, g: &GainRegionOutcome) -> Vec<Figure> {
                 }),
             }];
             if g.certified {
-                let tr = |v: f64, i: usize| if g.log_axes[i] { v.max(f64::MIN_POSITIVE).log10() } else { v };
+                let tr = |v: f64, i: usize| {
+                    if g.log_axes[i] {
+                        v.max(f64::MIN_POSITIVE).log10()
+                    } else {
+                        v
+                    }
+                };
                 let mut boxes = Vec::new();
-                for (list, kind) in [(&g.boxes, RegionKind::Certified), (&g.rejected, RegionKind::Rejected), (&g.undecided, RegionKind::Undecided)] {
+                for (list, kind) in [
+                    (&g.boxes, RegionKind::Certified),
+                    (&g.rejected, RegionKind::Rejected),
+                    (&g.undecided, RegionKind::Undecided),
+                ] {
                     for b in list {
                         let (a, c) = (&g.names[0], &g.names[1]);
-                        boxes.push((tr(b.low[a], 0), tr(b.high[a], 0), tr(b.low[c], 1), tr(b.high[c], 1), kind));
+                        boxes.push((
+                            tr(b.low[a], 0),
+                            tr(b.high[a], 0),
+                            tr(b.low[c], 1),
+                            tr(b.high[c], 1),
+                            kind,
+                        ));
                     }
                 }
                 figs.push(Figure {

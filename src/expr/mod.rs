@@ -28,7 +28,6 @@ mod tape;
 
 pub use tape::Tape;
 
-
 /// Elementary functions of one argument.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Func {

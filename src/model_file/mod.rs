@@ -65,11 +65,11 @@ pub use parser::{
     parse_tree, parse_tree_v2,
 };
 pub use print::tree_to_source;
-pub use v2::{GainRange, LoopSpec, MAX_GAINS, PeriodicSpec};
 pub use tree::{
     FUNCS, Leaf, Tree, func_from_name, is_polynomial, non_polynomial_part, polynomial_degree,
     tree_polynomial_degree,
 };
+pub use v2::{GainRange, LoopSpec, MAX_GAINS, PeriodicSpec};
 
 /// The `[roa]` section: a region-of-attraction analysis of polynomial dynamics.
 #[derive(Clone, Debug)]
@@ -611,7 +611,10 @@ impl Ctx<'_> {
                 params: &params,
                 dyn_items,
                 u_eq: &u_eq,
-                taken: all.iter().map(|(s, k, _)| (s.to_string(), k.clone())).collect(),
+                taken: all
+                    .iter()
+                    .map(|(s, k, _)| (s.to_string(), k.clone()))
+                    .collect(),
             };
             let (spec, sys_f) = self.v2(doc, &base)?;
             if doc.contains_key("roa") {
@@ -634,12 +637,28 @@ impl Ctx<'_> {
             None => {
                 let residual: Vec<f64> = f.iter().map(|fi| fi.eval::<f64>(&point)).collect();
                 let scale: Vec<f64> = f.iter().map(|fi| fi.magnitude(&point)).collect();
-                self.check_equilibrium(&residual, &scale, &state_names, &x_eq, &u_eq, eq_span.as_ref(), dyn_items)?;
+                self.check_equilibrium(
+                    &residual,
+                    &scale,
+                    &state_names,
+                    &x_eq,
+                    &u_eq,
+                    eq_span.as_ref(),
+                    dyn_items,
+                )?;
             }
             Some(_) if loop_spec.as_ref().is_some_and(|l| l.open_loop_time_varying) => {}
             Some(fe) => {
                 let (residual, scale) = expr_residuals(fe, &point);
-                self.check_equilibrium(&residual, &scale, &state_names, &x_eq, &u_eq, eq_span.as_ref(), dyn_items)?;
+                self.check_equilibrium(
+                    &residual,
+                    &scale,
+                    &state_names,
+                    &x_eq,
+                    &u_eq,
+                    eq_span.as_ref(),
+                    dyn_items,
+                )?;
             }
         }
 
@@ -755,7 +774,10 @@ impl Ctx<'_> {
         u32::try_from(d).map_err(|_| self.err(&v.span(), key, "out of range"))
     }
 
-    #[allow(clippy::too_many_arguments, reason = "the residual and where to report it")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the residual and where to report it"
+    )]
     fn check_equilibrium(
         &self,
         residual: &[f64],

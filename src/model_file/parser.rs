@@ -115,7 +115,14 @@ impl Scope {
 
     /// Every name that resolves, for suggestions.
     fn all_names(&self) -> Vec<&str> {
-        let mut v: Vec<&str> = self.vars.iter().map(String::as_str).collect();
+        // (placeholders that no expression can write, like the slot of an undeclared time,
+        // are not names)
+        let mut v: Vec<&str> = self
+            .vars
+            .iter()
+            .map(String::as_str)
+            .filter(|v| is_identifier(v))
+            .collect();
         v.extend(self.params.iter().map(|(p, _)| p.as_str()));
         v.extend(["pi", "e"]);
         v
@@ -362,15 +369,14 @@ impl Parser<'_> {
             | Tok::Caret
             | Tok::RParen
             | Tok::Comma
-            | Tok::Cmp(_) => Err(self
-                .err(
-                    next.span.clone(),
-                    format!(
-                        "expected an operand after {}, found {}",
-                        op.tok.describe(),
-                        next.tok.describe()
-                    ),
-                )),
+            | Tok::Cmp(_) => Err(self.err(
+                next.span.clone(),
+                format!(
+                    "expected an operand after {}, found {}",
+                    op.tok.describe(),
+                    next.tok.describe()
+                ),
+            )),
             _ => Ok(()),
         }
     }

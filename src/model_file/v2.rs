@@ -379,7 +379,14 @@ impl Ctx<'_> {
         let mut dyn_trees = Vec::with_capacity(n);
         for (i, item) in base.dyn_items.iter().enumerate() {
             let what = format!(" (the equation of {}')", base.states[i]);
-            dyn_trees.push(self.expr_v2(item, &format!("dynamics[{i}]"), &what, &scope, true, has_time)?);
+            dyn_trees.push(self.expr_v2(
+                item,
+                &format!("dynamics[{i}]"),
+                &what,
+                &scope,
+                true,
+                has_time,
+            )?);
         }
 
         let mut law_trees = None;
@@ -388,7 +395,11 @@ impl Ctx<'_> {
             let t = self.table(fv, "feedback")?;
             self.known_keys(t, &FEEDBACK_KEYS, "feedback")?;
             let lv = t.get("law").ok_or_else(|| {
-                self.err(&fv.span(), "feedback", "missing key 'law' (one expression per input)")
+                self.err(
+                    &fv.span(),
+                    "feedback",
+                    "missing key 'law' (one expression per input)",
+                )
             })?;
             let items = self.array(lv, "feedback.law", "expressions (strings)")?;
             if items.len() != m {
@@ -405,7 +416,14 @@ impl Ctx<'_> {
             let mut trees = Vec::with_capacity(m);
             for (j, item) in items.iter().enumerate() {
                 let what = format!(" (the law of the input {})", base.inputs[j]);
-                trees.push(self.expr_v2(item, &format!("feedback.law[{j}]"), &what, &scope, true, has_time)?);
+                trees.push(self.expr_v2(
+                    item,
+                    &format!("feedback.law[{j}]"),
+                    &what,
+                    &scope,
+                    true,
+                    has_time,
+                )?);
                 law_spans.push(item.span());
             }
             law_trees = Some(trees);
@@ -425,7 +443,10 @@ impl Ctx<'_> {
             let (key, span) = match e.sym {
                 Sym::Field(i) => (format!("dynamics[{i}]"), base.dyn_items[i].span()),
                 Sym::Input(j) => (format!("feedback.law[{j}]"), law_spans[j].clone()),
-                Sym::Def(k) => (format!("definitions.{}", def_names[k]), def_spans[k].clone()),
+                Sym::Def(k) => (
+                    format!("definitions.{}", def_names[k]),
+                    def_spans[k].clone(),
+                ),
             };
             self.err(&span, &key, e.message)
         };
@@ -508,7 +529,14 @@ impl Ctx<'_> {
             self.err(&pv.span(), "periodic", "missing key 'period' (an expression in the parameters, e.g. period = \"2*pi*eps\")")
         })?;
         let scope = Scope::of_vars(params);
-        let tree = self.expr_v2(v, "periodic.period", " (an expression in the parameters only)", &scope, false, false)?;
+        let tree = self.expr_v2(
+            v,
+            "periodic.period",
+            " (an expression in the parameters only)",
+            &scope,
+            false,
+            false,
+        )?;
         let value = tree.eval::<f64>(nominal);
         if !(value.is_finite() && value > 0.0) {
             return Err(self.err(
@@ -519,7 +547,9 @@ impl Ctx<'_> {
         }
         let period_source = self.string(v, "periodic.period")?;
         // Closed-loop layout: parameter k at Var(n + 1 + k).
-        let subs: Vec<(usize, Expr)> = (0..params.len()).map(|k| (k, Expr::var(n + 1 + k))).collect();
+        let subs: Vec<(usize, Expr)> = (0..params.len())
+            .map(|k| (k, Expr::var(n + 1 + k)))
+            .collect();
         let period = tree.to_expr().substitute(&subs);
         let small = match t.get("small") {
             Some(sv) => {
@@ -530,7 +560,10 @@ impl Ctx<'_> {
                         return Err(self.err(
                             &sv.span(),
                             "periodic.small",
-                            format!("'{s}' is not a parameter (parameters: {})", params.join(", ")),
+                            format!(
+                                "'{s}' is not a parameter (parameters: {})",
+                                params.join(", ")
+                            ),
                         ));
                     }
                 }
@@ -540,7 +573,11 @@ impl Ctx<'_> {
         let range = match t.get("range") {
             Some(rv) => {
                 let Some((k, _)) = &small else {
-                    return Err(self.err(&rv.span(), "periodic.range", "a range needs 'small' (the parameter it sweeps)"));
+                    return Err(self.err(
+                        &rv.span(),
+                        "periodic.range",
+                        "a range needs 'small' (the parameter it sweeps)",
+                    ));
                 };
                 let r = self.numbers(rv, "periodic.range", 2, "end of the interval")?;
                 if !(r[0] > 0.0 && r[0] <= r[1]) {
@@ -554,7 +591,10 @@ impl Ctx<'_> {
                     return Err(self.err(
                         &rv.span(),
                         "periodic.range",
-                        format!("the value of '{}' in the file, {}, is outside range = [{}, {}]", params[*k], nominal[*k], r[0], r[1]),
+                        format!(
+                            "the value of '{}' in the file, {}, is outside range = [{}, {}]",
+                            params[*k], nominal[*k], r[0], r[1]
+                        ),
                     ));
                 }
                 Some((r[0], r[1]))
@@ -567,17 +607,28 @@ impl Ctx<'_> {
             return Err(self.err(
                 span,
                 "periodic.small",
-                format!("the small parameter '{}' must be positive in the file, found {}", params[*k], nominal[*k]),
+                format!(
+                    "the small parameter '{}' must be positive in the file, found {}",
+                    params[*k], nominal[*k]
+                ),
             ));
         }
         let weights = match t.get("weights") {
             Some(wv) => {
                 let w = self.numbers(wv, "periodic.weights", n, "state")?;
                 if let Some(i) = w.iter().position(|x| *x < 0.0) {
-                    return Err(self.err(&wv.span(), &format!("periodic.weights[{i}]"), format!("dilation weights must be >= 0, found {}", w[i])));
+                    return Err(self.err(
+                        &wv.span(),
+                        &format!("periodic.weights[{i}]"),
+                        format!("dilation weights must be >= 0, found {}", w[i]),
+                    ));
                 }
                 if w.iter().all(|x| *x == 0.0) {
-                    return Err(self.err(&wv.span(), "periodic.weights", "at least one dilation weight must be positive"));
+                    return Err(self.err(
+                        &wv.span(),
+                        "periodic.weights",
+                        "at least one dilation weight must be positive",
+                    ));
                 }
                 Some(w)
             }
@@ -585,7 +636,8 @@ impl Ctx<'_> {
         };
         let initial = match t.get("initial") {
             Some(iv) => {
-                let items = self.array(iv, "periodic.initial", "initial states (arrays of numbers)")?;
+                let items =
+                    self.array(iv, "periodic.initial", "initial states (arrays of numbers)")?;
                 items
                     .iter()
                     .enumerate()
@@ -613,19 +665,29 @@ impl Ctx<'_> {
             let name: &str = k.get_ref();
             let key = format!("gains.{name}");
             let Some(param) = params.iter().position(|q| q == name) else {
-                let hint = match super::parser::closest(name, &params.iter().map(String::as_str).collect::<Vec<_>>()) {
+                let hint = match super::parser::closest(
+                    name,
+                    &params.iter().map(String::as_str).collect::<Vec<_>>(),
+                ) {
                     Some(c) => format!("; did you mean '{c}'?"),
                     None => String::new(),
                 };
                 return Err(self.err(
                     &k.span(),
                     &key,
-                    format!("'{name}' is not a parameter{hint} (a gain box is over parameters: {})", params.join(", ")),
+                    format!(
+                        "'{name}' is not a parameter{hint} (a gain box is over parameters: {})",
+                        params.join(", ")
+                    ),
                 ));
             };
             let r = self.numbers(v, &key, 2, "end of the interval [low, high]")?;
             if r[0] > r[1] {
-                return Err(self.err(&v.span(), &key, format!("low = {} is above high = {} (need low <= high)", r[0], r[1])));
+                return Err(self.err(
+                    &v.span(),
+                    &key,
+                    format!("low = {} is above high = {} (need low <= high)", r[0], r[1]),
+                ));
             }
             out.push(GainRange {
                 name: name.to_string(),
