@@ -11,6 +11,9 @@ pub struct RunConfig {
     pub samples: usize,
     /// Show progress bars on stderr (only when stderr is a terminal).
     pub progress: bool,
+    /// Highest Lie bracket degree of the bracket checks (`--max-degree`); `None`: the default
+    /// of each check (`crate::lie::closure::default_max_degree`).
+    pub max_degree: Option<usize>,
 }
 
 impl Default for RunConfig {
@@ -20,6 +23,7 @@ impl Default for RunConfig {
             quick: false,
             samples: 100_000,
             progress: false,
+            max_degree: None,
         }
     }
 }

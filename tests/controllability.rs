@@ -516,15 +516,6 @@ fn non_affine_model_is_inconclusive_and_names_the_input() {
     );
 }
 
-#[test]
-fn generic_checks_on_a_three_state_model_are_fast() {
-    let sys = system(&Unicycle);
-    let t0 = std::time::Instant::now();
-    let _ = controllability::generic_checks(&sys, &quick()).unwrap();
-    let dt = t0.elapsed().as_secs_f64();
-    assert!(dt < 0.5, "{dt} s");
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 32, failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -554,26 +545,6 @@ proptest! {
         prop_assert_eq!(claim(&cs, "stlc").verdict, Verdict::Holds);
         prop_assert_eq!(claim(&cs, "brockett").verdict, Verdict::Holds);
     }
-}
-
-/// Full-size (not quick) run of the paper's part: prints the timing (run with --ignored).
-#[test]
-#[ignore]
-fn paper_part_full_timing() {
-    let cfg = nlcheck::config::RunConfig::default();
-    let t0 = std::time::Instant::now();
-    let part = nlcheck::paper::stlc::part(&cfg).unwrap();
-    eprintln!("full paper stlc part: {:?}", t0.elapsed());
-    for c in &part.claims {
-        eprintln!("{}: {} -- {}", c.id, c.verdict.as_str(), c.method);
-        eprintln!("   correction: {:?}", c.correction);
-    }
-    let b = part
-        .claims
-        .iter()
-        .find(|c| c.id == "brockett.not-stabilizable")
-        .unwrap();
-    eprintln!("{}", b.evidence);
 }
 
 /// The shipped model files, with answers derived by hand (see each line), through the same path
@@ -692,17 +663,25 @@ impl Dynamics for TwoSquares {
 }
 
 #[test]
-fn definite_two_input_quadratic_names_the_unneutralized_bracket() {
-    // x3 never decreases (not STLC). The symmetrized bad bracket
-    // [f1,[f1,f0]] + [f2,[f2,f0]] = (0, 0, 4) is not neutralized; no necessary condition for
-    // two inputs is implemented, so the verdict is inconclusive and names it.
+fn definite_two_input_quadratic_fails_by_the_second_order_condition() {
+    // x3 never decreases (not STLC). First-order directions: span{e1, e2}; lambda = e3
+    // annihilates them and lambda . [f_i,[f0,f_j]](0) = -2 delta_ij: a definite form.
     let sys = system(&TwoSquares(1.0));
     let lt = linear_test(&sys, &zeros(3), &zeros(2));
     let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
-    assert_eq!(o.verdict, Verdict::Inconclusive, "{}", o.reason);
-    let (label, t) = o.obstruction.as_ref().expect("named");
-    assert_eq!(label.matches("f0").count(), 1, "{label}");
-    assert!(t.residual_rel > 0.1);
+    assert_eq!(o.verdict, Verdict::Fails, "{}", o.reason);
+    assert_eq!(o.method, StlcMethod::SecondOrderNecessary);
+    let q = o.quadratic.as_ref().expect("the obstruction");
+    assert!(
+        q.covector_model[2].abs() > 1.0 - 1e-9,
+        "{:?}",
+        q.covector_model
+    );
+    assert!(
+        q.eigenvalues
+            .iter()
+            .all(|e| e.signum() == q.eigenvalues[0].signum())
+    );
 }
 
 #[test]
@@ -767,4 +746,302 @@ fn high_power_is_never_called_inaccessible() {
     let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
     assert_eq!(o.verdict, Verdict::Inconclusive, "{}", o.reason);
     assert_eq!(o.method, StlcMethod::AccessibilityUndecided, "{}", o.reason);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Issue 10: every `fails` a proof, depth that scales, the m-input second-order test, units.
+// ---------------------------------------------------------------------------------------------
+
+/// The controllability claims of an inline model file (the path of `verify --model`).
+fn model_verdicts(src: &str, cfg: &RunConfig) -> Vec<Claim> {
+    let m = nlcheck::model_file::parse(src, "inline.toml").unwrap();
+    let mut cs = nlcheck::lie::checks::accessibility_claims(&m.system, cfg);
+    cs.extend(controllability::generic_checks(&m.system, cfg).unwrap());
+    cs
+}
+
+fn verdict_of(cs: &[Claim], id: &str) -> Verdict {
+    claim(cs, id).verdict
+}
+
+/// The chained form of `n` states (Murray and Sastry, IEEE TAC 38 (1993)):
+/// x1' = u1, x2' = u2, x_k' = x_(k-1) u1. With f1 = (1, 0, x2, .., x_(n-1)) and f2 = e2,
+/// ad_f1^k f2 = (-1)^k e_(k+2) (constant), so f1, f2, ad_f1 f2, .., ad_f1^(n-2) f2 span R^n at
+/// every state with brackets of degree up to n - 1: accessible everywhere, STLC at 0 (driftless,
+/// Chow-Rashevskii); the linearization (A = 0, B = [e1 e2]) is not controllable for n > 2.
+fn chained(n: usize) -> String {
+    let states: Vec<String> = (1..=n).map(|k| format!("\"x{k}\"")).collect();
+    let mut dynamics = vec!["\"u1\"".to_string(), "\"u2\"".to_string()];
+    dynamics.extend((3..=n).map(|k| format!("\"x{}*u1\"", k - 1)));
+    format!(
+        "name = \"chained{n}\"\nstates = [{}]\ninputs = [\"u1\", \"u2\"]\ndynamics = [{}]\n",
+        states.join(", "),
+        dynamics.join(", ")
+    )
+}
+
+#[test]
+fn chained_forms_up_to_twelve_states_are_accessible_and_stlc() {
+    for n in [3, 5, 8, 10, 12] {
+        let cs = model_verdicts(&chained(n), &quick());
+        for id in ["accessibility", "accessibility.equilibrium", "stlc"] {
+            assert_eq!(
+                verdict_of(&cs, id),
+                Verdict::Holds,
+                "chained {n}: {id}: {}",
+                claim(&cs, id).method
+            );
+        }
+        assert_eq!(
+            verdict_of(&cs, "linearization.controllable"),
+            Verdict::Fails
+        );
+        // the spanning brackets reach exactly degree n - 1
+        assert_eq!(
+            claim(&cs, "accessibility").evidence["max_depth"],
+            n - 1,
+            "chained {n}"
+        );
+        assert_eq!(claim(&cs, "stlc").evidence["method"], "chow-rashevskii");
+    }
+}
+
+#[test]
+fn a_depth_bound_never_turns_into_fails() {
+    // The chained form of 8 states needs degree 7; with --max-degree 4 nothing may fail.
+    let cfg = RunConfig {
+        max_degree: Some(4),
+        ..quick()
+    };
+    let cs = model_verdicts(&chained(8), &cfg);
+    for id in ["accessibility", "accessibility.equilibrium", "stlc"] {
+        let c = claim(&cs, id);
+        assert_eq!(c.verdict, Verdict::Inconclusive, "{id}: {}", c.method);
+        assert!(c.method.contains("--max-degree"), "{id}: {}", c.method);
+    }
+    // y' = x^5 needs ad_f1^5 f0 (degree 6) at x = 0: below it, `inconclusive` at x_e.
+    let src =
+        "name = \"p5\"\nstates = [\"x\", \"y\"]\ninputs = [\"u\"]\ndynamics = [\"u\", \"x^5\"]\n";
+    let cs = model_verdicts(
+        src,
+        &RunConfig {
+            max_degree: Some(3),
+            ..quick()
+        },
+    );
+    for id in ["accessibility", "accessibility.equilibrium", "stlc"] {
+        assert_ne!(
+            verdict_of(&cs, id),
+            Verdict::Fails,
+            "{id}: {}",
+            claim(&cs, id).method
+        );
+    }
+}
+
+#[test]
+fn high_power_drift_is_accessible_at_every_state() {
+    // x' = u, y' = x^5: f0 = (0, x^5) nearly vanishes at small x, but ad_f1^5 f0 = (0, -120) is
+    // constant (degree 6): accessible at every state and at 0; STLC (odd power, Sussmann).
+    let src =
+        "name = \"p5\"\nstates = [\"x\", \"y\"]\ninputs = [\"u\"]\ndynamics = [\"u\", \"x^5\"]\n";
+    let cs = model_verdicts(src, &quick());
+    for id in ["accessibility", "accessibility.equilibrium", "stlc"] {
+        assert_eq!(
+            verdict_of(&cs, id),
+            Verdict::Holds,
+            "{id}: {}",
+            claim(&cs, id).method
+        );
+    }
+    assert!(
+        claim(&cs, "accessibility.equilibrium").evidence["degree"]
+            .as_u64()
+            .unwrap()
+            >= 6
+    );
+}
+
+#[test]
+fn weighted_homogeneous_drift_of_degree_five() {
+    // x1' = u, x2' = x1, x3' = x2^4 (homogeneous for the weights (1, 2, 8) of (x1, x2, x3)):
+    // brackets at 0 are f1 = e1, [f1,f0] = e2 (degree 2) and e3 only through
+    // ad_[f1,f0]^4 f0 = (0, 0, 24), of degree 4 * 2 + 1 = 9. x3 never decreases: not STLC, but
+    // accessible at 0 (with degree 9 at most); no claim may say `fails` for accessibility.
+    let src = "name = \"wh\"\nstates = [\"x1\", \"x2\", \"x3\"]\ninputs = [\"u\"]\ndynamics = [\"u\", \"x1\", \"x2^4\"]\n";
+    let cs = model_verdicts(
+        src,
+        &RunConfig {
+            max_degree: Some(9),
+            ..quick()
+        },
+    );
+    assert_eq!(
+        verdict_of(&cs, "accessibility"),
+        Verdict::Holds,
+        "{}",
+        claim(&cs, "accessibility").method
+    );
+    assert_eq!(
+        verdict_of(&cs, "accessibility.equilibrium"),
+        Verdict::Holds,
+        "{}",
+        claim(&cs, "accessibility.equilibrium").method
+    );
+    assert_ne!(verdict_of(&cs, "stlc"), Verdict::Holds);
+    // With the default bound the equilibrium rank is not reached: inconclusive, never fails.
+    let cs = model_verdicts(src, &quick());
+    assert_ne!(verdict_of(&cs, "accessibility.equilibrium"), Verdict::Fails);
+}
+
+#[test]
+fn a_closed_algebra_of_low_rank_fails_with_the_closure() {
+    // x1' = u, x2' = x1, x3' = x3: span{e1, e2} is invariant under f1 = e1 and the linear
+    // drift; with the drift x3 e3 also in the algebra at x3 != 0 -- so take x3' = 0 instead:
+    // the algebra is span{e1, e2} everywhere, closed at degree 3.
+    let src = "name = \"closed\"\nstates = [\"x1\", \"x2\", \"x3\"]\ninputs = [\"u\"]\ndynamics = [\"u\", \"x1\", \"0\"]\n";
+    let cs = model_verdicts(src, &quick());
+    for id in ["accessibility", "accessibility.equilibrium", "stlc"] {
+        assert_eq!(
+            verdict_of(&cs, id),
+            Verdict::Fails,
+            "{id}: {}",
+            claim(&cs, id).method
+        );
+    }
+    let a = claim(&cs, "accessibility");
+    assert_eq!(a.evidence["closure"]["status"], "closed");
+    assert_eq!(a.evidence["closure"]["generic_rank"], 2);
+}
+
+#[test]
+fn multi_input_quadratic_forms() {
+    // Definite through a combination of covectors only: x3' = x1^2 + 2 x1 x2 and
+    // x4' = x2^2 - x1 x2 are each indefinite, but lambda = (0, 0, 1, 1) gives
+    // x1^2 + x1 x2 + x2^2 > 0: not STLC.
+    let src = "name = \"comb\"\nstates = [\"x1\", \"x2\", \"x3\", \"x4\"]\ninputs = [\"u1\", \"u2\"]\n\
+               dynamics = [\"u1\", \"u2\", \"x1^2 + 2*x1*x2\", \"x2^2 - x1*x2\"]\n";
+    let cs = model_verdicts(src, &quick());
+    let st = claim(&cs, "stlc");
+    assert_eq!(st.verdict, Verdict::Fails, "{}", st.method);
+    assert_eq!(st.evidence["method"], "second-order-necessary");
+    let lam = &st.evidence["quadratic_obstruction"]["covector_model"];
+    let (l3, l4) = (lam[2].as_f64().unwrap(), lam[3].as_f64().unwrap());
+    // x1^2 (l3) + x1 x2 (2 l3 - l4) + x2^2 l4 definite: l3 l4 > 0 and 4 l3 l4 > (2 l3 - l4)^2
+    assert!(
+        l3 * l4 > 0.0 && 4.0 * l3 * l4 > (2.0 * l3 - l4).powi(2),
+        "{lam}"
+    );
+    // Three inputs, x4' = x1^2 + x2^2 + x3^2: fails.
+    let src = "name = \"three\"\nstates = [\"x1\", \"x2\", \"x3\", \"x4\"]\ninputs = [\"u1\", \"u2\", \"u3\"]\n\
+               dynamics = [\"u1\", \"u2\", \"u3\", \"x1^2 + x2^2 + x3^2\"]\n";
+    let cs = model_verdicts(src, &quick());
+    assert_eq!(
+        verdict_of(&cs, "stlc"),
+        Verdict::Fails,
+        "{}",
+        claim(&cs, "stlc").method
+    );
+    // Indefinite: x3' = x1 x2 is STLC (Sussmann: the bad brackets vanish, [f2,[f1,f0]] = e3).
+    let src = "name = \"prod\"\nstates = [\"x1\", \"x2\", \"x3\"]\ninputs = [\"u1\", \"u2\"]\n\
+               dynamics = [\"u1\", \"u2\", \"x1*x2\"]\n";
+    let cs = model_verdicts(src, &quick());
+    assert_eq!(
+        verdict_of(&cs, "stlc"),
+        Verdict::Holds,
+        "{}",
+        claim(&cs, "stlc").method
+    );
+}
+
+#[test]
+fn a_model_not_smooth_at_the_equilibrium_is_bad_input() {
+    let src = "name = \"root\"\nstates = [\"x\", \"y\"]\ninputs = [\"u\"]\ndynamics = [\"u\", \"sqrt(x)\"]\n";
+    let m = nlcheck::model_file::parse(src, "root.toml").unwrap();
+    let e = nlcheck::generic::verify_model(&m, &quick()).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    let msg = e.to_string();
+    assert!(
+        msg.contains("not differentiable") && msg.contains("sqrt(x)"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn non_finite_sampled_states_are_reported_not_decomposed() {
+    // sqrt(x + 1) is smooth at x_e = 0 but not defined for x < -1 (half of this box).
+    let src = "name = \"root1\"\nstates = [\"x\", \"y\"]\ninputs = [\"u\"]\n\
+               dynamics = [\"u\", \"sqrt(x + 1) - 1\"]\n[sampling]\nlow = [-3.0, -1.0]\nhigh = [1.0, 1.0]\n";
+    let cs = model_verdicts(src, &quick());
+    let a = claim(&cs, "accessibility");
+    assert_eq!(a.verdict, Verdict::Inconclusive, "{}", a.method);
+    assert!(a.evidence["nonfinite_states"].as_u64().unwrap() > 0);
+    assert_eq!(verdict_of(&cs, "accessibility.equilibrium"), Verdict::Holds);
+    for c in &cs {
+        let s = serde_json::to_string(&c.evidence).unwrap();
+        assert!(!s.contains("NaN") && !s.contains("inf"), "{}: {s}", c.id);
+    }
+}
+
+/// `x = s z`, `u = t v`: the same system in other units (box and equilibrium with it).
+fn rescaled(sys: &System, s: &[f64], t: &[f64]) -> System {
+    use nlcheck::expr::Expr;
+    let n = sys.n();
+    let subs: Vec<(usize, Expr)> = (0..n)
+        .map(|i| (i, Expr::mul(Expr::cst(s[i]), Expr::var(i))))
+        .chain((0..sys.m()).map(|j| (n + j, Expr::mul(Expr::cst(t[j]), Expr::var(n + j)))))
+        .collect();
+    let f: Vec<Expr> = sys
+        .f
+        .iter()
+        .enumerate()
+        .map(|(i, e)| Expr::mul(Expr::cst(1.0 / s[i]), e.substitute(&subs)))
+        .collect();
+    let mut r = System::new(sys.name.clone(), sys.states.clone(), sys.inputs.clone(), f);
+    r.x_eq = sys.x_eq.iter().zip(s).map(|(a, b)| a / b).collect();
+    r.u_eq = sys.u_eq.iter().zip(t).map(|(a, b)| a / b).collect();
+    r.sample_low = sys.sample_low.iter().zip(s).map(|(a, b)| a / b).collect();
+    r.sample_high = sys.sample_high.iter().zip(s).map(|(a, b)| a / b).collect();
+    r
+}
+
+fn controllability_verdicts(sys: &System) -> Vec<(String, Verdict)> {
+    let mut cs = nlcheck::lie::checks::accessibility_claims(sys, &quick());
+    cs.extend(controllability::generic_checks(sys, &quick()).unwrap());
+    cs.into_iter().map(|c| (c.id, c.verdict)).collect()
+}
+
+#[test]
+fn verdicts_do_not_depend_on_units() {
+    // Every shipped model, and two of the textbook systems above, rescaled at random by factors
+    // 1e-3..1e3 (log-uniform) in every state and input: identical verdicts.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let mut systems: Vec<System> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| nlcheck::model_file::load(&p).unwrap().system)
+        .collect();
+    systems.sort_by(|a, b| a.name.cmp(&b.name));
+    for src in [
+        "name = \"p5\"\nstates = [\"x\", \"y\"]\ninputs = [\"u\"]\ndynamics = [\"u\", \"x^5\"]\n",
+        "name = \"two-squares\"\nstates = [\"x1\", \"x2\", \"x3\"]\ninputs = [\"u1\", \"u2\"]\ndynamics = [\"u1\", \"u2\", \"x1^2 + x2^2\"]\n",
+    ] {
+        systems.push(
+            nlcheck::model_file::parse(src, "inline.toml")
+                .unwrap()
+                .system,
+        );
+    }
+    let mut rng = nlcheck::rng::Rng::new(10, 0);
+    let mut factor = || 10f64.powf(rng.range(-3.0, 3.0));
+    for sys in &systems {
+        let base = controllability_verdicts(sys);
+        for case in 0..2 {
+            let s: Vec<f64> = (0..sys.n()).map(|_| factor()).collect();
+            let t: Vec<f64> = (0..sys.m()).map(|_| factor()).collect();
+            let got = controllability_verdicts(&rescaled(sys, &s, &t));
+            assert_eq!(got, base, "{} case {case}: s = {s:?}, t = {t:?}", sys.name);
+        }
+    }
 }

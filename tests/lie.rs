@@ -241,7 +241,11 @@ fn decoupled_state_is_never_accessible() {
     let r = sampled_accessibility(&g, &[-1.0; 4], &[1.0; 4], &opts);
     assert_eq!(r.min_rank, 3);
     assert_eq!(r.full_rank_count, 0);
-    assert!(r.deficient_state.is_some());
+    // decided by the closure (f1, f2, [f1, f2] and nothing new at degree 3), not by sampling
+    assert_eq!(r.closure.status, nlcheck::lie::ClosureStatus::Closed);
+    assert_eq!(r.closure.generic_rank, 3);
+    assert_eq!(r.closure.degree, 3);
+    assert_eq!(r.closure.vanishing, vec![0]);
     let at0 = rank_at(
         &BracketSet::new(&g, &hall_basis(3, 4)),
         &[0.1, 0.2, 0.3, 0.4],

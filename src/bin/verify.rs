@@ -33,6 +33,9 @@ struct Cli {
     /// Number of sampled states for the sampled checks [default: 100000, 10000 with --quick].
     #[arg(long, value_name = "N")]
     samples: Option<usize>,
+    /// Highest Lie bracket degree of the bracket checks [default: max(n + 1, 8) for n states].
+    #[arg(long, value_name = "N")]
+    max_degree: Option<usize>,
 }
 
 fn command_line(cli: &Cli) -> String {
@@ -47,6 +50,9 @@ fn command_line(cli: &Cli) -> String {
     if let Some(n) = cli.samples {
         s += &format!(" --samples {n}");
     }
+    if let Some(d) = cli.max_degree {
+        s += &format!(" --max-degree {d}");
+    }
     if cli.out != std::path::Path::new(DEFAULT_OUT) {
         s += &format!(" --out {}", cli.out.display());
     }
@@ -60,11 +66,17 @@ fn run(cli: &Cli) -> nlcheck::Result<()> {
     if samples == 0 {
         return Err(nlcheck::Error::Input("--samples must be at least 1".into()));
     }
+    if cli.max_degree == Some(0) {
+        return Err(nlcheck::Error::Input(
+            "--max-degree must be at least 1".into(),
+        ));
+    }
     let cfg = RunConfig {
         seed: cli.seed,
         quick: cli.quick,
         samples,
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        max_degree: cli.max_degree,
     };
     let mut results = match &cli.model {
         Some(path) => {

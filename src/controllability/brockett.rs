@@ -502,6 +502,78 @@ pub fn search<D: Dynamics + ?Sized>(
     }
 }
 
+/// `f` in scaled coordinates: `x = D_x x~`, `u = D_u u~`, `f~ = D_x^-1 f`. The search runs on
+/// this system so that the balls and the cover are measured relative to each coordinate's scale
+/// (the sampling box for states; for inputs, the factor that gives each column of the scaled
+/// `B` unit norm), which makes the outcome independent of the units of states and inputs.
+pub struct ScaledSystem<'a, D: ?Sized> {
+    pub sys: &'a D,
+    pub x_scale: Vec<f64>,
+    pub u_scale: Vec<f64>,
+}
+
+impl<D: Dynamics + ?Sized> Dynamics for ScaledSystem<'_, D> {
+    fn n_states(&self) -> usize {
+        self.sys.n_states()
+    }
+    fn n_inputs(&self) -> usize {
+        self.sys.n_inputs()
+    }
+    fn eval<S: crate::scalar::Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        let xs: Vec<S> = x
+            .iter()
+            .zip(&self.x_scale)
+            .map(|(a, s)| a.clone() * S::cst(*s))
+            .collect();
+        let us: Vec<S> = u
+            .iter()
+            .zip(&self.u_scale)
+            .map(|(a, s)| a.clone() * S::cst(*s))
+            .collect();
+        self.sys
+            .eval(&xs, &us)
+            .into_iter()
+            .zip(&self.x_scale)
+            .map(|(f, s)| f * S::cst(1.0 / *s))
+            .collect()
+    }
+}
+
+impl<D: ?Sized> ScaledSystem<'_, D> {
+    /// A scaled point `(x~, u~)` in model units.
+    pub fn to_model(&self, z: &[f64]) -> Vec<f64> {
+        z.iter()
+            .zip(self.x_scale.iter().chain(&self.u_scale))
+            .map(|(a, s)| a * s)
+            .collect()
+    }
+    /// A scaled image direction `w~` as a unit direction of `f` in model units (`D_x w~`).
+    pub fn direction_to_model(&self, w: &[f64]) -> Vec<f64> {
+        let v: Vec<f64> = w.iter().zip(&self.x_scale).map(|(a, s)| a * s).collect();
+        let nv = norm(&v).max(f64::MIN_POSITIVE);
+        v.iter().map(|a| a / nv).collect()
+    }
+    /// A scaled covector-like direction (orthogonal complement) in model units (`D_x^-1 c`).
+    pub fn complement_to_model(&self, c: &[f64]) -> Vec<f64> {
+        let v: Vec<f64> = c.iter().zip(&self.x_scale).map(|(a, s)| a / s).collect();
+        let nv = norm(&v).max(f64::MIN_POSITIVE);
+        v.iter().map(|a| a / nv).collect()
+    }
+}
+
+/// Map a search done on a [`ScaledSystem`] back to model units: directions and preimages
+/// (relative residuals are scale-free and stay).
+pub fn search_to_model<D: ?Sized>(s: &mut BrockettSearch, sc: &ScaledSystem<'_, D>) {
+    for d in &mut s.directions {
+        d.w = sc.direction_to_model(&d.w);
+        for r in &mut d.per_radius {
+            if let Some(p) = &mut r.preimage {
+                p.z = sc.to_model(&p.z);
+            }
+        }
+    }
+}
+
 /// Is the point `t` in the image of the ball of radius `r` around `z_e`?
 #[derive(Clone, Debug)]
 pub struct PointTest {

@@ -77,7 +77,8 @@ pub struct RankTest {
 
 /// Numerical rank of `m` with the relative threshold `rtol`.
 pub fn rank_test(m: &DMatrix<f64>, rtol: f64) -> RankTest {
-    let mut sv: Vec<f64> = if m.nrows() == 0 || m.ncols() == 0 {
+    // a non-finite matrix is never decomposed: rank 0, no singular values
+    let mut sv: Vec<f64> = if m.nrows() == 0 || m.ncols() == 0 || m.iter().any(|v| !v.is_finite()) {
         vec![]
     } else {
         m.singular_values().iter().copied().collect()
@@ -120,13 +121,129 @@ pub fn kalman_matrix(A: &DMatrix<f64>, B: &DMatrix<f64>) -> DMatrix<f64> {
     k
 }
 
-/// Kalman rank test of `(A, B)`.
+/// Kalman rank test of `(A, B)`: the dimension of the controllable subspace by the orthogonal
+/// staircase ([`staircase`]) on the balanced pair (kept under this name; no powers of `A` are
+/// formed).
 #[expect(non_snake_case, reason = "control-theory notation")]
 pub fn kalman_rank(A: &DMatrix<f64>, B: &DMatrix<f64>) -> RankTest {
-    rank_test(&kalman_matrix(A, B), RANK_RTOL)
+    staircase(A, B, RANK_RTOL).test
 }
 
-/// Rank of `[A B]` (the Jacobian of `(x, u) -> f(x, u)`), each block normalized.
+/// The controllable subspace of `(A, B)` by the orthogonal staircase (Van Dooren 1981; Paige
+/// 1981): `Q_1` = range of `B`, then `Q_{k+1}` = the part of `A Q_k` orthogonal to
+/// `Q_1 .. Q_k`, each block's rank decided by an SVD. Only orthogonal transformations are
+/// applied, so the rank decisions are backward stable, unlike the rank of
+/// `[B, AB, ..., A^{n-1} B]`, whose columns grow or shrink like powers of `A`. A singular
+/// value counts as zero below `rtol` times the norm of the block's source (`|B|` for the
+/// first block, `|A|` after), so a constant rescaling of `A` or `B` changes no decision.
+#[derive(Clone, Debug)]
+pub struct Staircase {
+    /// Orthonormal basis of the controllable subspace (columns).
+    pub basis: Vec<Vec<f64>>,
+    /// Sizes of the staircase blocks.
+    pub blocks: Vec<usize>,
+    /// `rank` = dimension of the controllable subspace; the singular values are those of every
+    /// block, relative to the block's source norm.
+    pub test: RankTest,
+}
+
+#[expect(non_snake_case, reason = "control-theory notation")]
+pub fn staircase(A: &DMatrix<f64>, B: &DMatrix<f64>, rtol: f64) -> Staircase {
+    let n = A.nrows();
+    let (na, nb) = (A.norm(), B.norm());
+    let mut basis: Vec<DVectorF> = Vec::new();
+    let mut blocks = Vec::new();
+    let mut all_sv = Vec::new();
+    let (mut smallest_kept, mut largest_dropped) = (1.0_f64, 0.0_f64);
+    let mut src = B.clone();
+    let mut src_norm = nb;
+    while basis.len() < n && src.ncols() > 0 && src_norm > 0.0 {
+        // project out the basis found so far (twice, for orthogonality to rounding)
+        for _ in 0..2 {
+            for q in &basis {
+                for j in 0..src.ncols() {
+                    let c = q.dot(&src.column(j));
+                    let mut col = src.column_mut(j);
+                    col.axpy(-c, q, 1.0);
+                }
+            }
+        }
+        let cols = src.ncols().max(n);
+        let mut m = DMatrix::zeros(n, cols);
+        m.columns_mut(0, src.ncols()).copy_from(&src);
+        let svd = m.svd(true, false);
+        let Some(u) = svd.u else { break };
+        let mut new: Vec<DVectorF> = Vec::new();
+        for (k, &s) in svd.singular_values.iter().enumerate() {
+            let rel = s / src_norm;
+            all_sv.push(rel);
+            if rel > rtol && basis.len() + new.len() < n {
+                smallest_kept = smallest_kept.min(rel);
+                new.push(u.column(k).into_owned());
+            } else {
+                largest_dropped = largest_dropped.max(rel);
+            }
+        }
+        if new.is_empty() {
+            break;
+        }
+        blocks.push(new.len());
+        let mut next = DMatrix::zeros(n, new.len());
+        for (j, q) in new.iter().enumerate() {
+            next.set_column(j, &(A * q));
+        }
+        basis.extend(new);
+        src = next;
+        src_norm = na;
+    }
+    all_sv.sort_by(|a, b| b.total_cmp(a));
+    let rank = basis.len();
+    Staircase {
+        basis: basis.iter().map(|q| q.iter().copied().collect()).collect(),
+        blocks,
+        test: RankTest {
+            rank,
+            singular_values: all_sv,
+            threshold: rtol,
+            smallest_kept_rel: if rank > 0 { smallest_kept } else { 1.0 },
+            largest_dropped_rel: largest_dropped,
+        },
+    }
+}
+
+type DVectorF = nalgebra::DVector<f64>;
+
+/// `(D^-1 A D, D^-1 B C)` with `D = diag(state_scale)` and `C` scaling each column of
+/// `D^-1 B` to unit norm: the pair in the model's own units (a state divided by its scale), so
+/// that rescaling states (with their scale) and inputs leaves it unchanged.
+#[expect(non_snake_case, reason = "control-theory notation")]
+pub fn balanced(
+    A: &DMatrix<f64>,
+    B: &DMatrix<f64>,
+    state_scale: &[f64],
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = A.nrows();
+    let mut a = A.clone();
+    let mut b = B.clone();
+    for i in 0..n {
+        for j in 0..n {
+            a[(i, j)] *= state_scale[j] / state_scale[i];
+        }
+        for j in 0..b.ncols() {
+            b[(i, j)] /= state_scale[i];
+        }
+    }
+    for j in 0..b.ncols() {
+        let c = b.column(j).norm();
+        if c > 0.0 {
+            b.column_mut(j).scale_mut(1.0 / c);
+        }
+    }
+    (a, b)
+}
+
+/// Rank of `[A B]` (the Jacobian of `(x, u) -> f(x, u)`), normalized as a whole (call it on the
+/// [`balanced`] pair for unit invariance).
 #[expect(non_snake_case, reason = "control-theory notation")]
 pub fn jacobian_rank(A: &DMatrix<f64>, B: &DMatrix<f64>) -> RankTest {
     let n = A.nrows();

@@ -11,19 +11,47 @@
 //! The decisions are made on plain numbers ([`linear`], [`stlc`], [`brockett`]) and turned into
 //! [`Claim`]s here; every threshold is a named constant and the evidence says how close each
 //! decision was.
+//!
+//! **`fails` only with a proof.** `stlc` fails only when (a) the Lie algebra at `x_e` is
+//! deficient *and* closed at generic points ([`crate::lie::closure`]), or the system has no
+//! inputs; or (b) a second-order necessary condition is violated: for one input,
+//! `[f1,[f1,f0]](x_e)` outside `span{ad_f0^k f1 (x_e)}` (Sussmann 1983; Hermes 1982); for `m`
+//! inputs, a covector `lambda` annihilating `span{ad_f0^k f_i (x_e)}` for which the quadratic
+//! form `u -> sum_ij u_i u_j lambda . [f_i,[f0,f_j]](x_e)` is definite (Sussmann 1987, Prop.
+//! 6.3; Bianchini and Stefani 1986; Coron, *Control and Nonlinearity*, AMS 2007, Sec. 3.4;
+//! [`stlc::second_order_multi_input`]). A degree or word bound reached is `inconclusive`, with
+//! the rank reached and `--max-degree` to raise it. `linearization.controllable` fails when the
+//! controllable subspace, computed by the orthogonal staircase, is a proper subspace.
+//!
+//! **Units do not change verdicts.** Every decision is taken in scaled coordinates: each state
+//! divided by the half-width of the sampling box (the model's own scale for it), each input by
+//! the factor that gives its column of the scaled `B` unit norm, and (for bracket tests) each
+//! generator by its largest scaled norm at probe states ([`crate::lie::Scaling`]). Linear
+//! controllability is the staircase on the balanced pair `(D^-1 A D, D^-1 B C)`
+//! ([`linear::balanced`]), never powers of `A`; Brockett's search runs on the scaled system
+//! ([`brockett::ScaledSystem`]), so its balls and its cover are relative to each coordinate's
+//! scale; Sussmann's spans and the second-order forms use scaled brackets. Rescaling states,
+//! inputs, box and equilibrium by constant factors (the tests use 1e-3..1e3) leaves every scaled
+//! quantity unchanged up to rounding, hence every verdict. The one input that has no scale of
+//! its own is an input whose column of `B` vanishes at `x_e` (then its scale is 1).
 
 pub mod brockett;
 pub mod linear;
 pub mod stlc;
 
-use serde_json::{Value, json};
-
 use crate::config::RunConfig;
+use crate::lie::closure::{
+    ClosureOptions, ClosureStatus, PointRanker, Scaling, default_max_degree,
+};
 use crate::lie::{BracketSet, Word, hall_basis};
-use crate::results::{Block, Claim, Verdict, math, para, text};
+use crate::results::{Claim, Verdict};
 use crate::system::{Dynamics, NotAffine, System};
 
-use brockett::{BrockettOptions, BrockettSearch, DirectionKind};
+use brockett::{BrockettOptions, BrockettSearch};
+
+pub use crate::claims::controllability::{
+    brockett_claim, brockett_evidence, greedy_spanning, linear_claim, stlc_claim,
+};
 use linear::{Linearization, RankTest};
 use stlc::{BracketValue, SussmannResult};
 
@@ -94,7 +122,67 @@ pub fn check_equilibrium_of<D: Dynamics + ?Sized>(
             fmt_vec(&f)
         )));
     }
+    let lin = linear::linearize(sys, x_e, u_e);
+    if let Some((i, j)) = nonfinite_jacobian(&lin) {
+        let n = sys.n_states();
+        let v = if j < n {
+            lin.A[(i, j)]
+        } else {
+            lin.B[(i, j - n)]
+        };
+        let var = if j < n {
+            format!("state {}", j + 1)
+        } else {
+            format!("input {}", j - n + 1)
+        };
+        return Err(crate::Error::Input(format!(
+            "the dynamics are not differentiable at the equilibrium: d f_{} / d ({var}) = {v} at (x_e, u_e) = ({}, {}); \
+             the linear, bracket and Brockett tests need a model that is smooth at x_e",
+            i + 1,
+            fmt_vec(x_e),
+            fmt_vec(u_e)
+        )));
+    }
     Ok(())
+}
+
+/// The smallest subterm of `e` whose derivative in variable `var` is not finite at `point`
+/// (variables `x ++ u`), e.g. `sqrt(x)` at `x = 0`.
+pub fn nonsmooth_term(e: &crate::expr::Expr, var: usize, point: &[f64]) -> crate::expr::Expr {
+    use crate::expr::Node;
+    use num_dual::Dual64;
+    let vars: Vec<Dual64> = point
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            if k == var {
+                Dual64::new(v, 1.0)
+            } else {
+                Dual64::from_re(v)
+            }
+        })
+        .collect();
+    let bad = |t: &crate::expr::Expr| {
+        let d = t.eval(&vars);
+        !(d.re.is_finite() && d.eps.is_finite())
+    };
+    let mut cur = e.clone();
+    loop {
+        let children: Vec<crate::expr::Expr> = match cur.node() {
+            Node::Const(_) | Node::Var(_) => vec![],
+            Node::Neg(a) | Node::Powi(a, _) | Node::Func(_, a) => vec![a.clone()],
+            Node::Add(a, b)
+            | Node::Sub(a, b)
+            | Node::Mul(a, b)
+            | Node::Div(a, b)
+            | Node::Pow(a, b)
+            | Node::Atan2(a, b) => vec![a.clone(), b.clone()],
+        };
+        match children.into_iter().find(|c| bad(c)) {
+            Some(c) => cur = c,
+            None => return cur,
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -104,82 +192,79 @@ pub fn check_equilibrium_of<D: Dynamics + ?Sized>(
 /// The linear test at an equilibrium.
 #[derive(Clone, Debug)]
 pub struct LinearTest {
+    /// `f`, `A`, `B` in the model's units.
     pub lin: Linearization,
+    /// The state scale the decisions were taken in (the sampling box's half-widths for a model
+    /// file, 1 for a bare [`Dynamics`]).
+    pub state_scale: Vec<f64>,
+    /// Dimension of the controllable subspace of the balanced pair ([`linear::balanced`]) by
+    /// the orthogonal staircase.
     pub kalman: RankTest,
-    /// Rank of `[A B]`.
+    /// The staircase (basis of the controllable subspace in scaled coordinates).
+    pub staircase: linear::Staircase,
+    /// Rank of the balanced `[A B]`.
     pub jacobian: RankTest,
     pub controllable: bool,
 }
 
+/// [`linear_test_scaled`] with unit state scales.
 pub fn linear_test<D: Dynamics + ?Sized>(sys: &D, x_e: &[f64], u_e: &[f64]) -> LinearTest {
+    linear_test_scaled(sys, x_e, u_e, &vec![1.0; sys.n_states()])
+}
+
+/// The linear test with the states measured in units of `state_scale` (see [`linear::balanced`]).
+pub fn linear_test_scaled<D: Dynamics + ?Sized>(
+    sys: &D,
+    x_e: &[f64],
+    u_e: &[f64],
+    state_scale: &[f64],
+) -> LinearTest {
     let lin = linear::linearize(sys, x_e, u_e);
-    let kalman = linear::kalman_rank(&lin.A, &lin.B);
-    let jacobian = linear::jacobian_rank(&lin.A, &lin.B);
-    let controllable = kalman.rank == sys.n_states();
+    let (a, b) = linear::balanced(&lin.A, &lin.B, state_scale);
+    let finite = a.iter().chain(b.iter()).all(|v| v.is_finite());
+    let staircase = if finite {
+        linear::staircase(&a, &b, linear::RANK_RTOL)
+    } else {
+        // Never decomposed: check_equilibrium rejects such points before any decision.
+        linear::Staircase {
+            basis: vec![],
+            blocks: vec![],
+            test: linear::rank_test(&nalgebra::DMatrix::zeros(0, 0), linear::RANK_RTOL),
+        }
+    };
+    let jacobian = if finite {
+        linear::jacobian_rank(&a, &b)
+    } else {
+        linear::rank_test(&nalgebra::DMatrix::zeros(0, 0), linear::RANK_RTOL)
+    };
+    let controllable = finite && staircase.test.rank == sys.n_states();
     LinearTest {
         lin,
-        kalman,
+        state_scale: state_scale.to_vec(),
+        kalman: staircase.test.clone(),
+        staircase,
         jacobian,
         controllable,
     }
 }
 
-/// The `linearization.controllable` claim.
-pub fn linear_claim(t: &LinearTest, n: usize) -> Claim {
-    let verdict = if t.controllable {
-        Verdict::Holds
-    } else {
-        Verdict::Fails
-    };
-    let method = format!(
-        "Jacobians A = df/dx, B = df/du at the equilibrium by forward AD; Kalman rank of [B, AB, ..., A^(n-1)B] \
-         (A, B normalized) with singular values below {:.0e} of the largest counted as zero.",
-        linear::RANK_RTOL
-    );
-    let evidence = json!({
-        "rank": t.kalman.rank,
-        "n": n,
-        "A": linear::rows(&t.lin.A),
-        "B": linear::rows(&t.lin.B),
-        "singular_values": t.kalman.singular_values,
-        "rank_rtol": linear::RANK_RTOL,
-        "smallest_kept_rel": t.kalman.smallest_kept_rel,
-        "largest_dropped_rel": t.kalman.largest_dropped_rel,
-    });
-    let mut details = vec![Block::Para(vec![
-        text("The Kalman matrix "),
-        math(r"\begin{pmatrix} B & AB & \cdots & A^{n-1}B \end{pmatrix}"),
-        text(format!(
-            " has numerical rank {} of n = {}. Smallest singular value counted as non-zero: {:.3e} of the largest; \
-             largest counted as zero: {:.3e} (cut at {:.0e}).",
-            t.kalman.rank,
-            n,
-            t.kalman.smallest_kept_rel,
-            t.kalman.largest_dropped_rel,
-            linear::RANK_RTOL
-        )),
-    ])];
-    if t.controllable {
-        details.push(para("Linear controllability implies small-time local controllability of the nonlinear system."));
+/// The first non-finite entry of the Jacobian `[A B]`: `(equation, variable)` with the variable
+/// numbered over `x ++ u`.
+pub fn nonfinite_jacobian(lin: &Linearization) -> Option<(usize, usize)> {
+    let n = lin.A.nrows();
+    for i in 0..n {
+        for j in 0..n + lin.B.ncols() {
+            let v = if j < n {
+                lin.A[(i, j)]
+            } else {
+                lin.B[(i, j - n)]
+            };
+            if !v.is_finite() {
+                return Some((i, j));
+            }
+        }
     }
-    Claim {
-        id: "linearization.controllable".into(),
-        source: "generic check".into(),
-        statement: "The Jacobian linearization at the equilibrium is controllable (Kalman rank n)."
-            .into(),
-        verdict,
-        method,
-        evidence,
-        correction: (!t.controllable).then(|| {
-            format!(
-                "The linearization at the equilibrium has Kalman rank {} < {n}: its uncontrollable subspace has \
-                 dimension {}.",
-                t.kalman.rank,
-                n - t.kalman.rank
-            )
-        }),
-        details,
-    }
+    None
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -187,7 +272,7 @@ pub fn linear_claim(t: &LinearTest, n: usize) -> Claim {
 // ---------------------------------------------------------------------------------------------
 
 /// Bracket data for the STLC decision, independent of how the brackets were computed.
-pub struct BracketInputs<'a> {
+pub struct BracketInputs {
     /// Number of input fields `m` (generators are `0 = f0` and `1..=m`).
     pub m: usize,
     /// Degree of the P. Hall basis enumerated.
@@ -195,16 +280,39 @@ pub struct BracketInputs<'a> {
     /// The basis words' labels and multi-degrees, in basis order (by degree).
     pub labels: Vec<String>,
     pub degrees: Vec<Vec<usize>>,
-    /// Values of the basis brackets at any state.
-    pub eval: &'a (dyn Fn(&[f64]) -> Vec<Vec<f64>> + Sync),
-    /// `beta(B)(x_e)` per basis word (sum over permutations of the control labels), where
-    /// computed.
+    /// Scaled values ([`crate::lie::Scaling`]) of the basis brackets at `x_e`.
+    pub values: Vec<Vec<f64>>,
+    /// Scaled `beta(B)(x_e)` per basis word (sum over permutations of the control labels),
+    /// where computed.
     pub symmetrized: Vec<Option<Vec<f64>>>,
-    /// The drift about `u_e` vanishes identically near `x_e`.
+    /// The drift about `u_e` vanishes identically.
     pub driftless: bool,
-    /// States near `x_e` at which to test whether a rank-deficient bracket distribution is
-    /// closed (constant rank, top degree adds nothing).
-    pub probes: Vec<Vec<f64>>,
+    /// The rank of the Lie algebra at `x_e` from the generic closure, deepened.
+    pub access: XeAccess,
+    /// Orthonormal basis (scaled coordinates) of the first-order directions
+    /// `span{ad_f0^k f_i (x_e)}` (the controllable subspace of the linearization).
+    pub first_order: Vec<Vec<f64>>,
+    /// Scaled `[f_i, [f0, f_j]](x_e)`, `i, j = 1..m` (row-major `m x m`), for the second-order
+    /// necessary condition.
+    pub quadratic: Vec<Vec<Vec<f64>>>,
+    /// The state scale of the scaled coordinates (to report covectors in model units).
+    pub state_scale: Vec<f64>,
+}
+
+/// The Lie algebra at `x_e`: the generic closure ([`crate::lie::closure`]) and the deepened
+/// rank there.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct XeAccess {
+    pub rank: usize,
+    pub generic_rank: usize,
+    pub status: ClosureStatus,
+    pub spanning: Vec<String>,
+    pub degree: usize,
+    pub max_degree: usize,
+    pub deepened: bool,
+    pub nonfinite: Option<String>,
+    /// The drift vanishes identically (symbolically or exactly at every probe).
+    pub status_vanishing_drift: bool,
 }
 
 /// How the STLC question was decided.
@@ -235,16 +343,6 @@ impl StlcMethod {
     }
 }
 
-/// The closure test for a rank-deficient distribution: at each probe the rank of the brackets
-/// of degree `< D` and `<= D`.
-#[derive(Clone, Debug)]
-pub struct ClosureTest {
-    pub rank_at_xe: usize,
-    pub ranks_lower: Vec<usize>,
-    pub ranks_full: Vec<usize>,
-    pub closed: bool,
-}
-
 /// Everything the STLC decision used.
 #[derive(Clone, Debug)]
 pub struct StlcOutcome {
@@ -255,43 +353,23 @@ pub struct StlcOutcome {
     pub lie_rank: Option<usize>,
     pub lie_sigma_min_rel: Option<f64>,
     pub scale: f64,
-    pub closure: Option<ClosureTest>,
+    pub closure: Option<XeAccess>,
     pub sussmann: Option<SussmannResult>,
+    /// The m-input second-order obstruction, when it decided.
+    pub quadratic: Option<stlc::QuadraticObstruction>,
     /// Label and the span test of the obstructing or first unneutralized bracket.
     pub obstruction: Option<(String, stlc::SpanTest)>,
     pub brackets: Vec<BracketValue>,
 }
 
-/// A bracket value with norm below `ZERO_COLUMN_RTOL` times the largest at that state counts
-/// as zero in the closure test; the others are normalized to unit length, so that a direction
-/// that is small but present near `x_e` (e.g. `7 x^6` next to `1`) still raises the rank. The
-/// brackets are exact formulas evaluated in `f64`: a column that vanishes identically evaluates
-/// to exactly zero or to rounding (~1e-16 relative), three orders below the cut.
-pub const ZERO_COLUMN_RTOL: f64 = 1e-13;
-
-/// Rank of the normalized, non-negligible columns `idx` of `vals` (used by the closure test,
-/// where sensitivity makes the test more conservative).
-fn rank_normalized(vals: &[Vec<f64>], idx: impl Iterator<Item = usize>, n: usize) -> usize {
-    let norms: Vec<f64> = vals
-        .iter()
-        .map(|w| w.iter().map(|a| a * a).sum::<f64>().sqrt())
-        .collect();
-    let top = norms.iter().copied().fold(0.0, f64::max);
-    let cols: Vec<Vec<f64>> = idx
-        .filter(|&k| norms[k] > ZERO_COLUMN_RTOL * top && norms[k] > 0.0)
-        .map(|k| vals[k].iter().map(|a| a / norms[k]).collect())
-        .collect();
-    let vs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
-    stlc::span_basis(&vs, n, 1.0).0.len()
-}
-
 /// Decide STLC at `x_e` in the order of the issue: accessibility, linear test, Chow, Sussmann,
-/// necessary conditions, else inconclusive.
+/// necessary conditions, else inconclusive. (`_x_e` names the point; the bracket values in
+/// `brackets` are already taken there.)
 pub fn decide_stlc(
     n: usize,
-    x_e: &[f64],
+    _x_e: &[f64],
     linear: &LinearTest,
-    brackets: Result<&BracketInputs<'_>, String>,
+    brackets: Result<&BracketInputs, String>,
 ) -> StlcOutcome {
     let b = match brackets {
         Err(reason) => {
@@ -314,13 +392,14 @@ pub fn decide_stlc(
                 scale: 0.0,
                 closure: None,
                 sussmann: None,
+                quadratic: None,
                 obstruction: None,
                 brackets: vec![],
             };
         }
         Ok(b) => b,
     };
-    let vals = (b.eval)(x_e);
+    let vals = &b.values;
     let mut brackets: Vec<BracketValue> = (0..vals.len())
         .map(|k| BracketValue {
             label: b.labels[k].clone(),
@@ -337,66 +416,84 @@ pub fn decide_stlc(
             bv.symmetrized = None;
         }
     }
+    if let Some(bv) = brackets.iter().find(|bv| {
+        bv.value
+            .iter()
+            .chain(bv.symmetrized.iter().flatten())
+            .any(|a| !a.is_finite())
+    }) {
+        return StlcOutcome {
+            verdict: Verdict::Inconclusive,
+            method: StlcMethod::AccessibilityUndecided,
+            reason: format!(
+                "the bracket {} is not finite at x_e (the model is not smooth enough there for the bracket tests)",
+                bv.label
+            ),
+            max_degree: b.max_degree,
+            lie_rank: None,
+            lie_sigma_min_rel: None,
+            scale: 0.0,
+            closure: Some(b.access.clone()),
+            sussmann: None,
+            quadratic: None,
+            obstruction: None,
+            brackets: vec![],
+        };
+    }
     let scale = stlc::scale_of(&brackets);
-    let (rank, sig_kept, _) = stlc::lie_rank(&brackets, n, scale);
+    let (hall_rank, sig_kept, _) = stlc::lie_rank(&brackets, n, scale);
+    let rank = hall_rank.max(b.access.rank);
     let mut out = StlcOutcome {
         verdict: Verdict::Inconclusive,
         method: StlcMethod::Undecided,
         reason: String::new(),
         max_degree: b.max_degree,
         lie_rank: Some(rank),
-        lie_sigma_min_rel: Some(if rank > 0 { sig_kept } else { 0.0 }),
+        lie_sigma_min_rel: Some(if hall_rank > 0 { sig_kept } else { 0.0 }),
         scale,
-        closure: None,
+        closure: Some(b.access.clone()),
         sussmann: None,
+        quadratic: None,
         obstruction: None,
         brackets: brackets.clone(),
     };
     // 1. Accessibility.
+    if let Some(w) = &b.access.nonfinite {
+        out.method = StlcMethod::AccessibilityUndecided;
+        out.reason = format!(
+            "the bracket {w} is not finite at x_e (the model is not smooth there), so the rank of the Lie algebra at x_e \
+             is not decided"
+        );
+        return out;
+    }
     if rank < n {
-        // The strong accessibility distribution: words with at least one input field (the drift
-        // itself vanishes at x_e, and L(x_e) = L0(x_e) there).
-        let with_input = |k: usize| b.degrees[k][1..].iter().sum::<usize>() > 0;
-        let lower: Vec<usize> = (0..b.degrees.len())
-            .filter(|&k| with_input(k) && b.degrees[k].iter().sum::<usize>() < b.max_degree)
-            .collect();
-        let all: Vec<usize> = (0..b.degrees.len()).filter(|&k| with_input(k)).collect();
-        let mut ranks_lower = Vec::new();
-        let mut ranks_full = Vec::new();
-        for p in std::iter::once(x_e.to_vec()).chain(b.probes.iter().cloned()) {
-            let v = (b.eval)(&p);
-            ranks_lower.push(rank_normalized(&v, lower.iter().copied(), n));
-            ranks_full.push(rank_normalized(&v, all.iter().copied(), n));
-        }
-        let closed = b.max_degree >= 2 && ranks_lower.iter().chain(&ranks_full).all(|&r| r == rank);
-        out.closure = Some(ClosureTest {
-            rank_at_xe: rank,
-            ranks_lower,
-            ranks_full,
-            closed,
-        });
+        let acc = &b.access;
         if b.m == 0 {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::NotAccessible;
             out.reason = format!(
                 "the system has no inputs: from x_e, where f vanishes, only x_e itself is reachable (n = {n} > 0)"
             );
-        } else if closed {
+        } else if acc.status == ClosureStatus::Closed && acc.generic_rank < n {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::NotAccessible;
             out.reason = format!(
-                "the brackets up to degree {} span only {} of {} dimensions at x_e; near x_e the distribution of the brackets \
-                 containing an input field has constant rank {} and those of degree {} add nothing, so it is invariant under \
-                 every generator and contains the strong accessibility algebra, which at x_e (where f0 = 0) is the whole \
-                 Lie algebra: the system is not accessible from x_e (analytic case), hence not STLC",
-                b.max_degree, rank, n, rank, b.max_degree
+                "the Lie algebra is closed with generic rank {} < {n}: every bracket of the next generation of the kept \
+                 brackets ({}) lies in their span at generic probe states, so the accessibility distribution has rank at \
+                 most {} at every state (analytic case); the system is not accessible from x_e, hence not STLC",
+                acc.generic_rank,
+                acc.spanning.join(", "),
+                acc.generic_rank
             );
         } else {
             out.method = StlcMethod::AccessibilityUndecided;
             out.reason = format!(
-                "the brackets up to degree {} span only {} of {} dimensions at x_e, but the rank is not constant near x_e \
-                 or still grows with the degree, so brackets of higher degree may complete it",
-                b.max_degree, rank, n
+                "the brackets span only {rank} of {n} dimensions at x_e (generic rank {}, closure status {}, brackets up to \
+                 degree {} at x_e); the algebra was not shown to be closed, so brackets of higher degree may complete it: \
+                 raise the bound with `--max-degree N`",
+                acc.generic_rank,
+                acc.status.as_str(),
+                acc.max_degree
             );
         }
         return out;
@@ -413,8 +510,9 @@ pub fn decide_stlc(
         out.verdict = Verdict::Holds;
         out.method = StlcMethod::Chow;
         out.reason = format!(
-            "the drift vanishes near x_e and the brackets up to degree {} have full rank {} at x_e (Chow-Rashevskii)",
-            b.max_degree, n
+            "the drift vanishes identically and the brackets {} have full rank {} at x_e (Chow-Rashevskii)",
+            b.access.spanning.join(", "),
+            n
         );
         return out;
     }
@@ -432,22 +530,18 @@ pub fn decide_stlc(
         out.sussmann = Some(s);
         return out;
     }
-    // 5. Necessary condition (single input, second order).
+    // 5. Necessary condition (second order).
     if b.m == 1
         && let Some(k) = brackets.iter().position(|bv| bv.degree == [1, 2])
     {
-        let kal = linear::kalman_matrix(&linear.lin.A, &linear.lin.B);
-        let cols: Vec<Vec<f64>> = (0..kal.ncols())
-            .map(|j| kal.column(j).iter().copied().collect())
-            .collect();
-        // Kalman columns are normalized; the span test only needs their directions.
-        let t = stlc::second_order_single_input(&brackets[k].value, &cols, scale);
+        let t = stlc::second_order_single_input(&brackets[k].value, &b.first_order, scale);
         if !t.in_span {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::SecondOrderNecessary;
             out.reason = format!(
-                "{}(x_e) is not in the span of {{ad_f0^k f1 (x_e)}} (the Kalman range): relative residual {:.3e} > {:.0e}; \
-                 by the single-input second-order necessary condition (Sussmann 1983) the system is not STLC",
+                "{}(x_e) is not in the span of {{ad_f0^k f1 (x_e)}} (the controllable subspace of the linearization): \
+                 relative residual {:.3e} > {:.0e}; by the single-input second-order necessary condition (Sussmann 1983; \
+                 Coron, Control and Nonlinearity, Sec. 3.4) the system is not STLC",
                 brackets[k].label,
                 t.residual_rel,
                 stlc::SPAN_RTOL
@@ -456,6 +550,32 @@ pub fn decide_stlc(
             out.sussmann = Some(s);
             return out;
         }
+    }
+    if b.m >= 2
+        && let Some(q) =
+            stlc::second_order_multi_input(&b.quadratic, &b.first_order, n, scale, &b.state_scale)
+    {
+        out.verdict = Verdict::Fails;
+        out.method = StlcMethod::SecondOrderNecessary;
+        out.reason = format!(
+            "the covector lambda = {} (model coordinates) annihilates every first-order direction ad_f0^k f_i (x_e), and \
+             the quadratic form u -> sum_ij u_i u_j lambda . [f_i,[f0,f_j]](x_e) is {} (eigenvalues {} in scaled units, \
+             smallest |eigenvalue| {:.3e} of the bracket scale > {:.0e}): the component lambda . x can move in one \
+             direction only at second order, so by the second-order necessary condition (Sussmann 1987, Prop. 6.3; \
+             Bianchini-Stefani 1986; Coron, Control and Nonlinearity, Sec. 3.4) the system is not STLC",
+            fmt_vec(&q.covector_model),
+            if q.positive {
+                "positive definite"
+            } else {
+                "negative definite"
+            },
+            fmt_vec(&q.eigenvalues),
+            q.margin_rel,
+            stlc::SPAN_RTOL
+        );
+        out.quadratic = Some(q);
+        out.sussmann = Some(s);
+        return out;
     }
     // 6. Undecided.
     let first = s.at_one.first_failure.map(|i| s.at_one.checks[i].clone());
@@ -509,136 +629,6 @@ pub fn decide_stlc(
     out
 }
 
-/// The `stlc` claim from an outcome.
-/// A spanning set chosen greedily in basis order (lowest degree first) from the good brackets
-/// at `x_e` (from all brackets when `good_only` is false): the brackets an expert would cite.
-pub fn greedy_spanning(
-    brackets: &[BracketValue],
-    n: usize,
-    scale: f64,
-    good_only: bool,
-) -> Vec<usize> {
-    let mut chosen: Vec<usize> = Vec::new();
-    for (k, b) in brackets.iter().enumerate() {
-        if (good_only && b.is_bad()) || chosen.len() == n {
-            continue;
-        }
-        let vs: Vec<&[f64]> = chosen
-            .iter()
-            .map(|&j| brackets[j].value.as_slice())
-            .collect();
-        let (basis, _, _) = stlc::span_basis(&vs, n, scale);
-        if !stlc::in_span(&basis, &b.value, scale).in_span {
-            chosen.push(k);
-        }
-    }
-    chosen
-}
-
-pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
-    let sus = o.sussmann.as_ref();
-    let spanning: Vec<String> =
-        greedy_spanning(&o.brackets, n, o.scale, o.method == StlcMethod::Sussmann)
-            .into_iter()
-            .map(|k| o.brackets[k].label.clone())
-            .collect();
-    let evidence = json!({
-        "spanning_brackets": spanning,
-        "method": o.method.as_str(),
-        "max_degree": o.max_degree,
-        "lie_rank": o.lie_rank,
-        "lie_sigma_min_rel": o.lie_sigma_min_rel,
-        "n": n,
-        "bracket_scale": o.scale,
-        "span_rtol": stlc::SPAN_RTOL,
-        "hall_basis_size": o.brackets.len(),
-        "bad_brackets": o.brackets.iter().filter(|b| b.is_bad()).count(),
-        "theta": sus.and_then(|s| s.success.as_ref()).map(|a| a.theta),
-        "thetas_tried": sus.map(|s| s.thetas_tried),
-        "worst_neutralized_rel": sus.and_then(|s| s.success.as_ref()).map(|a| a.worst_neutralized_rel),
-        "good_sigma_min_rel": sus.and_then(|s| s.success.as_ref().or(Some(&s.at_one))).map(|a| a.good_sigma_min_rel),
-        "obstructing_bracket": o.obstruction.as_ref().map(|(l, _)| l.clone()),
-        "obstruction_residual_rel": o.obstruction.as_ref().map(|(_, t)| t.residual_rel),
-        "closure": o.closure.as_ref().map(|c| json!({
-            "rank_at_xe": c.rank_at_xe, "ranks_lower_degree": c.ranks_lower, "ranks_full": c.ranks_full, "closed": c.closed
-        })),
-    });
-    let mut details = vec![para(format!(
-        "Decision: {} ({}).",
-        o.verdict.as_str(),
-        o.reason
-    ))];
-    if !spanning.is_empty() {
-        details.push(para(format!(
-            "{} brackets chosen in order of degree that are independent at x_e: {}.",
-            if o.method == StlcMethod::Sussmann {
-                "Good"
-            } else {
-                "Lie"
-            },
-            spanning.join(", ")
-        )));
-    }
-    if let Some(s) = sus {
-        let at = s.success.as_ref().unwrap_or(&s.at_one);
-        let rows: Vec<Vec<Vec<crate::results::Inline>>> = at
-            .checks
-            .iter()
-            .filter(|c| c.degree.iter().sum::<usize>() > 1)
-            .take(24)
-            .map(|c| {
-                vec![
-                    vec![text(c.label.clone())],
-                    vec![text(format!("{:?}", c.degree))],
-                    vec![text(format!("{:.3}", c.weighted_degree))],
-                    vec![text(c.good_rank.to_string())],
-                    vec![text(format!("{:.2e}", c.test.residual_rel))],
-                    vec![text(if c.test.in_span {
-                        "neutralized"
-                    } else {
-                        "not neutralized"
-                    })],
-                ]
-            })
-            .collect();
-        if !rows.is_empty() {
-            details.push(para(format!(
-                "Bad brackets of the P. Hall basis up to degree {} at theta = {:.4} (relative residual of the projection \
-                 on the good brackets of lower weighted degree; the cut is {:.0e}):",
-                o.max_degree,
-                at.theta,
-                stlc::SPAN_RTOL
-            )));
-            details.push(Block::Table {
-                header: vec![
-                    "bracket".into(),
-                    "degree (f0, f1, ...)".into(),
-                    "weighted degree".into(),
-                    "rank of lower good".into(),
-                    "residual".into(),
-                    "".into(),
-                ],
-                rows,
-            });
-        }
-    }
-    Claim {
-        id: "stlc".into(),
-        source: "generic check".into(),
-        statement: "The system is small-time locally controllable at the equilibrium.".into(),
-        verdict: o.verdict,
-        method: format!("{}: {}.", o.method.as_str(), o.reason),
-        evidence,
-        correction: (o.verdict == Verdict::Fails).then(|| {
-            format!(
-                "The system is not small-time locally controllable at the equilibrium ({}).",
-                o.reason
-            )
-        }),
-        details,
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // Brockett
 // ---------------------------------------------------------------------------------------------
@@ -672,10 +662,38 @@ pub fn decide_brockett<D: Dynamics + ?Sized>(
     seed: u64,
 ) -> BrockettOutcome {
     let n = sys.n_states();
-    let mut jac = nalgebra::DMatrix::zeros(n, n + sys.n_inputs());
-    jac.columns_mut(0, n).copy_from(&linear.lin.A);
-    jac.columns_mut(n, sys.n_inputs()).copy_from(&linear.lin.B);
-    let complement = brockett::range_complement(&jac);
+    let m = sys.n_inputs();
+    let (a, b) = linear::balanced(&linear.lin.A, &linear.lin.B, &linear.state_scale);
+    let u_scale: Vec<f64> = (0..m)
+        .map(|j| {
+            let c: f64 = (0..n)
+                .map(|i| (linear.lin.B[(i, j)] / linear.state_scale[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if c.is_finite() && c > 0.0 {
+                1.0 / c
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let sc = brockett::ScaledSystem {
+        sys,
+        x_scale: linear.state_scale.clone(),
+        u_scale,
+    };
+    let mut jac = nalgebra::DMatrix::zeros(n, n + m);
+    jac.columns_mut(0, n).copy_from(&a);
+    jac.columns_mut(n, m).copy_from(&b);
+    let complement_scaled = if jac.iter().all(|v| v.is_finite()) {
+        brockett::range_complement(&jac)
+    } else {
+        vec![]
+    };
+    let complement: Vec<Vec<f64>> = complement_scaled
+        .iter()
+        .map(|c| sc.complement_to_model(c))
+        .collect();
     if linear.jacobian.rank == n {
         return BrockettOutcome {
             verdict: Verdict::Holds,
@@ -690,9 +708,17 @@ pub fn decide_brockett<D: Dynamics + ?Sized>(
             options: opts.clone(),
         };
     }
-    let z_e: Vec<f64> = x_e.iter().chain(u_e).copied().collect();
-    let dirs = brockett::directions(n, &complement, opts.directions, seed);
-    let s = brockett::search(sys, &z_e, dirs, opts, seed);
+    // The search runs in scaled coordinates (balls and cover relative to each coordinate's
+    // scale) and is mapped back to model units for the evidence.
+    let z_e: Vec<f64> = x_e
+        .iter()
+        .zip(&sc.x_scale)
+        .map(|(a, s)| a / s)
+        .chain(u_e.iter().zip(&sc.u_scale).map(|(a, s)| a / s))
+        .collect();
+    let dirs = brockett::directions(n, &complement_scaled, opts.directions, seed);
+    let mut s = brockett::search(&sc, &z_e, dirs, opts, seed);
+    brockett::search_to_model(&mut s, &sc);
     let (verdict, reason) = if let Some(w) = s.witness {
         let d = &s.directions[w];
         (
@@ -742,123 +768,6 @@ pub fn decide_brockett<D: Dynamics + ?Sized>(
     }
 }
 
-/// Evidence of a Brockett outcome (shared by the generic check and the paper's claims).
-pub fn brockett_evidence(o: &BrockettOutcome) -> Value {
-    let s = o.search.as_ref();
-    let witness = s.and_then(|s| s.witness.map(|w| &s.directions[w]));
-    let covered_examples: Vec<Value> = s
-        .map(|s| {
-            s.directions
-                .iter()
-                .filter(|d| d.covered())
-                .take(5)
-                .map(|d| {
-                    let last = d.per_radius.last().expect("radii");
-                    let p = last.preimage.as_ref().expect("covered");
-                    json!({
-                        "direction": d.w, "radius": last.radius, "eps": last.eps.last(),
-                        "preimage": p.z, "relative_residual": p.relative,
-                    })
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    json!({
-        "jacobian_rank": o.jacobian.rank,
-        "jacobian_singular_values": o.jacobian.singular_values,
-        "range_complement": o.complement,
-        "witness": witness.map(|d| d.w.clone()),
-        "witness_kind": witness.map(|d| d.kind.as_str()),
-        "witness_min_relative_residual": witness.map(|d| d.min_relative()),
-        "residuals": witness.map(|d| d.per_radius.iter().map(|r| json!({
-            "radius": r.radius, "eps": r.eps, "relative_residual": r.relative
-        })).collect::<Vec<_>>()),
-        "radii": o.options.radii,
-        "kappa": o.options.kappa,
-        "eps_step": o.options.eps_step,
-        "eps_poly_order": o.options.poly_order,
-        "directions_tested": s.map(|s| s.directions.len()),
-        "directions_structural": s.map(|s| s.directions.iter().filter(|d| d.kind == DirectionKind::Structural).count()),
-        "directions_covered": s.map(|s| s.n_covered),
-        "directions_uncovered": s.map(|s| s.n_witness),
-        "directions_unresolved": s.map(|s| s.n_unresolved),
-        "starts": o.options.starts,
-        "max_iter": o.options.max_iter,
-        "solver_runs": s.map(|s| s.solver_runs),
-        "f_evaluations": s.map(|s| s.evaluations),
-        "cover_rtol": brockett::COVER_RTOL,
-        "witness_rho": brockett::WITNESS_RHO,
-        "covered_examples": covered_examples,
-    })
-}
-
-/// The `brockett` claim.
-pub fn brockett_claim(o: &BrockettOutcome) -> Claim {
-    let mut details = vec![para(format!(
-        "Decision: {} ({}).",
-        o.verdict.as_str(),
-        o.reason
-    ))];
-    if let Some(s) = &o.search
-        && let Some(w) = s.witness
-    {
-        let d = &s.directions[w];
-        let rows = d
-            .per_radius
-            .iter()
-            .map(|r| {
-                vec![
-                    vec![text(format!("{:.0e}", r.radius))],
-                    vec![text(
-                        r.eps
-                            .iter()
-                            .map(|e| format!("{e:.0e}"))
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    )],
-                    vec![text(
-                        r.relative
-                            .iter()
-                            .map(|e| format!("{e:.3}"))
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    )],
-                ]
-            })
-            .collect();
-        details.push(para(
-            "Relative residual min |f(z) - eps w| / eps over the ball, per radius and eps:",
-        ));
-        details.push(Block::Table {
-            header: vec!["r".into(), "eps".into(), "relative residual".into()],
-            rows,
-        });
-    }
-    Claim {
-        id: "brockett".into(),
-        source: "generic check".into(),
-        statement: "Brockett's necessary condition for continuous static stabilization holds at the equilibrium: the image \
-                    of every neighbourhood of (x_e, u_e) under (x, u) -> f(x, u) covers a neighbourhood of 0."
-            .into(),
-        verdict: o.verdict,
-        method: format!(
-            "Rank of [A B] by AD; if deficient, projected Levenberg-Marquardt from {} starts on min |f(z) - eps w| over \
-             shrinking balls for structural, axis and low-discrepancy directions: {}.",
-            o.options.starts, o.reason
-        ),
-        evidence: brockett_evidence(o),
-        correction: match (o.verdict, o.search.as_ref().and_then(|s| s.witness.map(|w| &s.directions[w]))) {
-            (Verdict::Fails, Some(d)) => Some(format!(
-                "Brockett's condition fails: small multiples of w = {} are not in the image of small neighbourhoods of \
-                 the equilibrium, so no continuous static feedback makes it asymptotically stable.",
-                fmt_vec(&d.w)
-            )),
-            _ => None,
-        },
-        details,
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // Wiring to the symbolic brackets of a `System`
 // ---------------------------------------------------------------------------------------------
@@ -872,14 +781,6 @@ pub const HALL_BUDGET: usize = 400;
 /// (`m!` permuted words each); beyond it the unsymmetrized value is tested, which is more
 /// demanding and therefore still sound.
 pub const MAX_SYMMETRIZED_INPUTS: usize = 4;
-
-/// Probes for the closure test are at these distances, relative to the half-width of the
-/// sampling box, from `x_e`: near `x_e`, and far enough that a rank change of a polynomial
-/// distribution of high order (`x^k`, whose brackets vanish like `x^(k-D)`) shows above the
-/// zero-column cut. More probes can only make the test more conservative.
-pub const PROBE_REL: [f64; 3] = [1e-2, 1e-1, 5e-1];
-/// Number of probe directions (each at every distance of [`PROBE_REL`]).
-pub const PROBES: usize = 8;
 
 /// When the decision at the default degree is undecided, the degree is raised one step at a
 /// time up to this (within [`HALL_BUDGET`]): e.g. `x' = u, y' = x^k` needs degree `k + 1`.
@@ -991,30 +892,86 @@ pub fn system_brackets(
     })
 }
 
-/// Probe states near `x_e` for the closure test (deterministic).
-pub fn probes(sys: &System, x_e: &[f64], seed: u64) -> Vec<Vec<f64>> {
-    let n = sys.n();
-    let mut rng = crate::rng::Rng::new(seed, 0x9B0E);
-    let mut out = Vec::new();
-    for _ in 0..PROBES {
-        let d = rng.unit_vector(n);
-        for rel in PROBE_REL {
-            out.push(
-                (0..n)
-                    .map(|i| x_e[i] + rel * 0.5 * (sys.sample_high[i] - sys.sample_low[i]) * d[i])
-                    .collect(),
-            );
+/// The generic Lie algebra of `sys` ([`crate::lie::closure`]) and the deepened rank at `x_e`.
+pub fn access_at(
+    sys: &System,
+    x_e: &[f64],
+    seed: u64,
+    max_degree: Option<usize>,
+) -> Option<(XeAccess, Scaling)> {
+    let ca = sys.control_affine().ok()?;
+    let gens = ca.generators();
+    let max_degree = max_degree.unwrap_or_else(|| default_max_degree(sys.n()));
+    let c = crate::lie::grow(
+        &gens,
+        &sys.sample_low,
+        &sys.sample_high,
+        &ClosureOptions {
+            max_degree,
+            probes: crate::lie::closure::DEFAULT_PROBES,
+            seed,
+            ideal: false,
+        },
+    );
+    let scaling = c.scaling.clone();
+    let (mut status, mut generic_rank) = (c.status, c.generic_rank);
+    let vanishing_drift = c.vanishing.contains(&0);
+    let mut ranker = PointRanker::new(&gens, c, crate::lie::closure::DEEP_WORD_BUDGET);
+    let p = ranker.rank_at_deepened(x_e);
+    if p.rank < sys.n() && status != ClosureStatus::Closed {
+        // At the equilibrium L(x_e) = L0(x_e): the ideal of the input fields may be closed
+        // of low rank even where the drift raises the generic rank of L.
+        let i = crate::lie::grow(
+            &gens,
+            &sys.sample_low,
+            &sys.sample_high,
+            &ClosureOptions {
+                max_degree,
+                probes: crate::lie::closure::DEFAULT_PROBES,
+                seed,
+                ideal: true,
+            },
+        );
+        if i.status == ClosureStatus::Closed && i.generic_rank < sys.n() {
+            (status, generic_rank) = (i.status, i.generic_rank);
         }
     }
-    out
+    Some((
+        XeAccess {
+            rank: p.rank,
+            generic_rank,
+            status,
+            spanning: p.spanning.iter().map(|w| w.to_string()).collect(),
+            degree: p.degree,
+            max_degree,
+            deepened: p.deepened,
+            nonfinite: p.nonfinite,
+            status_vanishing_drift: vanishing_drift,
+        },
+        scaling,
+    ))
 }
 
 /// Decide STLC for a [`System`] at `(x_e, u_e)` (the control-affine split is taken about the
-/// system's `u_eq`, which must be `u_e`).
+/// system's `u_eq`, which must be `u_e`), with the default degree bounds.
 pub fn stlc_for_system(sys: &System, x_e: &[f64], linear: &LinearTest, seed: u64) -> StlcOutcome {
-    let d0 = choose_max_degree(sys.m() + 1);
-    let cap = degree_within_budget(sys.m() + 1, MAX_DEGREE_CAP);
-    let mut out = stlc_at_degree(sys, x_e, linear, seed, d0);
+    stlc_for_system_with(sys, x_e, linear, seed, None)
+}
+
+/// [`stlc_for_system`] with a bound on the bracket degree (`--max-degree`): it bounds the generic
+/// closure and the P. Hall basis of Sussmann's test.
+pub fn stlc_for_system_with(
+    sys: &System,
+    x_e: &[f64],
+    linear: &LinearTest,
+    seed: u64,
+    max_degree: Option<usize>,
+) -> StlcOutcome {
+    let access = access_at(sys, x_e, seed, max_degree);
+    let hall_cap = max_degree.unwrap_or(MAX_DEGREE_CAP);
+    let cap = degree_within_budget(sys.m() + 1, hall_cap);
+    let d0 = choose_max_degree(sys.m() + 1).min(cap);
+    let mut out = stlc_at_degree_with(sys, x_e, linear, d0, access.as_ref());
     let mut d = d0;
     while d < cap
         && matches!(
@@ -1023,7 +980,7 @@ pub fn stlc_for_system(sys: &System, x_e: &[f64], linear: &LinearTest, seed: u64
         )
     {
         d += 1;
-        out = stlc_at_degree(sys, x_e, linear, seed, d);
+        out = stlc_at_degree_with(sys, x_e, linear, d, access.as_ref());
     }
     out
 }
@@ -1036,71 +993,112 @@ pub fn stlc_at_degree(
     seed: u64,
     max_degree: usize,
 ) -> StlcOutcome {
+    let access = access_at(sys, x_e, seed, None);
+    stlc_at_degree_with(sys, x_e, linear, max_degree, access.as_ref())
+}
+
+/// Scaled values of `set` at `x`.
+fn scaled_values(set: &BracketSet, scaling: &Scaling, x: &[f64]) -> Vec<Vec<f64>> {
+    let mut vals = set.eval(x);
+    for (w, v) in set.words.iter().zip(&mut vals) {
+        scaling.apply(w, v);
+    }
+    vals
+}
+
+fn stlc_at_degree_with(
+    sys: &System,
+    x_e: &[f64],
+    linear: &LinearTest,
+    max_degree: usize,
+    access: Option<&(XeAccess, Scaling)>,
+) -> StlcOutcome {
     let n = sys.n();
-    match system_brackets(sys, Some(max_degree)) {
-        Err(e) => decide_stlc(
+    let sb = match system_brackets(sys, Some(max_degree)) {
+        Err(e) => {
+            return decide_stlc(
+                n,
+                x_e,
+                linear,
+                Err(format!(
+                    "{e}; the bracket tests need dynamics affine in the inputs. Standard remedy: add an integrator on `{}` \
+                     (make it a state and its derivative the new input), as the paper does in (3)",
+                    e.input
+                )),
+            );
+        }
+        Ok(sb) => sb,
+    };
+    let Some((acc, scaling)) = access else {
+        return decide_stlc(
             n,
             x_e,
             linear,
-            Err(format!(
-                "{e}; the bracket tests need dynamics affine in the inputs. Standard remedy: add an integrator on `{}` \
-                 (make it a state and its derivative the new input), as the paper does in (3)",
-                e.input
-            )),
-        ),
-        Ok(sb) => {
-            let pr = probes(sys, x_e, seed);
-            let drift_tape = crate::expr::Tape::compile(&sb.drift);
-            let driftless = sb.drift.iter().all(|e| e.is_zero())
-                || std::iter::once(x_e.to_vec())
-                    .chain(pr.iter().cloned())
-                    .all(|p| {
-                        // Exactly zero at x_e and at every probe (an analytic drift that vanishes
-                        // at generic nearby points vanishes identically near x_e).
-                        drift_tape
-                            .eval(&p)
-                            .iter()
-                            .all(|v| v.abs() <= f64::EPSILON * (1.0 + inf_norm(&p)))
-                    });
-            let symmetrized: Vec<Option<Vec<f64>>> = match &sb.sym_set {
-                None => vec![None; sb.set.len()],
-                Some(ss) => {
-                    let vals = ss.eval(x_e);
-                    sb.sym_index
-                        .iter()
-                        .map(|o| {
-                            o.as_ref().map(|idx| {
-                                let mut acc = vec![0.0; n];
-                                for &i in idx {
-                                    for c in 0..n {
-                                        acc[c] += vals[i][c];
-                                    }
-                                }
-                                acc
-                            })
-                        })
-                        .collect()
-                }
-            };
-            let eval = |x: &[f64]| sb.set.eval(x);
-            let inputs = BracketInputs {
-                m: sb.m,
-                max_degree: sb.max_degree,
-                labels: sb.set.words.iter().map(|w| w.to_string()).collect(),
-                degrees: sb
-                    .set
-                    .words
-                    .iter()
-                    .map(|w| (0..=sb.m).map(|g| w.degree_in(g)).collect())
-                    .collect(),
-                eval: &eval,
-                symmetrized,
-                driftless,
-                probes: pr,
-            };
-            decide_stlc(n, x_e, linear, Ok(&inputs))
+            Err("the control-affine split failed".into()),
+        );
+    };
+    let values = scaled_values(&sb.set, scaling, x_e);
+    let symmetrized: Vec<Option<Vec<f64>>> = match &sb.sym_set {
+        None => vec![None; sb.set.len()],
+        Some(ss) => {
+            let vals = scaled_values(ss, scaling, x_e);
+            sb.sym_index
+                .iter()
+                .map(|o| {
+                    o.as_ref().map(|idx| {
+                        let mut acc = vec![0.0; n];
+                        for &i in idx {
+                            for c in 0..n {
+                                acc[c] += vals[i][c];
+                            }
+                        }
+                        acc
+                    })
+                })
+                .collect()
         }
-    }
+    };
+    let m = sb.m;
+    let gens = sys
+        .control_affine()
+        .map(|c| c.generators())
+        .unwrap_or_default();
+    let quad_words: Vec<Word> = (1..=m)
+        .flat_map(|i| {
+            (1..=m).map(move |j| Word::br(Word::Gen(i), Word::br(Word::Gen(0), Word::Gen(j))))
+        })
+        .collect();
+    let quadratic: Vec<Vec<Vec<f64>>> = if m >= 2 {
+        let qv = scaled_values(&BracketSet::new(&gens, &quad_words), scaling, x_e);
+        qv.chunks(m).map(|r| r.to_vec()).collect()
+    } else {
+        vec![]
+    };
+    let (a, b) = linear::balanced(&linear.lin.A, &linear.lin.B, &scaling.state);
+    let first_order = if a.iter().chain(b.iter()).all(|v| v.is_finite()) {
+        linear::staircase(&a, &b, linear::RANK_RTOL).basis
+    } else {
+        vec![]
+    };
+    let inputs = BracketInputs {
+        m,
+        max_degree: sb.max_degree,
+        labels: sb.set.words.iter().map(|w| w.to_string()).collect(),
+        degrees: sb
+            .set
+            .words
+            .iter()
+            .map(|w| (0..=m).map(|g| w.degree_in(g)).collect())
+            .collect(),
+        values,
+        symmetrized,
+        driftless: sb.drift.iter().all(|e| e.is_zero()) || acc.status_vanishing_drift,
+        access: acc.clone(),
+        first_order,
+        quadratic,
+        state_scale: scaling.state.clone(),
+    };
+    decide_stlc(n, x_e, linear, Ok(&inputs))
 }
 
 /// Check that `(x_e, u_e)` is an equilibrium of `sys`.
@@ -1109,9 +1107,33 @@ pub fn stlc_at_degree(
 /// [`crate::Error::Input`] naming the system and the residual.
 pub fn check_equilibrium(sys: &System, x_e: &[f64], u_e: &[f64]) -> crate::Result<()> {
     check_equilibrium_of(sys, x_e, u_e).map_err(|e| match e {
-        crate::Error::Input(msg) => crate::Error::Input(format!("model `{}`: {msg}", sys.name)),
+        crate::Error::Input(msg) => crate::Error::Input(format!(
+            "model `{}`: {msg}{}",
+            sys.name,
+            term_note(sys, x_e, u_e)
+        )),
         other => other,
     })
+}
+
+/// For a Jacobian that is not finite at `(x_e, u_e)`: the equation and the term responsible,
+/// in the model's own notation.
+fn term_note(sys: &System, x_e: &[f64], u_e: &[f64]) -> String {
+    let lin = linear::linearize(sys, x_e, u_e);
+    let Some((i, j)) = nonfinite_jacobian(&lin) else {
+        return String::new();
+    };
+    let names: Vec<String> = sys.states.iter().chain(&sys.inputs).cloned().collect();
+    let point: Vec<f64> = x_e.iter().chain(u_e).copied().collect();
+    let term = nonsmooth_term(&sys.f[i], j, &point);
+    format!(
+        " (equation {} `{}` for {}', term `{}`, with respect to `{}`)",
+        i + 1,
+        crate::model_file::to_source(&sys.f[i], &names),
+        sys.states[i],
+        crate::model_file::to_source(&term, &names),
+        names[j]
+    )
 }
 
 /// The generic checks of a model file at its equilibrium: `linearization.controllable`,
@@ -1123,8 +1145,9 @@ pub fn generic_checks(sys: &System, cfg: &RunConfig) -> crate::Result<Vec<Claim>
     let (x_e, u_e) = (sys.x_eq.clone(), sys.u_eq.clone());
     check_equilibrium(sys, &x_e, &u_e)?;
     let n = sys.n();
-    let lt = linear_test(sys, &x_e, &u_e);
-    let st = stlc_for_system(sys, &x_e, &lt, cfg.seed);
+    let scale = Scaling::state_scale(&sys.sample_low, &sys.sample_high);
+    let lt = linear_test_scaled(sys, &x_e, &u_e, &scale);
+    let st = stlc_for_system_with(sys, &x_e, &lt, cfg.seed, cfg.max_degree);
     let opts = brockett_options(cfg);
     let br = decide_brockett(sys, &x_e, &u_e, &lt, &opts, cfg.seed);
     Ok(vec![

@@ -98,7 +98,12 @@ pub struct SpanTest {
 /// singular value above `SPAN_RTOL * scale`, and the smallest kept / largest dropped singular
 /// value relative to `scale`.
 pub fn span_basis(vectors: &[&[f64]], n: usize, scale: f64) -> (Vec<Vec<f64>>, f64, f64) {
-    if vectors.is_empty() || n == 0 || scale <= 0.0 {
+    // Non-finite values are never decomposed (the callers reject them before deciding).
+    if vectors.is_empty()
+        || n == 0
+        || !(scale > 0.0 && scale.is_finite())
+        || vectors.iter().any(|v| v.iter().any(|a| !a.is_finite()))
+    {
         return (vec![], f64::INFINITY, 0.0);
     }
     let k = vectors.len();
@@ -336,17 +341,143 @@ pub fn sussmann(
 
 /// The single-input second-order necessary condition (Sussmann 1983; Hermes 1982): if
 /// `[f1,[f1,f0]](x_e)` is not in the span of `{ad_f0^k f1 (x_e)}`, the system is not STLC.
-/// At an equilibrium `ad_f0^k f1 (x_e) = (-A)^k b` exactly, so the span is the Kalman range of
-/// `(A, b)`; `kalman_columns` are those vectors.
+/// At an equilibrium `ad_f0^k f1 (x_e) = (-A)^k b` exactly, so the span is the controllable
+/// subspace of `(A, b)`; `first_order` is an orthonormal basis of it (or any spanning vectors
+/// of unit size), `scale` the scale of the bracket values.
 pub fn second_order_single_input(
     bracket: &[f64],
-    kalman_columns: &[Vec<f64>],
+    first_order: &[Vec<f64>],
     scale: f64,
 ) -> SpanTest {
     let n = bracket.len();
-    let vs: Vec<&[f64]> = kalman_columns.iter().map(|v| v.as_slice()).collect();
-    let (basis, _, _) = span_basis(&vs, n, scale);
+    let vs: Vec<&[f64]> = first_order.iter().map(|v| v.as_slice()).collect();
+    let (basis, _, _) = span_basis(&vs, n, 1.0);
     in_span(&basis, bracket, scale)
+}
+
+/// A covector and the definite quadratic form that obstruct STLC at second order.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct QuadraticObstruction {
+    /// The covector in scaled coordinates (unit length) and in model coordinates (unit length).
+    pub covector: Vec<f64>,
+    pub covector_model: Vec<f64>,
+    /// The symmetric `m x m` form `Q_ij = lambda . (B_ij + B_ji) / 2`, `B_ij = [f_i,[f0,f_j]](x_e)`
+    /// (scaled units).
+    pub form: Vec<Vec<f64>>,
+    pub eigenvalues: Vec<f64>,
+    pub positive: bool,
+    /// Smallest `|eigenvalue|` relative to the bracket scale.
+    pub margin_rel: f64,
+    /// Candidate covectors tried.
+    pub tried: usize,
+}
+
+/// Number of pseudo-random covectors (besides the basis of the annihilator) tried by
+/// [`second_order_multi_input`]. A definite form found at any covector is a certificate; not
+/// finding one decides nothing, so more candidates can only find more obstructions.
+pub const QUADRATIC_CANDIDATES: usize = 64;
+
+/// The m-input second-order necessary condition at an equilibrium (Sussmann 1987, Prop. 6.3;
+/// Bianchini and Stefani 1986; Coron, *Control and Nonlinearity*, 2007, Sec. 3.4): let `lambda`
+/// annihilate every first-order direction `ad_f0^k f_i (x_e)`. If the quadratic form
+/// `u -> sum_ij u_i u_j lambda . [f_i,[f0,f_j]](x_e)` is definite, then `lambda . (x(t) - x_e)`
+/// has one sign for every small control at second order and the system is not STLC. An
+/// indefinite form (e.g. `x3' = x1 x2`) decides nothing: Sussmann's condition may then hold.
+///
+/// `quadratic[i][j]` is `[f_(i+1),[f0,f_(j+1)]](x_e)` in scaled coordinates, `first_order` an
+/// orthonormal basis of the first-order span there. Returns the obstruction with the largest
+/// margin found, if any.
+pub fn second_order_multi_input(
+    quadratic: &[Vec<Vec<f64>>],
+    first_order: &[Vec<f64>],
+    n: usize,
+    scale: f64,
+    state_scale: &[f64],
+) -> Option<QuadraticObstruction> {
+    let m = quadratic.len();
+    if m == 0 || quadratic.iter().flatten().flatten().any(|v| !v.is_finite()) {
+        return None;
+    }
+    // orthonormal basis of the annihilator (complement of the first-order span)
+    let mut comp: Vec<Vec<f64>> = Vec::new();
+    for k in 0..n {
+        let mut v = vec![0.0; n];
+        v[k] = 1.0;
+        for _ in 0..2 {
+            for q in first_order.iter().chain(comp.iter()) {
+                let d: f64 = q.iter().zip(&v).map(|(a, b)| a * b).sum();
+                v.iter_mut().zip(q).for_each(|(c, a)| *c -= d * a);
+            }
+        }
+        let nv = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if nv > 1e-6 {
+            comp.push(v.iter().map(|a| a / nv).collect());
+        }
+        if comp.len() + first_order.len() >= n {
+            break;
+        }
+    }
+    let p = comp.len();
+    if p == 0 {
+        return None;
+    }
+    let mut cands: Vec<Vec<f64>> = (0..p)
+        .map(|k| (0..p).map(|j| if j == k { 1.0 } else { 0.0 }).collect())
+        .collect();
+    let mut rng = crate::rng::Rng::new(0x5ec0_0d, p as u64);
+    cands.extend((0..if p > 1 { QUADRATIC_CANDIDATES } else { 0 }).map(|_| rng.unit_vector(p)));
+    let tried = cands.len();
+    let tol = SPAN_RTOL * scale;
+    let mut best: Option<QuadraticObstruction> = None;
+    for c in cands {
+        let lambda: Vec<f64> = (0..n)
+            .map(|i| (0..p).map(|k| c[k] * comp[k][i]).sum())
+            .collect();
+        let dot = |v: &[f64]| -> f64 { v.iter().zip(&lambda).map(|(a, b)| a * b).sum() };
+        let form = DMatrix::from_fn(m, m, |i, j| {
+            0.5 * (dot(&quadratic[i][j]) + dot(&quadratic[j][i]))
+        });
+        let eig = form.clone().symmetric_eigen();
+        let ev: Vec<f64> = eig.eigenvalues.iter().copied().collect();
+        let (lo, hi) = ev
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &e| {
+                (l.min(e), h.max(e))
+            });
+        let (positive, margin) = if lo > tol {
+            (true, lo)
+        } else if hi < -tol {
+            (false, -hi)
+        } else {
+            continue;
+        };
+        if best.as_ref().is_none_or(|b| margin / scale > b.margin_rel) {
+            let model: Vec<f64> = lambda.iter().zip(state_scale).map(|(l, s)| l / s).collect();
+            let nm = model
+                .iter()
+                .map(|a| a * a)
+                .sum::<f64>()
+                .sqrt()
+                .max(f64::MIN_POSITIVE);
+            let mut sorted = ev.clone();
+            sorted.sort_by(|a, b| a.total_cmp(b));
+            best = Some(QuadraticObstruction {
+                covector: lambda.clone(),
+                covector_model: model.iter().map(|a| a / nm).collect(),
+                form: (0..m)
+                    .map(|i| (0..m).map(|j| form[(i, j)]).collect())
+                    .collect(),
+                eigenvalues: sorted,
+                positive,
+                margin_rel: margin / scale,
+                tried,
+            });
+        }
+    }
+    if let Some(b) = &mut best {
+        b.tried = tried;
+    }
+    best
 }
 
 #[cfg(test)]

@@ -118,6 +118,19 @@ impl BracketSet {
         }
     }
 
+    /// The brackets of `words` from a caller-owned engine (its memoised sub-brackets and
+    /// Jacobians are reused across calls, e.g. generation by generation).
+    pub fn with_engine(engine: &mut BracketEngine, words: &[Word], n: usize) -> BracketSet {
+        let formulas: Vec<Field> = words.iter().map(|w| engine.field(w)).collect();
+        let flat: Vec<Expr> = formulas.iter().flatten().cloned().collect();
+        BracketSet {
+            words: words.to_vec(),
+            formulas,
+            tape: Tape::compile(&flat),
+            n,
+        }
+    }
+
     /// Number of states.
     pub fn n(&self) -> usize {
         self.n

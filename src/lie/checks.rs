@@ -1,61 +1,161 @@
-//! The generic accessibility checks of `verify --model`: `accessibility` and
-//! `accessibility.equilibrium`.
+//! The generic accessibility decisions of `verify --model`: `accessibility` (every sampled
+//! state) and `accessibility.equilibrium` (at `x_e`). They return typed outcomes; the claims and
+//! their wording are built in [`crate::claims::controllability`].
+//!
+//! `fails` is returned only with the closure proof of [`super::closure`]: the Lie algebra grown by
+//! generations is closed at generic points and its rank is below `n`. A degree or word bound
+//! reached, a deficient state after deepening, or a non-finite bracket gives `inconclusive`.
 
-use serde_json::json;
-
-use super::rank::{RANK_TOL, rank_at};
-use super::sampled::{AccessibilityOptions, sampled_accessibility};
-use super::{BracketSet, hall_basis};
+use super::closure::{ClosureStatus, PointAccess, PointRanker, default_max_degree};
+use super::sampled::{AccessibilityOptions, AccessibilityReport, sampled_accessibility};
 use crate::config::RunConfig;
-use crate::results::{Claim, Verdict, para};
+use crate::results::{Claim, Verdict};
 use crate::system::{NotAffine, System};
 
-/// Default highest bracket degree for model files: deep enough for the textbook systems
-/// (the nonholonomic integrator needs 2, the paper's system 3, chained forms of n states n-1),
-/// bounded so that the Hall basis stays small (`max_words`).
-pub fn default_max_degree(n: usize) -> usize {
-    (n + 1).clamp(4, 7)
+/// Default highest bracket degree for model files ([`default_max_degree`], or `--max-degree`).
+pub fn max_degree_for(n: usize, cfg: &RunConfig) -> usize {
+    cfg.max_degree.unwrap_or_else(|| default_max_degree(n))
 }
 
-fn not_affine_claim(id: &str, e: &NotAffine) -> Claim {
-    Claim {
-        id: id.into(),
-        source: "model file".into(),
-        statement: statement(id).into(),
-        verdict: Verdict::Inconclusive,
-        method: format!(
-            "Not decided: {e}. The bracket tests need f(x, u) = f0(x) + sum_i u_i f_i(x). Standard remedy: put an integrator on `{}` (make it a state, with a new input as its derivative), as the paper does in (3).",
-            e.input
-        ),
-        evidence: json!({ "not_affine_in": e.input, "component": e.component }),
-        correction: None,
-        details: vec![],
+/// Why an accessibility verdict is what it is.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum AccessDecision {
+    /// Full rank at every state tested.
+    FullRank,
+    /// The Lie algebra is closed at generic points with generic rank below `n`: a proof.
+    Closed { generic_rank: usize },
+    /// Rank below `n` somewhere, with the bound that stopped the search.
+    Bound {
+        rank: usize,
+        max_degree: usize,
+        budget_hit: bool,
+        states: usize,
+    },
+    /// A bracket value was not finite (at `states` states, the first at `state`).
+    NonFinite {
+        word: String,
+        state: Vec<f64>,
+        states: usize,
+    },
+}
+
+/// The `accessibility` outcome.
+#[derive(Clone, Debug)]
+pub struct SampledOutcome {
+    pub verdict: Verdict,
+    pub decision: AccessDecision,
+    pub report: AccessibilityReport,
+    pub max_degree: usize,
+}
+
+/// The `accessibility.equilibrium` outcome.
+#[derive(Clone, Debug)]
+pub struct EquilibriumOutcome {
+    pub verdict: Verdict,
+    pub decision: AccessDecision,
+    pub point: PointAccess,
+    pub generic_rank: usize,
+    pub closure_status: ClosureStatus,
+    pub max_degree: usize,
+}
+
+/// Both accessibility outcomes, or the reason they could not be computed.
+#[derive(Clone, Debug)]
+pub enum AccessibilityOutcomes {
+    NotAffine(NotAffine),
+    Decided(Box<(SampledOutcome, EquilibriumOutcome)>),
+}
+
+/// Verdict of the sampled check from its report.
+fn sampled_decision(
+    r: &AccessibilityReport,
+    n: usize,
+    max_degree: usize,
+) -> (Verdict, AccessDecision) {
+    let c = &r.closure;
+    if c.status == ClosureStatus::Closed && c.generic_rank < n {
+        return (
+            Verdict::Fails,
+            AccessDecision::Closed {
+                generic_rank: c.generic_rank,
+            },
+        );
     }
-}
-
-fn statement(id: &str) -> &'static str {
-    match id {
-        "accessibility" => {
-            "The Lie algebra rank condition (full rank n of the accessibility distribution) holds at every sampled state."
-        }
-        _ => "The accessibility distribution has full rank n at the equilibrium.",
+    if r.nonfinite > 0 || c.status == ClosureStatus::NonFinite {
+        let (word, state) = c.nonfinite_probes.first().cloned().unwrap_or_default();
+        return (
+            Verdict::Inconclusive,
+            AccessDecision::NonFinite {
+                word: r.nonfinite_word.clone().unwrap_or(word),
+                state: r.nonfinite_state.clone().unwrap_or(state),
+                states: r.nonfinite,
+            },
+        );
     }
+    if r.samples > 0 && r.full_rank_count == r.samples {
+        return (Verdict::Holds, AccessDecision::FullRank);
+    }
+    (
+        Verdict::Inconclusive,
+        AccessDecision::Bound {
+            rank: if r.samples == 0 {
+                c.generic_rank
+            } else {
+                r.min_rank
+            },
+            max_degree,
+            budget_hit: r.budget_hit,
+            states: r.deficient,
+        },
+    )
 }
 
-/// `accessibility` and `accessibility.equilibrium` for a model.
-pub fn accessibility_claims(sys: &System, cfg: &RunConfig) -> Vec<Claim> {
+/// Verdict at the equilibrium from the deepened rank there and the generic closure.
+pub fn equilibrium_decision(
+    p: &PointAccess,
+    status: ClosureStatus,
+    generic_rank: usize,
+    n: usize,
+    max_degree: usize,
+    x_e: &[f64],
+) -> (Verdict, AccessDecision) {
+    if let Some(w) = &p.nonfinite {
+        return (
+            Verdict::Inconclusive,
+            AccessDecision::NonFinite {
+                word: w.clone(),
+                state: x_e.to_vec(),
+                states: 1,
+            },
+        );
+    }
+    if p.rank == n {
+        return (Verdict::Holds, AccessDecision::FullRank);
+    }
+    if status == ClosureStatus::Closed && generic_rank < n {
+        return (Verdict::Fails, AccessDecision::Closed { generic_rank });
+    }
+    (
+        Verdict::Inconclusive,
+        AccessDecision::Bound {
+            rank: p.rank,
+            max_degree,
+            budget_hit: p.budget_hit,
+            states: 1,
+        },
+    )
+}
+
+/// Decide `accessibility` and `accessibility.equilibrium` for a model.
+pub fn accessibility_outcomes(sys: &System, cfg: &RunConfig) -> AccessibilityOutcomes {
     let ca = match sys.control_affine() {
         Ok(ca) => ca,
-        Err(e) => {
-            return vec![
-                not_affine_claim("accessibility", &e),
-                not_affine_claim("accessibility.equilibrium", &e),
-            ];
-        }
+        Err(e) => return AccessibilityOutcomes::NotAffine(e),
     };
     let n = sys.n();
     let gens = ca.generators();
-    let max_degree = default_max_degree(n);
+    let max_degree = max_degree_for(n, cfg);
     let opts = AccessibilityOptions {
         max_degree,
         samples: cfg.samples,
@@ -63,75 +163,35 @@ pub fn accessibility_claims(sys: &System, cfg: &RunConfig) -> Vec<Claim> {
         ..Default::default()
     };
     let r = sampled_accessibility(&gens, &sys.sample_low, &sys.sample_high, &opts);
-    let verdict = if r.samples > 0 && r.full_rank_count == r.samples {
-        Verdict::Holds
-    } else {
-        Verdict::Fails
+    let (verdict, decision) = sampled_decision(&r, n, max_degree);
+    let mut ranker = PointRanker::new(&gens, r.closure.clone(), opts.max_words);
+    let p = ranker.rank_at_deepened(&sys.x_eq);
+    let (ev, ed) = equilibrium_decision(
+        &p,
+        r.closure.status,
+        r.closure.generic_rank,
+        n,
+        max_degree,
+        &sys.x_eq,
+    );
+    let eq = EquilibriumOutcome {
+        verdict: ev,
+        decision: ed,
+        point: p,
+        generic_rank: r.closure.generic_rank,
+        closure_status: r.closure.status,
+        max_degree,
     };
-    let sampled = Claim {
-        id: "accessibility".into(),
-        source: "model file".into(),
-        statement: statement("accessibility").into(),
+    let sampled = SampledOutcome {
         verdict,
-        method: format!(
-            "Brackets of a P. Hall basis over f0..f{} derived symbolically, added by degree up to {} (reached degree {}, {} words); rank at {} low-discrepancy states of the sampling box on unit-normalised bracket columns, threshold {:e}; {} states decided by {} spanning brackets, the rest by a full SVD.",
-            gens.len() - 1,
-            max_degree,
-            r.degree_generated,
-            r.words_generated,
-            r.samples,
-            RANK_TOL,
-            r.fast_path,
-            r.spanning.len()
-        ),
-        evidence: json!({
-            "samples": r.samples, "min_rank": r.min_rank, "full_rank_fraction": r.full_rank_fraction(),
-            "max_depth": r.max_degree_needed, "degree_generated": r.degree_generated,
-            "min_sigma_min": r.min_sigma_min, "argmin_state": r.argmin_state,
-            "spanning_brackets": r.spanning.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
-            "deficient_state": r.deficient_state, "rank_tolerance": RANK_TOL,
-            "box_low": sys.sample_low, "box_high": sys.sample_high,
-        }),
-        correction: None,
-        details: vec![para(format!(
-            "Full rank at {} of {} sampled states; smallest normalised sigma_min {:.3e}.",
-            r.full_rank_count, r.samples, r.min_sigma_min
-        ))],
+        decision,
+        report: r,
+        max_degree,
     };
-    // at the equilibrium: degree by degree
-    let mut degree = 1;
-    let mut set = BracketSet::new(&gens, &hall_basis(gens.len(), 1));
-    let mut pr = rank_at(&set, &sys.x_eq);
-    while pr.rank < n && degree < max_degree {
-        degree += 1;
-        let mut words = hall_basis(gens.len(), degree);
-        words.truncate(opts.max_words);
-        set = BracketSet::new(&gens, &words);
-        pr = rank_at(&set, &sys.x_eq);
-    }
-    let used: Vec<String> = pr
-        .spanning
-        .iter()
-        .map(|&j| set.words[j].to_string())
-        .collect();
-    let eq = Claim {
-        id: "accessibility.equilibrium".into(),
-        source: "model file".into(),
-        statement: statement("accessibility.equilibrium").into(),
-        verdict: if pr.rank == n {
-            Verdict::Holds
-        } else {
-            Verdict::Fails
-        },
-        method: format!(
-            "Rank of the P. Hall brackets up to degree {degree} at x_e (drift about u_e), on unit-normalised columns, threshold {RANK_TOL:e}."
-        ),
-        evidence: json!({
-            "rank": pr.rank, "n": n, "sigma_min": pr.sigma_min, "largest_rejected_sigma": pr.largest_rejected,
-            "brackets": used, "degree": degree, "x_e": sys.x_eq, "u_e": sys.u_eq,
-        }),
-        correction: None,
-        details: vec![],
-    };
-    vec![sampled, eq]
+    AccessibilityOutcomes::Decided(Box::new((sampled, eq)))
+}
+
+/// `accessibility` and `accessibility.equilibrium` for a model, as claims.
+pub fn accessibility_claims(sys: &System, cfg: &RunConfig) -> Vec<Claim> {
+    crate::claims::controllability::accessibility_claims(sys, &accessibility_outcomes(sys, cfg))
 }

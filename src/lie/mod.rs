@@ -14,11 +14,15 @@
 
 pub mod bracket;
 pub mod checks;
+pub mod closure;
 pub mod rank;
 pub mod sampled;
 pub mod words;
 
 pub use bracket::{BracketEngine, BracketSet, Field, jacobian, lie_bracket};
+pub use closure::{
+    Closure, ClosureOptions, ClosureStatus, PointAccess, PointRanker, Scaling, grow,
+};
 pub use rank::{PointRank, RANK_TOL, rank_at};
 pub use sampled::{AccessibilityOptions, AccessibilityReport, sampled_accessibility};
 pub use words::{Word, hall_basis, parse_word, witt_dimension};

@@ -29,6 +29,11 @@ pub fn singular_values(cols: &[f64], n: usize, k: usize) -> Vec<f64> {
     if n == 0 || k == 0 {
         return Vec::new();
     }
+    if cols.iter().any(|v| !v.is_finite()) {
+        // never decomposed: callers check finiteness first and report such states; all zero
+        // here can only lower a rank (never raise it)
+        return vec![0.0; n.min(k)];
+    }
     let m = DMatrix::from_column_slice(n, k, cols);
     let mut s: Vec<f64> = m.singular_values().iter().copied().collect();
     s.sort_by(|a, b| b.total_cmp(a));

@@ -1,33 +1,41 @@
 //! The accessibility rank at many sampled states, fast.
 //!
 //! Strategy (all exact up to the stated tolerances, nothing is skipped):
-//! 1. brackets are added degree by degree (P. Hall basis) until the rank is `n` at a set of probe
-//!    states, or the maximum degree is reached;
-//! 2. at the first probe of full rank, `n` spanning brackets are chosen greedily (lowest degree
-//!    first) and compiled on their own;
-//! 3. at every sampled state, the smallest singular value of those `n` normalised brackets is
-//!    computed (Gram matrix + Laguerre, see [`super::rank::lambda_min_spd`]). Adding columns never
-//!    decreases the smallest singular value of a wide matrix's row space, so full rank of the
-//!    subset proves full rank of the distribution; where the subset is (near) singular the state
-//!    is decided by a full SVD of every bracket up to the maximum degree.
+//! 1. the Lie algebra is grown by generations at probe states, keeping only rank-raising
+//!    brackets, until it spans `R^n` or is closed ([`super::closure::grow`]); a closed algebra of
+//!    generic rank below `n` proves that the rank condition fails everywhere;
+//! 2. at a probe, `n` spanning brackets are chosen greedily from every bracket evaluated (the
+//!    drift last) and compiled on their own;
+//! 3. at every sampled state, the smallest singular value of those `n` scaled, normalised
+//!    brackets is computed (Gram matrix + Laguerre, see [`super::rank::lambda_min_spd`]). Adding
+//!    columns never decreases the smallest singular value of a wide matrix's row space, so full
+//!    rank of the subset proves full rank of the distribution;
+//! 4. where the subset is (near) singular, the state is decided again with the P. Hall basis up to
+//!    the degree bound ([`super::closure::PointRanker`]): the spanning set picked at the probes is
+//!    never the last word at a state where it is deficient;
+//! 5. a state where a bracket is not finite is counted and reported, never decomposed.
+//!
+//! Ranks are decided on scaled values ([`super::closure::Scaling`]), so that they do not depend
+//! on the units of states and inputs.
 
 use super::bracket::{BracketSet, Field};
-use super::rank::{
-    RANK_TOL, SigmaWorkspace, greedy_span, normalize_columns, rank_at, sigma_min_square,
+use super::closure::{
+    Closure, ClosureOptions, ClosureStatus, PointRanker, ZERO_SCALED_TOL, default_max_degree, grow,
 };
-use super::words::{Word, hall_basis};
+use super::rank::{RANK_TOL, SigmaWorkspace, greedy_span, normalize_columns, sigma_min_square};
+use super::words::Word;
 use crate::parallel;
 use crate::rng::{Rng, kronecker_alphas};
 
 #[derive(Clone, Debug)]
 pub struct AccessibilityOptions {
-    /// Highest bracket degree considered.
+    /// Highest bracket degree considered (generic growth and deepening at deficient states).
     pub max_degree: usize,
-    /// Cap on the number of Hall words (the basis grows exponentially with the degree).
+    /// Cap on the number of P. Hall words evaluated at a deficient state.
     pub max_words: usize,
     /// Number of sampled states.
     pub samples: usize,
-    /// Probe states used to pick the degree and the spanning brackets.
+    /// Probe states used for the generic rank and the spanning brackets.
     pub probes: usize,
     pub seed: u64,
 }
@@ -35,8 +43,8 @@ pub struct AccessibilityOptions {
 impl Default for AccessibilityOptions {
     fn default() -> Self {
         AccessibilityOptions {
-            max_degree: 6,
-            max_words: 400,
+            max_degree: 8,
+            max_words: super::closure::DEEP_WORD_BUDGET,
             samples: 100_000,
             probes: 16,
             seed: 0,
@@ -44,28 +52,54 @@ impl Default for AccessibilityOptions {
     }
 }
 
+impl AccessibilityOptions {
+    /// The defaults for a system of `n` states ([`default_max_degree`]).
+    pub fn for_states(n: usize) -> Self {
+        AccessibilityOptions {
+            max_degree: default_max_degree(n),
+            ..Default::default()
+        }
+    }
+}
+
+/// At most this many states that the fast path leaves undecided are kept for the deep pass (the
+/// rest are counted as undecided, which can only make the verdict `inconclusive`).
+pub const DEEP_STATE_CAP: usize = 20_000;
+
 /// The evidence of a sampled accessibility check.
 #[derive(Clone, Debug)]
 pub struct AccessibilityReport {
+    /// The generic Lie algebra.
+    pub closure: Closure,
+    /// Sampled states (0 when the closure alone decided: generic rank below `n`).
     pub samples: usize,
     pub min_rank: usize,
     pub full_rank_count: usize,
     /// Highest bracket degree that was needed (the degree of the spanning brackets, or of the
-    /// full set where a state needed it).
+    /// deep set where a state needed it).
     pub max_degree_needed: usize,
     /// Degree up to which brackets were generated.
     pub degree_generated: usize,
     pub words_generated: usize,
     /// The spanning brackets used on the fast path.
     pub spanning: Vec<Word>,
-    /// Smallest normalised sigma_min seen (of the spanning brackets on the fast path, or of the
-    /// full set where the fast path did not decide), and where.
+    /// Smallest normalised sigma_min seen, and where.
     pub min_sigma_min: f64,
     pub argmin_state: Vec<f64>,
     /// States decided by the fast path.
     pub fast_path: usize,
+    /// States decided by the P. Hall basis up to the degree bound.
+    pub deepened: usize,
+    /// States still of deficient rank after deepening (or beyond [`DEEP_STATE_CAP`]).
+    pub deficient: usize,
     /// A state of deficient rank, if any.
     pub deficient_state: Option<Vec<f64>>,
+    /// The word budget cut the P. Hall basis at a deficient state.
+    pub budget_hit: bool,
+    /// States where a bracket value was not finite, the first of them and the bracket.
+    pub nonfinite: usize,
+    pub nonfinite_state: Option<Vec<f64>>,
+    pub nonfinite_word: Option<String>,
 }
 
 impl AccessibilityReport {
@@ -89,11 +123,12 @@ fn lower(s: f64, i: usize, best: (f64, usize)) -> bool {
 #[derive(Clone)]
 struct Acc {
     full: usize,
-    min_rank: usize,
     min_sigma: (f64, usize),
-    max_degree: usize,
     fast: usize,
-    deficient: Option<usize>,
+    undecided: Vec<usize>,
+    overflow: usize,
+    nonfinite: Option<usize>,
+    nonfinite_count: usize,
 }
 
 /// Sampled states: a shifted Kronecker sequence in the box `[low, high]`.
@@ -130,10 +165,10 @@ impl StateSampler {
 }
 
 /// `n` spanning brackets at `x`, preferring the strong accessibility algebra: every bracket
-/// other than the drift itself in degree order, then the drift `f0` only if still needed (the
-/// drift varies with the state and is often nearly parallel to other brackets, which would
-/// make the fast path's margin needlessly thin).
-fn preferred_span(set: &BracketSet, x: &[f64], n: usize) -> Option<Vec<usize>> {
+/// other than the drift itself in order, then the drift `f0` only if still needed (the drift
+/// varies with the state and is often nearly parallel to other brackets, which would make the
+/// fast path's margin needlessly thin).
+fn preferred_span(set: &BracketSet, c: &Closure, x: &[f64], n: usize) -> Option<Vec<usize>> {
     let mut order: Vec<usize> = (0..set.len())
         .filter(|&j| set.words[j] != Word::Gen(0))
         .collect();
@@ -142,6 +177,10 @@ fn preferred_span(set: &BracketSet, x: &[f64], n: usize) -> Option<Vec<usize>> {
     let mut all = vec![0.0; n * k];
     let mut regs = Vec::new();
     set.eval_into(x, &mut regs, &mut all);
+    if all.iter().any(|a| !a.is_finite()) {
+        return None;
+    }
+    c.scaling.apply_block(&set.words, &mut all);
     normalize_columns(&mut all, n);
     let cols: Vec<f64> = order
         .iter()
@@ -149,13 +188,6 @@ fn preferred_span(set: &BracketSet, x: &[f64], n: usize) -> Option<Vec<usize>> {
         .collect();
     let kept = greedy_span(&cols, n, k);
     (kept.len() == n).then(|| kept.into_iter().map(|i| order[i]).collect())
-}
-
-/// Words of the Hall basis up to `degree`, at most `max_words`.
-fn words_upto(n_gens: usize, degree: usize, max_words: usize) -> Vec<Word> {
-    let mut w = hall_basis(n_gens, degree);
-    w.truncate(max_words);
-    w
 }
 
 /// The accessibility rank over sampled states of the box `[low, high]`.
@@ -166,52 +198,67 @@ pub fn sampled_accessibility(
     opts: &AccessibilityOptions,
 ) -> AccessibilityReport {
     let n = low.len();
-    let sampler = StateSampler::new(low, high, opts.seed);
-    let probe_sampler = StateSampler::new(low, high, opts.seed ^ 0x9e37);
-    let probes: Vec<Vec<f64>> = (0..opts.probes.max(1))
-        .map(|i| probe_sampler.point(i))
-        .collect();
-
-    // 1. degree by degree until full rank at every probe
-    let mut degree = 1;
-    let mut set = BracketSet::new(generators, &words_upto(generators.len(), 1, opts.max_words));
-    loop {
-        let all_full = probes.iter().all(|p| rank_at(&set, p).rank == n);
-        if all_full || degree >= opts.max_degree {
-            break;
-        }
-        degree += 1;
-        let words = words_upto(generators.len(), degree, opts.max_words);
-        if words.len() == set.len() {
-            break; // capped
-        }
-        set = BracketSet::new(generators, &words);
-    }
-
-    // 2. spanning brackets at the first full-rank probe
-    let spanning_idx = probes.iter().find_map(|p| preferred_span(&set, p, n));
+    let closure = grow(
+        generators,
+        low,
+        high,
+        &ClosureOptions {
+            max_degree: opts.max_degree,
+            probes: opts.probes,
+            seed: opts.seed,
+            ideal: false,
+        },
+    );
+    let pool = BracketSet::new(generators, &closure.pool);
+    let spanning_idx = if closure.generic_rank == n {
+        closure
+            .probes
+            .iter()
+            .find_map(|p| preferred_span(&pool, &closure, p, n))
+    } else {
+        None
+    };
     let fast: Option<BracketSet> = spanning_idx.as_ref().map(|idx| {
         BracketSet::new(
             generators,
             &idx.iter()
-                .map(|&j| set.words[j].clone())
+                .map(|&j| pool.words[j].clone())
                 .collect::<Vec<_>>(),
         )
     });
+    let mut ranker = PointRanker::new(generators, closure, opts.max_words);
+    let sampler = StateSampler::new(low, high, opts.seed);
+    // A closed algebra of generic rank below n decides every state: nothing to sample.
+    let samples =
+        if ranker.closure.status == ClosureStatus::Closed && ranker.closure.generic_rank < n {
+            0
+        } else {
+            opts.samples
+        };
     let fast_degree = fast
         .as_ref()
         .map_or(0, |f| f.words.iter().map(Word::degree).max().unwrap_or(0));
+    // per-entry scale factors of the fast set's columns
+    let factors: Vec<f64> = fast.as_ref().map_or_else(Vec::new, |f| {
+        f.words
+            .iter()
+            .flat_map(|w| {
+                let c = ranker.closure.scaling.word_weight(w);
+                ranker.closure.scaling.state.iter().map(move |s| c / s)
+            })
+            .collect()
+    });
 
-    // 3. every sample
     let init = || Acc {
         full: 0,
-        min_rank: usize::MAX,
         min_sigma: (f64::INFINITY, usize::MAX),
-        max_degree: 0,
         fast: 0,
-        deficient: None,
+        undecided: Vec::new(),
+        overflow: 0,
+        nonfinite: None,
+        nonfinite_count: 0,
     };
-    let chunks = parallel::fold_chunks(opts.samples, init, |acc: &mut Acc, i| {
+    let chunks = parallel::fold_chunks(samples, init, |acc: &mut Acc, i| {
         thread_local! {
             static WS: std::cell::RefCell<Scratch> = Default::default();
         }
@@ -219,40 +266,37 @@ pub fn sampled_accessibility(
             let (x, regs, cols, sw) = &mut *ws.borrow_mut();
             x.resize(n, 0.0);
             sampler.point_into(i, x);
-            let mut decided = false;
             if let Some(f) = &fast {
                 cols.resize(n * n, 0.0);
                 f.eval_into(x, regs, cols);
+                if cols.iter().any(|a| !a.is_finite()) {
+                    acc.nonfinite_count += 1;
+                    if acc.nonfinite.is_none_or(|d| i < d) {
+                        acc.nonfinite = Some(i);
+                    }
+                    return;
+                }
+                cols.iter_mut().zip(&factors).for_each(|(a, f)| *a *= f);
+                for c in cols.chunks_mut(n) {
+                    if c.iter().map(|a| a * a).sum::<f64>().sqrt() <= ZERO_SCALED_TOL {
+                        c.iter_mut().for_each(|a| *a = 0.0);
+                    }
+                }
                 normalize_columns(cols, n);
                 let s = sigma_min_square(cols, n, sw);
                 if s > RANK_TOL {
                     acc.full += 1;
                     acc.fast += 1;
-                    acc.min_rank = acc.min_rank.min(n);
-                    acc.max_degree = acc.max_degree.max(fast_degree);
                     if lower(s, i, acc.min_sigma) {
                         acc.min_sigma = (s, i);
                     }
-                    decided = true;
+                    return;
                 }
             }
-            if !decided {
-                let r = rank_at(&set, x);
-                if r.rank == n {
-                    acc.full += 1;
-                } else if acc.deficient.is_none_or(|d| i < d) {
-                    acc.deficient = Some(i);
-                }
-                acc.min_rank = acc.min_rank.min(r.rank);
-                acc.max_degree = acc.max_degree.max(r.degree);
-                let s = if r.rank == n {
-                    r.sigma_min
-                } else {
-                    r.largest_rejected
-                };
-                if lower(s, i, acc.min_sigma) {
-                    acc.min_sigma = (s, i);
-                }
+            if acc.undecided.len() < DEEP_STATE_CAP {
+                acc.undecided.push(i);
+            } else {
+                acc.overflow += 1;
             }
         });
     });
@@ -260,22 +304,92 @@ pub fn sampled_accessibility(
     for c in chunks {
         total.full += c.full;
         total.fast += c.fast;
-        total.min_rank = total.min_rank.min(c.min_rank);
-        total.max_degree = total.max_degree.max(c.max_degree);
+        total.overflow += c.overflow;
+        total.nonfinite_count += c.nonfinite_count;
         if lower(c.min_sigma.0, c.min_sigma.1, total.min_sigma) {
             total.min_sigma = c.min_sigma;
         }
-        if let Some(d) = c.deficient {
-            total.deficient = Some(total.deficient.map_or(d, |t: usize| t.min(d)));
+        total.undecided.extend(c.undecided);
+        if let Some(d) = c.nonfinite {
+            total.nonfinite = Some(total.nonfinite.map_or(d, |t: usize| t.min(d)));
         }
     }
+    total.undecided.sort_unstable();
+    let overflow = total.overflow + total.undecided.len().saturating_sub(DEEP_STATE_CAP);
+    total.undecided.truncate(DEEP_STATE_CAP);
+
+    // Deep pass at the states the fast path left undecided.
+    let mut min_rank = if total.fast > 0 { n } else { usize::MAX };
+    let mut max_degree = if total.fast > 0 { fast_degree } else { 0 };
+    let (mut deepened, mut deficient) = (0, overflow);
+    let mut deficient_state = None;
+    let mut nonfinite_word = None;
+    let mut budget_hit = false;
+    if !total.undecided.is_empty() {
+        ranker.prepare_deep();
+        let ranks = parallel::map(total.undecided.len(), |k| {
+            ranker.rank_at(&sampler.point(total.undecided[k]))
+        });
+        for (&i, r) in total.undecided.iter().zip(&ranks) {
+            if let Some(w) = &r.nonfinite {
+                total.nonfinite_count += 1;
+                if total.nonfinite.is_none_or(|d| i < d) {
+                    total.nonfinite = Some(i);
+                    nonfinite_word = Some(w.clone());
+                }
+                continue;
+            }
+            budget_hit |= r.budget_hit;
+            min_rank = min_rank.min(r.rank);
+            max_degree = max_degree.max(r.degree);
+            let s = if r.rank == n {
+                r.sigma_min
+            } else {
+                r.largest_rejected
+            };
+            if lower(s, i, total.min_sigma) {
+                total.min_sigma = (s, i);
+            }
+            if r.rank == n {
+                total.full += 1;
+                deepened += 1;
+            } else {
+                deficient += 1;
+                if deficient_state.is_none() {
+                    deficient_state = Some(sampler.point(i));
+                }
+            }
+        }
+    }
+    if overflow > 0 {
+        min_rank = min_rank.min(n.saturating_sub(1));
+    }
+    if nonfinite_word.is_none() && total.nonfinite.is_some() {
+        nonfinite_word = fast.as_ref().and_then(|f| {
+            let v = f.eval(&sampler.point(total.nonfinite.unwrap_or(0)));
+            v.iter()
+                .position(|c| c.iter().any(|a| !a.is_finite()))
+                .map(|k| f.words[k].to_string())
+        });
+    }
+    let closure = ranker.closure;
     AccessibilityReport {
-        samples: opts.samples,
-        min_rank: if opts.samples == 0 { 0 } else { total.min_rank },
+        samples,
+        min_rank: if samples == 0 {
+            closure.generic_rank
+        } else if min_rank == usize::MAX {
+            0
+        } else {
+            min_rank
+        },
         full_rank_count: total.full,
-        max_degree_needed: total.max_degree,
-        degree_generated: degree,
-        words_generated: set.len(),
+        max_degree_needed: if samples == 0 {
+            closure.degree
+        } else {
+            max_degree
+        },
+        degree_generated: closure.degree,
+        words_generated: closure.pool.len(),
         spanning: fast.map(|f| f.words).unwrap_or_default(),
         min_sigma_min: if total.min_sigma.0.is_finite() {
             total.min_sigma.0
@@ -288,7 +402,14 @@ pub fn sampled_accessibility(
             sampler.point(total.min_sigma.1)
         },
         fast_path: total.fast,
-        deficient_state: total.deficient.map(|i| sampler.point(i)),
+        deepened,
+        deficient,
+        deficient_state,
+        budget_hit,
+        nonfinite: total.nonfinite_count,
+        nonfinite_state: total.nonfinite.map(|i| sampler.point(i)),
+        nonfinite_word,
+        closure,
     }
 }
 

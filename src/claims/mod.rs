@@ -1,0 +1,3 @@
+//! One place that turns the typed outcomes of the analyses into claims, evidence and prose.
+
+pub mod controllability;
