@@ -424,7 +424,7 @@ pub fn second_order_multi_input(
     let mut cands: Vec<Vec<f64>> = (0..p)
         .map(|k| (0..p).map(|j| if j == k { 1.0 } else { 0.0 }).collect())
         .collect();
-    let mut rng = crate::rng::Rng::new(0x5ec0_0d, p as u64);
+    let mut rng = crate::rng::Rng::new(0x005e_c00d, p as u64);
     cands.extend((0..if p > 1 { QUADRATIC_CANDIDATES } else { 0 }).map(|_| rng.unit_vector(p)));
     let tried = cands.len();
     let tol = SPAN_RTOL * scale;

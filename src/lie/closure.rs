@@ -259,7 +259,7 @@ fn vanishes(g: &Field, vals: &[Vec<f64>]) -> bool {
 /// rank-raising brackets, at probe states of the box `[low, high]`.
 pub fn grow(generators: &[Field], low: &[f64], high: &[f64], opts: &ClosureOptions) -> Closure {
     let n = low.len();
-    let sampler = StateSampler::new(low, high, opts.seed ^ 0xC105_ED);
+    let sampler = StateSampler::new(low, high, opts.seed ^ 0x00C1_05ED);
     let points: Vec<Vec<f64>> = (0..opts.probes.max(1)).map(|i| sampler.point(i)).collect();
     let gen_tape = Tape::compile(&generators.iter().flatten().cloned().collect::<Vec<_>>());
     let mut nonfinite = Vec::new();
