@@ -1,3 +1,4 @@
-//! Claims, evidence and prose written from the typed outcomes of [`crate::analyses`].
+//! One place that turns the typed outcomes of the analyses into claims, evidence and prose.
 
+pub mod controllability;
 pub mod periodic;
