@@ -15,6 +15,7 @@ pub fn verify_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<RunResu
         .extend(crate::controllability::generic_checks(sys, cfg)?);
     part.claims
         .extend(crate::lyapunov::model::roa_claim_for_model(model, cfg)?);
+    part.extend(crate::claims::flat::flat_part(model, cfg)?);
     Ok(RunResults {
         schema: 1,
         tool: Tool::default(),

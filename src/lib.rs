@@ -11,6 +11,7 @@
 //! `results.json`, `report.md`, `report.pdf` and the figures.
 
 pub mod averaging;
+pub mod claims;
 pub mod config;
 pub mod controllability;
 pub mod error;

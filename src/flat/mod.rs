@@ -7,7 +7,9 @@
 //! `crate::models::x4_flyer::tracking`.
 
 pub mod flatmap;
+pub mod inversion;
 pub mod jet;
+pub mod model;
 pub mod reference;
 pub mod roots;
 pub mod tracking;

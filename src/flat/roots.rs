@@ -11,10 +11,12 @@
 //!    that `f^(m-1)` has a root there (refined by bisection on `f^(m-1)`, a simple root) at which
 //!    `f, ..., f^(m-1)` all vanish to tolerance.
 //!
-//! Limitation: roots closer together than two grid cells are reported once (with the larger
-//! multiplicity); two simple roots inside one cell are seen only if the stationary point
-//! between them lies below tolerance. Choose `grid` finer than the smallest root separation of
-//! interest. Bisection never leaves its bracket, so a reported root lies inside the interval.
+//! Candidates that refine to the same root are reported once: two roots are merged only when
+//! `|f|` stays below tolerance at the midpoint between them (indistinguishable at this
+//! tolerance), never merely because they are close. Limitation: two simple roots inside one
+//! grid cell give no sign change on the grid and are seen only through the stationary point
+//! between them; choose `grid` finer than the smallest root separation of interest. Bisection
+//! never leaves its bracket, so a reported root lies inside the interval.
 
 use super::FlatError;
 use super::jet::Jet;
@@ -147,10 +149,12 @@ pub fn find_roots(
                 break;
             }
         }
-        if roots
-            .last()
-            .is_some_and(|r| (r.t - best.t).abs() <= 2.0 * h)
-        {
+        // The same root reached from two candidates (e.g. an end and the adjacent cell): merged
+        // only when |f| stays below tolerance between them, so that two distinct roots closer
+        // than a grid cell (with f away from zero between them) are both kept.
+        if roots.last().is_some_and(|r| {
+            (r.t - best.t).abs() <= 2.0 * h && value(0.5 * (r.t + best.t)).abs() <= ftol
+        }) {
             let last = roots.last_mut().expect("checked non-empty");
             if best.multiplicity > last.multiplicity {
                 *last = best;

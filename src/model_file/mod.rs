@@ -44,6 +44,7 @@
 //! `low <= high`; the equilibrium really is one (see [`EQUILIBRIUM_REL_TOL`]); `[roa]` only on
 //! polynomial dynamics ([`is_polynomial`]).
 
+pub mod flat;
 mod lexer;
 pub mod parser;
 pub mod print;
@@ -89,6 +90,8 @@ pub struct ModelFile {
     pub roa: Option<RoaSpec>,
     /// The file name as given (used in messages and reports).
     pub path: String,
+    /// `[flat]`, `[reference]`, `[tracking]` (format version 2), parsed by [`flat`].
+    pub flat: Option<flat::FlatSections>,
 }
 
 /// Default degree of a searched Lyapunov function: quadratic, the classical choice, and the
@@ -161,7 +164,7 @@ pub fn to_source(e: &Expr, names: &[String]) -> String {
     tree_to_source(&Tree::from_expr(e), names)
 }
 
-const TOP_KEYS: [&str; 9] = [
+const TOP_KEYS: [&str; 13] = [
     "name",
     "description",
     "states",
@@ -171,6 +174,10 @@ const TOP_KEYS: [&str; 9] = [
     "equilibrium",
     "sampling",
     "roa",
+    "time",
+    "flat",
+    "reference",
+    "tracking",
 ];
 const EQUILIBRIUM_KEYS: [&str; 2] = ["state", "input"];
 const SAMPLING_KEYS: [&str; 2] = ["low", "high"];
@@ -578,6 +585,7 @@ impl Ctx<'_> {
         };
 
         self.check_equilibrium(&f, &state_names, &x_eq, &u_eq, eq_span.as_ref(), dyn_items)?;
+        let flat = self.flat_sections(doc, &state_names, &input_names, &param_values)?;
 
         let mut system = System::new(
             name,
@@ -594,6 +602,7 @@ impl Ctx<'_> {
             system,
             roa,
             path: self.file.to_string(),
+            flat,
         })
     }
 

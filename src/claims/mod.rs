@@ -1,0 +1,3 @@
+//! Turning typed outcomes into claims, evidence and prose (one module per area).
+
+pub mod flat;
