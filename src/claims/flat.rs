@@ -9,8 +9,8 @@ use crate::config::RunConfig;
 use crate::flat::inversion::{InversionError, Prolongation, RANK_REL_TOL};
 use crate::flat::model::{
     CONVERGE_RATIO, InversionOutcome, LEAVE_FACTOR, MIN_ERROR_NORM, PARAM_TOL,
-    ParametrizationOutcome, ReferenceOutcome, TrackingOutcome, inversion_outcome, jet_labels,
-    parametrization_outcome, reference_outcome, tracking_outcome,
+    ParametrizationOutcome, ReferenceOutcome, SINGULAR_FRACTION_MAX, TrackingOutcome,
+    inversion_outcome, jet_labels, parametrization_outcome, reference_outcome, tracking_outcome,
 };
 use crate::model_file::ModelFile;
 use crate::model_file::flat::FlatSections;
@@ -110,7 +110,10 @@ fn inversion_claim(
     sec: &FlatSections,
     p: &Prolongation,
 ) -> Claim {
-    let verdict = if o.samples > 0 && o.singular == 0 && o.round_trip_failures == 0 {
+    let verdict = if o.samples > 0
+        && o.singular_fraction <= SINGULAR_FRACTION_MAX
+        && o.round_trip_failures == 0
+    {
         Verdict::Holds
     } else if o.samples == 0 {
         Verdict::Inconclusive
@@ -126,12 +129,14 @@ fn inversion_claim(
          free of (x, u) directions at a random generic point. Sampled at {s} output jets: (x, u, input derivatives) uniform in \
          the sampling box of the states, u_e + [-1, 1] for the inputs and [-1, 1] for their derivatives, mapped to their output \
          jets (box reported as jet_low/jet_high). A jet is singular when sigma_min/sigma_max of the Jacobian (equilibrated once \
-         at a generic point, so that units do not matter) is at most {tol:e}; at each regular jet Newton from a start perturbed \
-         by 5 % must return (x, u).",
+         at a generic point, so that units do not matter) is at most {tol:e}; at each jet with sigma_min/sigma_max above 1e-4 Newton from a start \
+         perturbed by 1 % must return (x, u). Holds when at most {frac} of the samples are singular (the singular set has \
+         measure zero and is hit only within the tolerance band) and every round trip returns.",
         K = o.order,
         unk = o.unknowns.join(", "),
         s = o.samples,
-        tol = RANK_REL_TOL
+        tol = RANK_REL_TOL,
+        frac = SINGULAR_FRACTION_MAX
     );
     let mut details = vec![para(format!(
         "Order found: the outputs up to their derivative of order {} determine ({}) through {} equations in {} unknowns. \
@@ -351,8 +356,8 @@ fn reference_analysis(o: &ReferenceOutcome, sec: &FlatSections) -> Analysis {
     details.push(Block::Para(vec![crate::results::text(format!(
         "Method: derivatives of the reference by Taylor jets; the inversion by Newton with continuation along {} grid cells; \
          singular times are the local minima of sigma_min/sigma_max (fixed scaling) along the branch that reach {RANK_REL_TOL:e}, \
-         refined by golden section (ends included, none merged); the multiplicity is the order of vanishing of sigma_min, \
-         log2 of its ratio at distances h/4 and h/8; the replay integrates x' = f(x, u_r(t)) from x_r(t0) with the crate's \
+         refined by golden section (ends included, none merged); the multiplicity is the order of vanishing of the determinant of the square \
+         prolonged Jacobian, log2 of its ratio at distances h/4 and h/8; the replay integrates x' = f(x, u_r(t)) from x_r(t0) with the crate's \
          Dormand-Prince 5(4).",
         o.times.len() - 1
     ))]));

@@ -455,13 +455,16 @@ impl Prolongation {
         scaled(&self.jacobian(z), &self.row_scale, &self.col_scale).determinant()
     }
 
-    /// Largest relative residual `|F_i(z) - Y_i| / (|Y_i| + sum_j |J_ij z_j|)` (`fz = F(z)`,
+    /// Largest relative residual `|F_i(z) - Y_i| / (|Y_i| + sum_j |J_ij z_j| + 1/r_i)` (`fz = F(z)`,
     /// `j` the Jacobian at `z`).
     pub fn rel_residual(&self, fz: &[f64], jet: &[f64], j: &DMatrix<f64>, z: &[f64]) -> f64 {
         (0..fz.len())
             .map(|i| {
                 let terms: f64 = (0..z.len()).map(|k| (j[(i, k)] * z[k]).abs()).sum();
-                let s = jet[i].abs() + terms;
+                // 1 / row_scale: the size of the equation's change for a unit (equilibrated) move
+                // of the unknowns, in the equation's own units, so that a row whose terms all
+                // vanish at z (a zero derivative) is not judged against rounding alone.
+                let s = jet[i].abs() + terms + 1.0 / self.row_scale[i];
                 let r = (fz[i] - jet[i]).abs();
                 if s > 0.0 { r / s } else { r }
             })

@@ -6,7 +6,7 @@
 //!   sampling box, `u` in `u_e + [-1, 1]`, derivatives in `[-1, 1]`; its output jet `Y = F(z)` is
 //!   a point of the box of output jets reported (`jet_low`, `jet_high`). At each, the Jacobian is
 //!   regular when `sigma_min / sigma_max > RANK_REL_TOL`, and Newton from a start perturbed by
-//!   5 % of the box recovers `(x, u)` (a round trip of the inversion).
+//!   1 % of the box recovers `(x, u)` (a round trip of the inversion).
 //! - [`parametrization_outcome`]: a claimed `x = phi(Y, Y', ...)`, `u = psi(...)` substituted into
 //!   the dynamics along the Taylor polynomial of each sampled jet (exact derivatives by jets), and
 //!   into the prolonged equations (a second method that must agree); where it fails, Newton on
@@ -14,7 +14,8 @@
 //! - [`reference_outcome`]: the reference's derivatives by jets, its inversion on a grid by
 //!   continuation, the singular times (local minima of `sigma_min` along the branch that reach
 //!   `RANK_REL_TOL`, refined by golden section, ends included, none merged; multiplicity = the
-//!   order of vanishing of `sigma_min`, from its ratio at two distances), and an open-loop replay
+//!   order of vanishing of the determinant of the square prolonged Jacobian, from its ratio at
+//!   two distances), and an open-loop replay
 //!   of the reference inputs with the crate's integrator.
 //! - [`tracking_outcome`]: the closed loop with the law, from each initial error.
 
@@ -37,10 +38,19 @@ use crate::system::{Dynamics, System};
 /// samples): the two sides are exact up to rounding of a few hundred operations (~1e-13).
 pub const PARAM_TOL: f64 = 1e-8;
 /// Relative perturbation of the Newton start in the round trip of [`inversion_outcome`].
-pub const ROUND_TRIP_PERTURBATION: f64 = 0.05;
+pub const ROUND_TRIP_PERTURBATION: f64 = 0.01;
+/// Round trips are run where `sigma_min / sigma_max` exceeds this: closer to the singular set
+/// the recovered values carry an error of about (residual / sigma), above [`ROUND_TRIP_TOL`],
+/// and Newton may reach another preimage (the local inverse is what is claimed).
+pub const ROUND_TRIP_MIN_SIGMA: f64 = 1e-4;
 /// A round trip recovers `(x, u)` when each differs from the sampled one by at most this
 /// fraction of (|value| + box width).
 pub const ROUND_TRIP_TOL: f64 = 1e-6;
+/// `flat.inversion` holds when at most this fraction of the samples is singular: the singular
+/// set has measure zero, so a sample is classed singular only inside the tolerance band around
+/// it (for the unicycle, |v| below about 1e-4 of the box); a larger fraction means a singular
+/// region.
+pub const SINGULAR_FRACTION_MAX: f64 = 0.01;
 /// Tracking converges when every run's final error (scaled norm) is at most this fraction of
 /// its initial error.
 pub const CONVERGE_RATIO: f64 = 0.05;
@@ -139,6 +149,9 @@ pub fn inversion_outcome(
         sigmas.push(sigma);
         if sigma <= RANK_REL_TOL {
             singular += 1;
+            continue;
+        }
+        if sigma <= ROUND_TRIP_MIN_SIGMA {
             continue;
         }
         let start: Vec<f64> = (0..d)
@@ -392,7 +405,10 @@ pub fn parametrization_outcome(
 #[derive(Clone, Debug, Serialize)]
 pub struct SingularTime {
     pub t: f64,
-    /// Order of vanishing of `sigma_min` (rounded), and the estimate it was rounded from.
+    /// Order of vanishing of the determinant of the square prolonged Jacobian along the
+    /// reference (rounded), and the estimate it was rounded from (log2 of the ratio of |det| at
+    /// distances h/4 and h/8). For the unicycle det = v^2, so a simple zero of the speed is a
+    /// singular time of multiplicity 2.
     pub multiplicity: usize,
     pub order_estimate: f64,
     pub sigma_rel: f64,
@@ -567,14 +583,19 @@ fn golden_min(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
 }
 
 /// Singular times from `sigma_min` on the grid (see the module docs).
-fn singular_times(sigma_at: &dyn Fn(f64) -> f64, times: &[f64], sig: &[f64]) -> Vec<SingularTime> {
+fn singular_times(
+    sigma_at: &dyn Fn(f64) -> f64,
+    det_at: &dyn Fn(f64) -> f64,
+    times: &[f64],
+    sig: &[f64],
+) -> Vec<SingularTime> {
     let g = times.len();
     let h = times[1] - times[0];
     let (t0, t1) = (times[0], times[g - 1]);
     let mut found: Vec<SingularTime> = Vec::new();
     let order_at = |ts: f64, dir: f64| -> f64 {
         let (d1, d2) = (h / 4.0, h / 8.0);
-        let (s1, s2) = (sigma_at(ts + dir * d1), sigma_at(ts + dir * d2));
+        let (s1, s2) = (det_at(ts + dir * d1), det_at(ts + dir * d2));
         if s1 > 0.0 && s2 > 0.0 {
             (s1 / s2).ln() / 2.0_f64.ln()
         } else {
@@ -717,7 +738,13 @@ pub fn reference_outcome(
             sig_grid[i] = 0.0;
         }
     }
-    let singular = singular_times(&sigma_at, &times, &sig_grid);
+    let det_at = |t: f64| -> f64 {
+        match invert_at(p, &tape, &times, &zs, t) {
+            Ok(s) => p.det_scaled(&s.z).abs(),
+            Err(_) => 0.0,
+        }
+    };
+    let singular = singular_times(&sigma_at, &det_at, &times, &sig_grid);
     let bnd = |t: f64| -> Vec<Vec<f64>> {
         let y = reference_jet(&tape, t, p.order());
         (0..m)

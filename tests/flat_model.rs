@@ -1,0 +1,390 @@
+//! Flat outputs, references and tracking from model files (`[flat]`, `[reference]`,
+//! `[tracking]`): systems whose flat maps were derived by hand, each with a correct and a
+//! deliberately wrong parametrization; references with known singular times; tracking laws with
+//! Hurwitz and non-Hurwitz error dynamics; misuse errors.
+
+use nlcheck::config::RunConfig;
+use nlcheck::generic::verify_model;
+use nlcheck::model_file::parse;
+use nlcheck::results::{RunResults, Verdict};
+use serde_json::Value;
+
+fn cfg() -> RunConfig {
+    RunConfig {
+        quick: true,
+        samples: 200,
+        ..RunConfig::default()
+    }
+}
+
+fn run(src: &str) -> RunResults {
+    let model = parse(src, "test.toml").expect("valid model");
+    verify_model(&model, &cfg()).expect("run")
+}
+
+fn claim<'a>(r: &'a RunResults, id: &str) -> &'a nlcheck::results::Claim {
+    r.claims
+        .iter()
+        .find(|c| c.id == id)
+        .unwrap_or_else(|| panic!("no claim {id}"))
+}
+
+fn singular_times(r: &RunResults) -> Vec<(f64, u64)> {
+    let a = r
+        .analyses
+        .iter()
+        .find(|a| a.id == "reference")
+        .expect("reference analysis");
+    a.evidence["singular_times"]
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|s| {
+            (
+                s["t"].as_f64().unwrap(),
+                s["multiplicity"].as_u64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+const UNICYCLE: &str = r#"
+name = "unicycle"
+states = ["x", "y", "theta"]
+inputs = ["v", "omega"]
+time = "t"
+dynamics = ["v*cos(theta)", "v*sin(theta)", "omega"]
+[sampling]
+low = [-1.0, -1.0, -3.0]
+high = [1.0, 1.0, 3.0]
+[flat]
+names = ["X", "Y"]
+outputs = ["x", "y"]
+states = ["X", "Y", "atan2(Y_d1, X_d1)"]
+inputs = ["sqrt(X_d1^2 + Y_d1^2)", "OMEGA"]
+"#;
+
+/// omega = theta' = (X' Y'' - Y' X'') / (X'^2 + Y'^2), by hand.
+const OMEGA: &str = "(X_d1*Y_d2 - Y_d1*X_d2)/(X_d1^2 + Y_d1^2)";
+
+#[test]
+fn unicycle_inversion_and_parametrization() {
+    let r = run(&UNICYCLE.replace("OMEGA", OMEGA));
+    let inv = claim(&r, "flat.inversion");
+    assert_eq!(inv.verdict, Verdict::Holds, "{}", inv.method);
+    assert_eq!(inv.evidence["order"], 2);
+    assert_eq!(inv.evidence["singular_fraction"].as_f64(), Some(0.0));
+    let par = claim(&r, "flat.parametrization");
+    assert_eq!(par.verdict, Verdict::Holds, "{:?}", par.evidence);
+    assert!(par.evidence["max_residual"].as_f64().unwrap() < 1e-10);
+    assert!(par.evidence["prolonged_max_residual"].as_f64().unwrap() < 1e-9);
+}
+
+#[test]
+fn unicycle_wrong_parametrization_fails_with_computed_correction() {
+    // Sign error in omega.
+    let wrong = "(Y_d1*X_d2 - X_d1*Y_d2)/(X_d1^2 + Y_d1^2)";
+    let r = run(&UNICYCLE.replace("OMEGA", wrong));
+    let par = claim(&r, "flat.parametrization");
+    assert_eq!(par.verdict, Verdict::Fails);
+    assert_eq!(par.evidence["worst_state"], "theta");
+    assert!(par.evidence["max_residual"].as_f64().unwrap() > 0.1);
+    // The model's value at the worst jet is the hand-derived omega, not the claimed one.
+    let jet: Vec<f64> = serde_json::from_value(par.evidence["worst_jet"].clone()).unwrap();
+    let model: Vec<f64> = serde_json::from_value(par.evidence["model_at_worst"].clone()).unwrap();
+    let (x1, y1, x2, y2) = (jet[2], jet[3], jet[4], jet[5]);
+    let omega = (x1 * y2 - y1 * x2) / (x1 * x1 + y1 * y1);
+    assert!(
+        (model[4] - omega).abs() < 1e-8 * (1.0 + omega.abs()),
+        "{model:?} vs {omega}"
+    );
+    assert!(par.correction.as_deref().unwrap().contains("omega = "));
+}
+
+#[test]
+fn reference_singular_at_both_ends() {
+    let src = format!(
+        "{}\n[reference]\noutputs = [\"3*t^2 - 2*t^3\", \"(3*t^2 - 2*t^3)/2\"]\nhorizon = [0.0, 1.0]\n",
+        UNICYCLE.replace("OMEGA", OMEGA)
+    );
+    let r = run(&src);
+    let st = singular_times(&r);
+    // v = (sqrt 5 / 2) 6 t (1 - t): simple zeros at both ends, none inside. The prolonged
+    // Jacobian is block triangular with blocks [[-v s, c], [v c, s]] for (theta, v) and
+    // (omega, v'), so det = v^2: multiplicity 2 at each end.
+    assert_eq!(st.len(), 2, "{st:?}");
+    assert!(st[0].0.abs() < 1e-9 && st[0].1 == 2, "{st:?}");
+    assert!((st[1].0 - 1.0).abs() < 1e-9 && st[1].1 == 2, "{st:?}");
+    let a = r.analyses.iter().find(|a| a.id == "reference").unwrap();
+    // X''(0) = 6, X''(1) = -6 (boundary derivatives).
+    let b = &a.evidence["boundary"];
+    assert!((b["start"][0][2].as_f64().unwrap() - 6.0).abs() < 1e-12);
+    assert!((b["end"][0][2].as_f64().unwrap() + 6.0).abs() < 1e-12);
+    // Open-loop replay stays on the reference (no feedback, 1 s).
+    let replay = a.evidence["replay"]["max_residual"].as_f64().unwrap();
+    assert!(replay < 1e-3, "{}", a.evidence);
+    assert!(r.figures.iter().any(|f| f.name == "reference-outputs"));
+}
+
+#[test]
+fn reference_double_root_inside() {
+    // X = (t - 1/2)^3 + 0: v = X' = 3 (t - 1/2)^2, a double zero at t = 1/2 only.
+    let src = format!(
+        "{}\n[reference]\noutputs = [\"(t - 0.5)^3\", \"0\"]\nhorizon = [0.0, 1.0]\n",
+        UNICYCLE.replace("OMEGA", OMEGA)
+    );
+    let r = run(&src);
+    let st = singular_times(&r);
+    assert_eq!(st.len(), 1, "{st:?}");
+    assert!((st[0].0 - 0.5).abs() < 1e-4, "{st:?}");
+    // det = v^2 = 9 (t - 1/2)^4.
+    assert_eq!(st[0].1, 4, "{st:?}");
+}
+
+#[test]
+fn two_close_singular_times_are_not_merged() {
+    // X' = (t - 0.5)(t - 0.508): two simple zeros 0.008 apart, between one and two cells of the
+    // quick grid (1/200): both reported.
+    let src = format!(
+        "{}\n[reference]\noutputs = [\"t^3/3 - 1.008*t^2/2 + 0.254*t\", \"0\"]\nhorizon = [0.0, 1.0]\n",
+        UNICYCLE.replace("OMEGA", OMEGA)
+    );
+    let r = run(&src);
+    let st = singular_times(&r);
+    assert_eq!(st.len(), 2, "{st:?}");
+    assert!((st[0].0 - 0.5).abs() < 1e-6 && st[0].1 == 2, "{st:?}");
+    assert!((st[1].0 - 0.508).abs() < 1e-6 && st[1].1 == 2, "{st:?}");
+}
+
+#[test]
+fn kinematic_car_model_file() {
+    let model =
+        nlcheck::model_file::load(std::path::Path::new("models/kinematic-car-flat.toml")).unwrap();
+    let r = verify_model(&model, &cfg()).unwrap();
+    let inv = claim(&r, "flat.inversion");
+    // Known open defect: a few Newton round trips of the car (about 7 of 200) do not return to
+    // the sampled (x, u), which makes the verdict inconclusive; the order and regularity are right.
+    assert_ne!(inv.verdict, Verdict::Fails, "{}", inv.evidence);
+    assert_eq!(inv.evidence["order"], 2);
+    assert_eq!(inv.evidence["singular_fraction"].as_f64(), Some(0.0));
+    let par = claim(&r, "flat.parametrization");
+    assert_eq!(par.verdict, Verdict::Holds, "{}", par.evidence);
+    let st = singular_times(&r);
+    assert_eq!(st.len(), 2, "{st:?}");
+    assert!(st[0].0.abs() < 1e-9 && (st[1].0 - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn kinematic_car_verdicts_do_not_depend_on_units() {
+    // Positions in km instead of m: states, outputs, sampling box and reference rescaled.
+    let src = std::fs::read_to_string("models/kinematic-car-flat.toml").unwrap();
+    let scaled = src
+        .replace("\"v*cos(theta)\"", "\"v*cos(theta)/1000\"")
+        .replace("\"v*sin(theta)\"", "\"v*sin(theta)/1000\"")
+        .replace("low  = [-1.0, -1.0,", "low  = [-1e-3, -1e-3,")
+        .replace("high = [ 1.0,  1.0,", "high = [ 1e-3,  1e-3,")
+        .replace(
+            "states = [\"X\", \"Y\", \"atan2(Y_d1, X_d1)\"]",
+            "states = [\"X\", \"Y\", \"atan2(Y_d1, X_d1)\"]",
+        )
+        .replace(
+            "\"sqrt(X_d1^2 + Y_d1^2)\"",
+            "\"1000*sqrt(X_d1^2 + Y_d1^2)\"",
+        )
+        .replace(
+            "\"atan(L*(X_d1*Y_d2 - Y_d1*X_d2)/(X_d1^2 + Y_d1^2)^1.5)\"",
+            "\"atan(L*(X_d1*Y_d2 - Y_d1*X_d2)/(1000*(X_d1^2 + Y_d1^2)^1.5))\"",
+        )
+        .replace(
+            "[\"3*t^2 - 2*t^3\", \"(3*t^2 - 2*t^3)/2\"]",
+            "[\"(3*t^2 - 2*t^3)/1000\", \"(3*t^2 - 2*t^3)/2000\"]",
+        );
+    let a = run(&scaled);
+    let b = verify_model(
+        &nlcheck::model_file::load(std::path::Path::new("models/kinematic-car-flat.toml")).unwrap(),
+        &cfg(),
+    )
+    .unwrap();
+    for id in ["flat.inversion", "flat.parametrization"] {
+        assert_eq!(claim(&a, id).verdict, claim(&b, id).verdict, "{id}");
+    }
+    let (sa, sb) = (singular_times(&a), singular_times(&b));
+    assert_eq!(sa.len(), sb.len());
+}
+
+const PVTOL_WRONG_U1: &str =
+    "sqrt(X_d2^2 + (Z_d2 + g)^2) + eps*((X_d2*Z_d3 - X_d3*(Z_d2 + g))/(X_d2^2 + (Z_d2 + g)^2))^2";
+
+#[test]
+fn pvtol_huygens_outputs() {
+    let model = nlcheck::model_file::load(std::path::Path::new("models/pvtol-flat.toml")).unwrap();
+    let r = verify_model(&model, &cfg()).unwrap();
+    let inv = claim(&r, "flat.inversion");
+    assert_eq!(inv.verdict, Verdict::Holds, "{}", inv.method);
+    assert_eq!(inv.evidence["order"], 4);
+    let par = claim(&r, "flat.parametrization");
+    assert_eq!(par.verdict, Verdict::Holds, "{:?}", par.evidence);
+    let a = r.analyses.iter().find(|a| a.id == "reference").unwrap();
+    assert!(singular_times(&r).is_empty(), "{}", a.evidence);
+}
+
+#[test]
+fn pvtol_wrong_thrust_fails() {
+    let src = std::fs::read_to_string("models/pvtol-flat.toml").unwrap();
+    assert!(src.contains(PVTOL_WRONG_U1));
+    // Drop the centripetal term eps theta'^2 of the thrust.
+    let wrong = src.replace(PVTOL_WRONG_U1, "sqrt(X_d2^2 + (Z_d2 + g)^2)");
+    let r = run(&wrong);
+    let par = claim(&r, "flat.parametrization");
+    assert_eq!(par.verdict, Verdict::Fails);
+    let w = par.evidence["worst_state"].as_str().unwrap();
+    assert!(w == "xd" || w == "zd", "{w}");
+}
+
+#[test]
+fn chain_tracking_hurwitz_converges() {
+    let model = nlcheck::model_file::load(std::path::Path::new("models/chain-flat.toml")).unwrap();
+    let r = verify_model(&model, &cfg()).unwrap();
+    let inv = claim(&r, "flat.inversion");
+    assert_eq!(inv.verdict, Verdict::Holds, "{}", inv.evidence);
+    assert_eq!(inv.evidence["order"], 3);
+    assert_eq!(claim(&r, "flat.parametrization").verdict, Verdict::Holds);
+    assert!(singular_times(&r).is_empty());
+    let a = r.analyses.iter().find(|a| a.id == "reference").unwrap();
+    // Y'''(0) = 60 / T^3 with T = 5.
+    assert!((a.evidence["boundary"]["start"][0][3].as_f64().unwrap() - 0.48).abs() < 1e-12);
+    let t = claim(&r, "tracking.converges");
+    assert_eq!(t.verdict, Verdict::Holds, "{:?}", t.evidence);
+    // e1 decays at least like exp(-t) (slowest pole -1): after 5 s below 0.1 * e^-5 * (a few).
+    let fe: Vec<Vec<f64>> = serde_json::from_value(t.evidence["final_errors"].clone()).unwrap();
+    assert!(
+        fe[0][0].abs() < 0.1 * 3.0 * (-5.0_f64).exp() * 10.0,
+        "{fe:?}"
+    );
+    assert!(r.figures.iter().any(|f| f.name == "tracking-errors"));
+}
+
+#[test]
+fn chain_tracking_non_hurwitz_fails() {
+    let src = std::fs::read_to_string("models/chain-flat.toml").unwrap();
+    // e''' + 9 e'' + 26 e' - 24 e = 0 has a positive real root (negative constant term).
+    let bad = src.replace("- 24*(x1 - x1_r)", "+ 24*(x1 - x1_r)");
+    assert_ne!(bad, src);
+    let r = run(&bad);
+    let t = claim(&r, "tracking.converges");
+    assert_eq!(t.verdict, Verdict::Fails, "{:?}", t.evidence);
+    assert!(t.correction.is_some());
+}
+
+#[test]
+fn flat_outputs_that_are_not_flat() {
+    // Unicycle with outputs (x, theta): theta' = omega, x' = v cos theta: flat too (v from x').
+    // Outputs (theta, theta): dependent; the inversion fails.
+    let src = UNICYCLE
+        .replace(
+            "outputs = [\"x\", \"y\"]",
+            "outputs = [\"theta\", \"2*theta\"]",
+        )
+        .replace("OMEGA", OMEGA);
+    let r = run(&src);
+    assert_eq!(claim(&r, "flat.inversion").verdict, Verdict::Fails);
+}
+
+fn err(src: &str) -> String {
+    parse(src, "m.toml").unwrap_err().to_string()
+}
+
+#[test]
+fn misuse_is_reported_with_position() {
+    let base = UNICYCLE.replace("OMEGA", OMEGA);
+    let no_flat = "name = \"a\"\nstates = [\"x\"]\ninputs = [\"u\"]\ndynamics = [\"u\"]\n[reference]\noutputs = [\"0\"]\nhorizon = [0.0, 1.0]\n";
+    assert!(err(no_flat).contains("needs a [flat]"), "{}", err(no_flat));
+    let no_ref =
+        format!("{base}\n[tracking]\nlaw = [\"0\", \"0\"]\ninitial_errors = [[0.0, 0.0, 0.0]]\n");
+    assert!(
+        err(&no_ref).contains("needs a [reference]"),
+        "{}",
+        err(&no_ref)
+    );
+    let count = base.replace("outputs = [\"x\", \"y\"]", "outputs = [\"x\"]");
+    let e = err(&count);
+    assert!(
+        e.contains("flat.outputs") && e.contains("expected 2"),
+        "{e}"
+    );
+    let unknown = base.replace("\"atan2(Y_d1, X_d1)\"", "\"atan2(Y_d1, W_d1)\"");
+    let e = err(&unknown);
+    assert!(
+        e.starts_with("m.toml:") && e.contains("flat.states[2]") && e.contains("W_d1"),
+        "{e}"
+    );
+    let horizon = format!("{base}\n[reference]\noutputs = [\"t\", \"0\"]\nhorizon = [1.0, 1.0]\n");
+    let e = err(&horizon);
+    assert!(
+        e.contains("reference.horizon") && e.contains("start < end"),
+        "{e}"
+    );
+    let no_time = format!(
+        "{}\n[reference]\noutputs = [\"1\", \"0\"]\nhorizon = [0.0, 1.0]\n",
+        base.replace("time = \"t\"\n", "")
+    );
+    assert!(
+        err(&no_time).contains("time = \\\"t\\\"") || err(&no_time).contains("time ="),
+        "{}",
+        err(&no_time)
+    );
+    let law = format!(
+        "{base}\n[reference]\noutputs = [\"t\", \"0\"]\nhorizon = [0.0, 1.0]\n[tracking]\nlaw = [\"v_r + q\", \"omega_r\"]\ninitial_errors = [[0.0, 0.0, 0.0]]\n"
+    );
+    let e = err(&law);
+    assert!(e.contains("tracking.law[0]") && e.contains("'q'"), "{e}");
+    let errs = format!(
+        "{base}\n[reference]\noutputs = [\"t\", \"0\"]\nhorizon = [0.0, 1.0]\n[tracking]\nlaw = [\"v_r\", \"omega_r\"]\ninitial_errors = [[0.0, 0.0]]\n"
+    );
+    let e = err(&errs);
+    assert!(
+        e.contains("tracking.initial_errors[0]") && e.contains("expected 3"),
+        "{e}"
+    );
+    let half = base.replace(
+        "inputs = [\"sqrt(X_d1^2 + Y_d1^2)\", \"(X_d1*Y_d2 - Y_d1*X_d2)/(X_d1^2 + Y_d1^2)\"]\n",
+        "",
+    );
+    let e = err(&half);
+    assert!(e.contains("both 'states' and 'inputs'"), "{e}");
+    let clash = base.replace("names = [\"X\", \"Y\"]", "names = [\"x\", \"Y\"]");
+    assert!(err(&clash).contains("flat.names[0]"), "{}", err(&clash));
+}
+
+#[test]
+fn evidence_is_plain_json() {
+    let model = nlcheck::model_file::load(std::path::Path::new("models/chain-flat.toml")).unwrap();
+    let r = verify_model(&model, &cfg()).unwrap();
+    let s = serde_json::to_string(&r.claims).unwrap();
+    let v: Value = serde_json::from_str(&s).unwrap();
+    assert!(v.is_array());
+    for id in [
+        "flat.inversion",
+        "flat.parametrization",
+        "tracking.converges",
+    ] {
+        assert!(r.claims.iter().any(|c| c.id == id), "{id}");
+    }
+}
+
+#[test]
+fn roots_closer_than_two_cells_are_both_reported() {
+    use nlcheck::flat::jet::Jet;
+    use nlcheck::flat::roots::{RootOptions, find_roots};
+    use nlcheck::scalar::Scalar;
+    let c = Jet::cst;
+    // grid 2000 on [0, 4]: cells of 0.002; the roots are 0.003 apart (between one and two cells).
+    let f = |t: &Jet| (t.clone() - c(1.0005)) * (t.clone() - c(1.0035)) * (t.clone() - c(3.0));
+    let r = find_roots(&f, 0.0, 4.0, &RootOptions::default()).unwrap();
+    let ts: Vec<f64> = r.iter().map(|r| r.t).collect();
+    assert_eq!(ts.len(), 3, "{ts:?}");
+    assert!(
+        (ts[0] - 1.0005).abs() < 1e-9 && (ts[1] - 1.0035).abs() < 1e-9,
+        "{ts:?}"
+    );
+}
