@@ -184,10 +184,6 @@ fn kinematic_car_verdicts_do_not_depend_on_units() {
         .replace("low  = [-1.0, -1.0,", "low  = [-1e-3, -1e-3,")
         .replace("high = [ 1.0,  1.0,", "high = [ 1e-3,  1e-3,")
         .replace(
-            "states = [\"X\", \"Y\", \"atan2(Y_d1, X_d1)\"]",
-            "states = [\"X\", \"Y\", \"atan2(Y_d1, X_d1)\"]",
-        )
-        .replace(
             "\"sqrt(X_d1^2 + Y_d1^2)\"",
             "\"1000*sqrt(X_d1^2 + Y_d1^2)\"",
         )
