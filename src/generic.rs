@@ -39,6 +39,7 @@ pub fn verify_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<RunResu
     if let Some(cl) = crate::closed_loop::ClosedLoop::from_model(model) {
         part.extend(crate::claims::periodic::closed_loop_part(&cl, cfg)?);
     }
+    part.extend(crate::claims::flat::flat_part(model, cfg)?);
     Ok(RunResults {
         schema: 1,
         tool: Tool::default(),

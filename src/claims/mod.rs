@@ -1,4 +1,5 @@
 //! One place that turns the typed outcomes of the analyses into claims, evidence and prose.
 
 pub mod controllability;
+pub mod flat;
 pub mod periodic;

@@ -176,7 +176,9 @@ pub fn nonsmooth_term(e: &crate::expr::Expr, var: usize, point: &[f64]) -> crate
             | Node::Mul(a, b)
             | Node::Div(a, b)
             | Node::Pow(a, b)
-            | Node::Atan2(a, b) => vec![a.clone(), b.clone()],
+            | Node::Atan2(a, b)
+            | Node::Cmp(_, a, b) => vec![a.clone(), b.clone()],
+            Node::If(c, a, b) => vec![c.clone(), a.clone(), b.clone()],
         };
         match children.into_iter().find(|c| bad(c)) {
             Some(c) => cur = c,

@@ -8,7 +8,9 @@
 
 pub mod compare;
 pub mod flatmap;
+pub mod inversion;
 pub mod jet;
+pub mod model;
 pub mod reference;
 pub mod roots;
 pub mod tracking;

@@ -44,6 +44,7 @@
 //! `low <= high`; the equilibrium really is one (see [`EQUILIBRIUM_REL_TOL`]); `[roa]` only on
 //! polynomial dynamics ([`is_polynomial`]).
 
+pub mod flat;
 mod lexer;
 pub mod parser;
 pub mod print;
@@ -96,6 +97,8 @@ pub struct ModelFile {
     /// The format-version-2 sections (`time`, `[definitions]`, `[feedback]`, `[periodic]`,
     /// `[gains]`), if the file has any of them.
     pub loop_spec: Option<LoopSpec>,
+    /// `[flat]`, `[reference]`, `[tracking]` (format version 2), parsed by [`flat`].
+    pub flat: Option<flat::FlatSections>,
 }
 
 /// Default degree of a searched Lyapunov function: quadratic, the classical choice, and the
@@ -661,6 +664,7 @@ impl Ctx<'_> {
                 )?;
             }
         }
+        let flat = self.flat_sections(doc, &state_names, &input_names, &param_values)?;
 
         let sys_f = match v2_f {
             Some(e) => e,
@@ -678,6 +682,7 @@ impl Ctx<'_> {
             path: self.file.to_string(),
             time: loop_spec.as_ref().and_then(|l| l.time.clone()),
             loop_spec,
+            flat,
         })
     }
 
