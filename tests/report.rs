@@ -697,7 +697,7 @@ fn every_plot_kind_renders_to_svg_and_png() {
 
 #[test]
 fn unplottable_numbers_are_left_out() {
-    let fig = Figure {
+    let line = |points: Vec<(f64, f64)>, log_y: bool| Figure {
         name: "wild".into(),
         caption: String::new(),
         plot: Plot::Lines(LinePlot {
@@ -705,27 +705,61 @@ fn unplottable_numbers_are_left_out() {
             y_label: "x [m]".into(),
             series: vec![Series {
                 label: "x".into(),
-                points: vec![
-                    (0.0, 1.0),
-                    (1.0, f64::NAN),
-                    (2.0, 1e300),
-                    (f64::INFINITY, 0.0),
-                    (3.0, -1e-300),
-                ],
+                points,
                 style: SeriesStyle::Line,
             }],
-            log_y: true,
+            log_y,
             ..Default::default()
         }),
     };
-    assert!(report::render_figure_svg(&fig).is_ok());
-    assert!(report::render_figure_png(&fig).is_ok());
+    let wild = vec![
+        (0.0, 1.0),
+        (1.0, f64::NAN),
+        (2.0, 10.0),
+        (f64::INFINITY, 0.0),
+        (3.0, 100.0),
+        (4.0, 1e300),
+        (5.0, -1e-300),
+        (6.0, 1000.0),
+    ];
+    // What can be drawn: finite and below the plot's magnitude cap; on a log axis also positive.
+    let linear = vec![
+        (0.0, 1.0),
+        (2.0, 10.0),
+        (3.0, 100.0),
+        (5.0, -1e-300),
+        (6.0, 1000.0),
+    ];
+    let log = vec![(0.0, 1.0), (2.0, 10.0), (3.0, 100.0), (6.0, 1000.0)];
+    for (log_y, clean) in [(false, linear), (true, log)] {
+        let (w, c) = (line(wild.clone(), log_y), line(clean, log_y));
+        let svg = report::render_figure_svg(&w).unwrap();
+        // The wild series is drawn exactly as the series of its plottable points: the others
+        // change neither the axes nor the line.
+        assert_eq!(
+            svg,
+            report::render_figure_svg(&c).unwrap(),
+            "log_y = {log_y}"
+        );
+        assert_eq!(
+            report::render_figure_png(&w).unwrap(),
+            report::render_figure_png(&c).unwrap(),
+            "log_y = {log_y}"
+        );
+        for bad in ["NaN", "inf", "e300"] {
+            assert!(!svg.contains(bad), "log_y = {log_y}: `{bad}` in the SVG");
+        }
+    }
     let empty = Figure {
         name: "empty".into(),
         caption: String::new(),
         plot: Plot::Panels(vec![]),
     };
-    assert!(report::render_figure_svg(&empty).is_ok());
+    assert!(
+        report::render_figure_svg(&empty)
+            .unwrap()
+            .starts_with("<svg")
+    );
 }
 
 trait PlotTitle {
@@ -741,4 +775,43 @@ impl PlotTitle for Figure {
             Plot::Regions(r) => r.title.clone(),
         }
     }
+}
+
+#[test]
+fn a_model_report_speaks_of_properties_and_findings_not_errata() {
+    let paper = example();
+    let mut model = example();
+    model.subject = "my-pendulum".into();
+    let (pm, mm) = (
+        report::render_markdown(&paper),
+        report::render_markdown(&model),
+    );
+    let (pt, mt) = (report::typst_source(&paper), report::typst_source(&model));
+    for (text, what) in [(&pm, "paper markdown"), (&pt, "paper typst")] {
+        assert!(
+            text.contains("Statement (as printed).") && text.contains("Errata"),
+            "{what}"
+        );
+        assert!(!text.contains("Property checked"), "{what}");
+    }
+    for (text, what) in [(&mm, "model markdown"), (&mt, "model typst")] {
+        for paper_word in ["as printed", "Errata", "Corrected statement", "Printed:"] {
+            assert!(!text.contains(paper_word), "{what}: `{paper_word}`");
+        }
+        assert!(
+            text.contains("Property checked.")
+                && text.contains("Finding (established by the toolkit).")
+                && text.contains("Summary of findings"),
+            "{what}"
+        );
+    }
+    // the failed claims are listed under the findings, one entry per failure
+    let findings = mm.split("## Summary of findings").nth(1).unwrap();
+    let failed = model
+        .claims
+        .iter()
+        .filter(|c| c.verdict == Verdict::Fails)
+        .count();
+    assert_eq!(findings.matches("*Finding:*").count(), failed);
+    assert!(mm.contains("[Summary of findings](#summary-of-findings)"));
 }

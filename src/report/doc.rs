@@ -80,6 +80,84 @@ pub const VERDICT_GUIDE: [(Verdict, &str); 3] = [
     ),
 ];
 
+/// The text of "How to read a verdict" for a model file: the user's own system, whose
+/// properties are findings (nothing was printed, so nothing is corrected).
+pub const VERDICT_GUIDE_MODEL: [(Verdict, &str); 3] = [
+    (
+        Verdict::Holds,
+        "The toolkit established the property by computation on the model. The method says what \
+         was derived, sampled or solved, how finely, and with which tolerance; every number it \
+         relies on is in the evidence. A sampled check that holds covers the samples and grid \
+         stated, not every point of the space.",
+    ),
+    (
+        Verdict::Fails,
+        "The toolkit established that the system does not have the property: the evidence holds \
+         the counterexample, the violated necessary condition or the number that shows it. The \
+         section then states what the toolkit found instead, and the summary of findings at the \
+         end collects them.",
+    ),
+    (
+        Verdict::Inconclusive,
+        "Neither could be established with the evidence available (for instance a solver did not \
+         converge, or a test is only sufficient); the method says why and what would decide it.",
+    ),
+];
+
+/// The words a report uses for its claims: a paper's claims are statements as printed, with
+/// corrections and errata; a model file's are properties of the user's own system, with
+/// findings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Wording {
+    /// Label of a claim's statement.
+    pub statement: &'static str,
+    /// Label of the correction of a failed claim.
+    pub correction: &'static str,
+    /// Heading of the closing list of failed claims.
+    pub errata: &'static str,
+    /// First line of that list.
+    pub errata_intro: &'static str,
+    /// What it says when nothing failed.
+    pub errata_none: &'static str,
+    /// Labels of the statement and the correction inside that list.
+    pub printed: &'static str,
+    pub corrected: &'static str,
+    pub guide: &'static [(Verdict, &'static str); 3],
+}
+
+/// Wording of the paper's report.
+pub const PAPER_WORDING: Wording = Wording {
+    statement: "Statement (as printed)",
+    correction: "Corrected statement (checked by the toolkit)",
+    errata: "Errata",
+    errata_intro: "Every claim that the toolkit refuted, with the corrected statement it checked instead.",
+    errata_none: "No claim failed.",
+    printed: "Printed",
+    corrected: "Corrected",
+    guide: &VERDICT_GUIDE,
+};
+
+/// Wording of a model file's report.
+pub const MODEL_WORDING: Wording = Wording {
+    statement: "Property checked",
+    correction: "Finding (established by the toolkit)",
+    errata: "Summary of findings",
+    errata_intro: "Every property that the system does not have, with what the toolkit established instead.",
+    errata_none: "The system has every property checked, or the check was inconclusive.",
+    printed: "Property",
+    corrected: "Finding",
+    guide: &VERDICT_GUIDE_MODEL,
+};
+
+/// The wording for `r`: the paper's for the paper's subject, else a model file's.
+pub fn wording(r: &RunResults) -> &'static Wording {
+    if r.subject == crate::paper::SUBJECT {
+        &PAPER_WORDING
+    } else {
+        &MODEL_WORDING
+    }
+}
+
 /// Figures in the order the report shows them: first by reference from claims and analyses,
 /// then the unreferenced ones. The number is the position plus one.
 pub fn figure_order(r: &RunResults) -> Vec<&Figure> {

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use super::doc::{self, VERDICT_GUIDE};
+use super::doc;
 use super::evidence::evidence_view;
 use crate::results::{Block, Claim, Figure, Inline, RunResults, Verdict};
 
@@ -179,7 +179,7 @@ fn evidence(out: &mut String, ev: &serde_json::Value) {
     }
 }
 
-fn claim(out: &mut String, number: &str, c: &Claim, ctx: &mut Ctx<'_>) {
+fn claim(out: &mut String, number: &str, c: &Claim, ctx: &mut Ctx<'_>, w: &doc::Wording) {
     let _ = writeln!(
         out,
         "<a id=\"claim-{}\"></a>\n### {number} {} ({})\n",
@@ -187,22 +187,19 @@ fn claim(out: &mut String, number: &str, c: &Claim, ctx: &mut Ctx<'_>) {
         code(&c.id),
         esc(&c.source)
     );
-    let _ = writeln!(out, "**Statement (as printed).** {}\n", esc(&c.statement));
+    let _ = writeln!(out, "**{}.** {}\n", w.statement, esc(&c.statement));
     let _ = writeln!(out, "**Verdict:** {}\n", verdict_badge(c.verdict));
     let _ = writeln!(out, "**Method.** {}\n", esc(&c.method));
     evidence(out, &c.evidence);
     blocks(out, &c.details, ctx);
     if let Some(corr) = &c.correction {
-        let _ = writeln!(
-            out,
-            "> **Corrected statement (checked by the toolkit).** {}\n",
-            esc(corr)
-        );
+        let _ = writeln!(out, "> **{}.** {}\n", w.correction, esc(corr));
     }
 }
 
 /// Renders `report.md`.
 pub fn render(r: &RunResults) -> String {
+    let w = doc::wording(r);
     let order = doc::figure_order(r);
     let mut ctx = Ctx {
         figures: order
@@ -278,10 +275,10 @@ pub fn render(r: &RunResults) -> String {
         let _ = writeln!(out, "{sec}. [Further figures](#further-figures)");
         sec += 1;
     }
-    let _ = writeln!(out, "{sec}. [Errata](#errata)\n");
+    let _ = writeln!(out, "{sec}. [{}](#{})\n", w.errata, errata_anchor(w));
 
     out.push_str("## How to read a verdict\n\n");
-    for (v, text) in VERDICT_GUIDE {
+    for &(v, text) in w.guide {
         let _ = writeln!(out, "- {}: {}", verdict_badge(v), esc(text));
     }
     out.push('\n');
@@ -317,7 +314,7 @@ pub fn render(r: &RunResults) -> String {
     if !r.claims.is_empty() {
         let _ = writeln!(out, "## Claims\n");
         for (i, c) in r.claims.iter().enumerate() {
-            claim(&mut out, &format!("{sec}.{}", i + 1), c, &mut ctx);
+            claim(&mut out, &format!("{sec}.{}", i + 1), c, &mut ctx, w);
         }
         sec += 1;
     }
@@ -343,21 +340,23 @@ pub fn render(r: &RunResults) -> String {
             figure(&mut out, f, n);
         }
     }
-    out.push_str("## Errata\n\n");
+    let _ = writeln!(out, "## {}\n", w.errata);
     let errata = doc::errata(r);
     if errata.is_empty() {
-        out.push_str("No claim failed.\n");
+        let _ = writeln!(out, "{}", w.errata_none);
     } else {
-        out.push_str("Every claim that the toolkit refuted, with the corrected statement it checked instead.\n\n");
+        let _ = writeln!(out, "{}\n", w.errata_intro);
         for (i, c) in errata.iter().enumerate() {
             let _ = writeln!(
                 out,
-                "{}. [{}](#claim-{}) ({}). *Printed:* {}\n   *Corrected:* {}",
+                "{}. [{}](#claim-{}) ({}). *{}:* {}\n   *{}:* {}",
                 i + 1,
                 code(&c.id),
                 doc::slug(&c.id),
                 esc(&c.source),
+                w.printed,
                 esc(&c.statement),
+                w.corrected,
                 c.correction
                     .as_deref()
                     .map_or_else(|| "(no correction stated)".to_string(), esc)
@@ -365,4 +364,9 @@ pub fn render(r: &RunResults) -> String {
         }
     }
     out
+}
+
+/// The Markdown anchor of a heading (GitHub's rule: lower case, spaces to `-`).
+fn errata_anchor(w: &doc::Wording) -> String {
+    w.errata.to_lowercase().replace(' ', "-")
 }

@@ -18,7 +18,7 @@ use typst::utils::LazyHash;
 use typst::{Library, LibraryExt, World, WorldExt};
 use typst_kit::fonts::FontStore;
 
-use super::doc::{self, VERDICT_GUIDE};
+use super::doc;
 use super::evidence::evidence_view;
 use super::latex::latex_to_typst;
 use super::plot::figure_size;
@@ -101,6 +101,8 @@ struct Writer<'a> {
     mode: MathMode,
     figures: BTreeMap<&'a str, (usize, &'a Figure)>,
     shown: std::collections::BTreeSet<String>,
+    /// Claim labels (plain words: inserted as Typst markup).
+    wording: &'static doc::Wording,
 }
 
 impl Writer<'_> {
@@ -257,7 +259,8 @@ impl Writer<'_> {
         );
         let _ = writeln!(
             self.out,
-            "#strong[Statement (as printed).] {}\n",
+            "#strong[{}.] {}\n",
+            self.wording.statement,
             t(&c.statement)
         );
         let _ = writeln!(
@@ -271,7 +274,8 @@ impl Writer<'_> {
         if let Some(corr) = &c.correction {
             let _ = writeln!(
                 self.out,
-                "#block(width: 100%, inset: 8pt, fill: rgb(\"#fff1f0\"), stroke: (left: 2pt + rgb(\"#cf222e\")))[#strong[Corrected statement (checked by the toolkit).] {}]\n",
+                "#block(width: 100%, inset: 8pt, fill: rgb(\"#fff1f0\"), stroke: (left: 2pt + rgb(\"#cf222e\")))[#strong[{}.] {}]\n",
+                self.wording.correction,
                 t(corr)
             );
         }
@@ -308,6 +312,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
             .map(|(i, f)| (f.name.as_str(), (i + 1, *f)))
             .collect(),
         shown: Default::default(),
+        wording: doc::wording(r),
     };
     let _ = writeln!(
         w.out,
@@ -370,7 +375,7 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
     w.line("#v(1em)");
 
     w.line("= How to read a verdict\n");
-    for (v, text) in VERDICT_GUIDE {
+    for &(v, text) in doc::wording(r).guide {
         let _ = writeln!(w.out, "- #verdict({}) {}", s(v.as_str()), t(text));
     }
     w.line("");
@@ -431,22 +436,25 @@ pub fn source(r: &RunResults, mode: MathMode) -> String {
             w.figure(f);
         }
     }
-    w.line("#pagebreak(weak: true)\n= Errata\n");
+    let wd = doc::wording(r);
+    w.line(&format!("#pagebreak(weak: true)\n= {}\n", wd.errata));
     let errata = doc::errata(r);
     if errata.is_empty() {
-        w.line("No claim failed.");
+        w.line(wd.errata_none);
     } else {
-        w.line(&t("Every claim that the toolkit refuted, with the corrected statement it checked instead."));
+        w.line(&t(wd.errata_intro));
         w.line("");
         for c in errata {
             let _ = writeln!(
                 w.out,
-                "+ #link(<claim-{}>)[{}] ({}, p. #context counter(page).at(<claim-{}>).first()).\\ #emph[Printed:] {}\\ #emph[Corrected:] {}\n",
+                "+ #link(<claim-{}>)[{}] ({}, p. #context counter(page).at(<claim-{}>).first()).\\ #emph[{}:] {}\\ #emph[{}:] {}\n",
                 doc::slug(&c.id),
                 raw(&c.id),
                 t(&c.source),
                 doc::slug(&c.id),
+                wd.printed,
                 t(&c.statement),
+                wd.corrected,
                 c.correction
                     .as_deref()
                     .map_or_else(|| t("(no correction stated)"), t)
