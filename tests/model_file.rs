@@ -810,6 +810,45 @@ fn normal(t: &Tree) -> Tree {
     }
 }
 
+/// What every model file that parses must satisfy: one field per state, an equilibrium of the
+/// right sizes, every dynamics expression prints and parses back to the same printed tree (so
+/// it names only states and inputs), and the compiled tape and the expression tree give the
+/// same values at the centre of the sampling box (evaluation never panics).
+fn check_parsed(mf: &model_file::ModelFile) -> Result<(), TestCaseError> {
+    use nlcheck::system::Dynamics;
+    let sys = &mf.system;
+    let (n, m) = (sys.states.len(), sys.inputs.len());
+    prop_assert_eq!(sys.f.len(), n);
+    prop_assert_eq!((sys.x_eq.len(), sys.u_eq.len()), (n, m));
+    prop_assert_eq!((sys.sample_low.len(), sys.sample_high.len()), (n, n));
+    let names: Vec<String> = sys.states.iter().chain(&sys.inputs).cloned().collect();
+    let x: Vec<f64> = sys
+        .sample_low
+        .iter()
+        .zip(&sys.sample_high)
+        .map(|(a, b)| 0.5 * a + 0.5 * b)
+        .collect();
+    let at: Vec<f64> = x.iter().chain(&sys.u_eq).copied().collect();
+    let taped = sys.eval(&x, &sys.u_eq);
+    prop_assert_eq!(taped.len(), n);
+    for (i, e) in sys.f.iter().enumerate() {
+        let printed = to_source(e, &names);
+        let back = parse_expression(&printed, &names)
+            .map_err(|err| TestCaseError::fail(format!("f[{i}] printed as {printed}: {err}")))?;
+        prop_assert_eq!(to_source(&back, &names), printed.clone());
+        let (t, v) = (taped[i], e.eval::<f64>(&at));
+        prop_assert!(
+            same(t, v) || (t - v).abs() <= 1e-12 * (1.0 + v.abs()),
+            "f[{}] = {}: tape {} vs tree {}",
+            i,
+            printed,
+            t,
+            v
+        );
+    }
+    Ok(())
+}
+
 const XYZ: [&str; 3] = ["x", "y", "z"];
 
 /// Pieces of model files, valid and not, for assembling random files.
@@ -911,6 +950,7 @@ proptest! {
                 prop_assert_eq!(mf.system.f.len(), 2);
                 prop_assert!(mf.system.equilibrium_residual().iter().all(|r| r.is_finite()));
                 let _ = mf.system.control_affine();
+                check_parsed(&mf)?;
             }
             Err(e) => {
                 prop_assert_eq!(e.exit_code(), 2);
@@ -923,16 +963,20 @@ proptest! {
     #[test]
     fn files_assembled_from_random_fragments_never_panic(parts in proptest::collection::vec(0usize..FRAGMENTS.len(), 0..24)) {
         let text: String = parts.iter().map(|&i| FRAGMENTS[i]).collect();
-        if let Err(e) = parse(&text, "frag.toml") {
-            prop_assert_eq!(e.exit_code(), 2);
-            prop_assert!(!e.to_string().contains('\n'), "{}", e);
+        match parse(&text, "frag.toml") {
+            Ok(mf) => check_parsed(&mf)?,
+            Err(e) => {
+                prop_assert_eq!(e.exit_code(), 2);
+                prop_assert!(!e.to_string().contains('\n'), "{}", e);
+            }
         }
     }
 
     #[test]
     fn garbage_files_never_panic(s in "\\PC{0,300}") {
-        if let Err(e) = parse(&s, "g.toml") {
-            prop_assert_eq!(e.exit_code(), 2);
+        match parse(&s, "g.toml") {
+            Ok(mf) => check_parsed(&mf)?,
+            Err(e) => prop_assert_eq!(e.exit_code(), 2),
         }
     }
 
@@ -950,7 +994,7 @@ proptest! {
         }
         let text: String = s.into_iter().collect();
         match parse(&text, "x4.toml") {
-            Ok(mf) => prop_assert_eq!(mf.system.f.len(), mf.system.states.len()),
+            Ok(mf) => check_parsed(&mf)?,
             Err(e) => {
                 prop_assert_eq!(e.exit_code(), 2);
                 prop_assert!(!e.to_string().contains('\n'));
