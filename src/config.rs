@@ -1,7 +1,9 @@
 //! Options of one `verify` run, shared by every check.
 
-/// What the command line chose.
-#[derive(Clone, Debug)]
+/// What the command line chose. Serialised (without `progress` and `sweep`) into the part
+/// files of `verify --shard`, so that `verify merge` replays the run with the same options.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct RunConfig {
     /// Every random choice is drawn from this seed.
     pub seed: u64,
@@ -10,7 +12,12 @@ pub struct RunConfig {
     /// Number of sampled states for the sampled checks.
     pub samples: usize,
     /// Show progress bars on stderr (only when stderr is a terminal).
+    #[serde(skip)]
     pub progress: bool,
+    /// How sweeps are evaluated: all here, one shard of them, or replayed from part files
+    /// (`crate::sweep`).
+    #[serde(skip)]
+    pub sweep: crate::sweep::SweepMode,
 }
 
 impl Default for RunConfig {
@@ -20,6 +27,7 @@ impl Default for RunConfig {
             quick: false,
             samples: 100_000,
             progress: false,
+            sweep: crate::sweep::SweepMode::Full,
         }
     }
 }

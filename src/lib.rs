@@ -28,6 +28,7 @@ pub mod results;
 pub mod rng;
 pub mod scalar;
 pub mod sim;
+pub mod sweep;
 pub mod system;
 
 pub use error::{Error, Result};

@@ -56,7 +56,7 @@ pub struct Analysis {
 }
 
 /// Tool identification written into `results.json`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Tool {
     pub name: String,
     pub version: String,

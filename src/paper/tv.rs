@@ -1271,7 +1271,7 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
     }
     let dil = Dilation { weights: W_FULL };
     let o = opts();
-    let ratios = crate::parallel::map(cells.len() * pts.len(), |j| {
+    let ratios = crate::sweep::map_cells(cfg, "gain-region.tv", cells.len() * pts.len(), |j| {
         let (k1, k2, e) = cells[j / pts.len()];
         let l = law(k1, k2, e);
         let x0 = pts[j % pts.len()];

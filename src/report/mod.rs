@@ -36,6 +36,7 @@ pub mod markdown;
 pub mod pdf;
 pub mod plot;
 pub mod progress;
+pub mod summary;
 
 use std::path::{Path, PathBuf};
 
@@ -146,30 +147,86 @@ pub fn render_outputs(results: &RunResults) -> Result<Vec<OutputFile>> {
     Ok(out)
 }
 
+/// Checks, before any long computation, that `out_dir` can be a report folder: it is a folder
+/// or does not exist yet, and its nearest existing ancestor is a folder. Nothing is created.
+///
+/// # Errors
+/// [`Error::Path`] (exit status 2) naming the offending path.
+pub fn check_out_dir(out_dir: &Path) -> Result<()> {
+    let not_dir = |p: &Path| {
+        Error::path(
+            "use as the output folder",
+            p,
+            std::io::Error::new(
+                std::io::ErrorKind::NotADirectory,
+                "it is a file, not a folder",
+            ),
+        )
+    };
+    if out_dir.file_name().is_none() {
+        return Err(Error::Input(format!(
+            "output folder `{}` has no name",
+            out_dir.display()
+        )));
+    }
+    let mut p = Some(out_dir);
+    while let Some(q) = p {
+        let q = if q.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            q
+        };
+        match std::fs::metadata(q) {
+            Ok(m) if m.is_dir() => return Ok(()),
+            Ok(_) => return Err(not_dir(q)),
+            // a missing component, or one that is a file (found when we reach it)
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+                ) =>
+            {
+                p = q.parent()
+            }
+            Err(e) => return Err(Error::path("inspect", q, e)),
+        }
+    }
+    Ok(())
+}
+
 /// Renders everything ([`render_outputs`]) and writes it into `out_dir`: first into a
 /// temporary sibling folder, then moved into place. Existing outputs are replaced (an old
 /// `figures/` folder as a whole, so no stale figure stays); other files in `out_dir` are left
 /// alone. On failure nothing in `out_dir` has changed and no temporary folder is left.
 ///
 /// # Errors
-/// [`Error::Internal`] on rendering failures, [`Error::Io`] if the files cannot be written.
+/// [`Error::Internal`] on rendering failures, [`Error::Path`] naming the path and the operation
+/// if the files cannot be written (exit status 2 when the cause is the user's: a missing
+/// parent, a file in the way, no permission, a full disk or a file-size limit).
 pub fn write_outputs(results: &RunResults, out_dir: &Path) -> Result<()> {
     let files = render_outputs(results)?;
-    let name = out_dir
-        .file_name()
-        .ok_or_else(|| Error::Input(format!("output folder {} has no name", out_dir.display())))?
-        .to_string_lossy()
-        .into_owned();
-    let parent = match out_dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent)?;
-    // Unique per process and call, so concurrent runs never share a staging folder.
-    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = parent.join(format!(".{name}.tmp-{}-{n}", std::process::id()));
-    let result = stage_and_move(&files, &tmp, out_dir);
+    write_files(&files, out_dir)
+}
+
+/// Writes rendered files into `out_dir` as [`write_outputs`] does (staged, then moved).
+///
+/// # Errors
+/// As [`write_outputs`].
+pub fn write_files(files: &[OutputFile], out_dir: &Path) -> Result<()> {
+    check_out_dir(out_dir)?;
+    let (parent, tmp) = staging_paths(out_dir)?;
+    std::fs::create_dir_all(&parent).map_err(|e| Error::path("create the folder", &parent, e))?;
+    // errors name the files as the user knows them (in `out_dir`), not the staging folder
+    let result = stage_and_move(files, &tmp, out_dir).map_err(|e| match e {
+        Error::Path { op, path, source } => Error::Path {
+            op,
+            path: path
+                .strip_prefix(&tmp)
+                .map_or_else(|_| path.clone(), |rel| out_dir.join(rel)),
+            source,
+        },
+        e => e,
+    });
     if tmp.exists() {
         // Best effort: the result below already says whether the run succeeded.
         let _ = std::fs::remove_dir_all(&tmp);
@@ -177,36 +234,96 @@ pub fn write_outputs(results: &RunResults, out_dir: &Path) -> Result<()> {
     result
 }
 
-fn stage_and_move(files: &[OutputFile], tmp: &Path, out_dir: &Path) -> Result<()> {
-    if tmp.exists() {
-        std::fs::remove_dir_all(tmp)?;
+/// The parent of `target` and a temporary sibling name, unique per process and call (so
+/// concurrent runs never share a staging name).
+fn staging_paths(target: &Path) -> Result<(PathBuf, PathBuf)> {
+    let name = target
+        .file_name()
+        .ok_or_else(|| Error::Input(format!("output path `{}` has no name", target.display())))?
+        .to_string_lossy()
+        .into_owned();
+    let parent = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = parent.join(format!(".{name}.tmp-{}-{n}", std::process::id()));
+    Ok((parent, tmp))
+}
+
+/// Writes one file atomically: into a temporary sibling, then renamed over `path` (an old file
+/// stays intact if anything fails). The parent folder is created if missing.
+///
+/// # Errors
+/// [`Error::Path`] naming the path and the operation.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::path(
+            "write",
+            path,
+            std::io::Error::new(std::io::ErrorKind::IsADirectory, "it is a folder"),
+        ));
     }
-    std::fs::create_dir_all(tmp.join("figures"))?;
+    check_out_dir(
+        path.parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new(".")),
+    )?;
+    let (parent, tmp) = staging_paths(path)?;
+    std::fs::create_dir_all(&parent).map_err(|e| Error::path("create the folder", &parent, e))?;
+    let result = std::fs::write(&tmp, bytes)
+        .map_err(|e| Error::path("write", &tmp, e))
+        .and_then(|()| {
+            std::fs::rename(&tmp, path).map_err(|e| Error::path("move into place", path, e))
+        });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn stage_and_move(files: &[OutputFile], tmp: &Path, out_dir: &Path) -> Result<()> {
+    let rm = |p: &Path| std::fs::remove_dir_all(p).map_err(|e| Error::path("remove", p, e));
+    let mv = |a: &Path, b: &Path| {
+        std::fs::rename(a, b).map_err(|e| Error::path("move into place", b, e))
+    };
+    if tmp.exists() {
+        rm(tmp)?;
+    }
+    let figs = tmp.join("figures");
+    std::fs::create_dir_all(&figs).map_err(|e| Error::path("create the folder", &figs, e))?;
     for f in files {
-        std::fs::write(tmp.join(&f.path), &f.bytes)?;
+        let p = tmp.join(&f.path);
+        std::fs::write(&p, &f.bytes).map_err(|e| Error::path("write", &p, e))?;
     }
     if !out_dir.exists() {
-        std::fs::rename(tmp, out_dir)?;
-        return Ok(());
+        return mv(tmp, out_dir);
     }
     // Replace figures/ as a whole, then the top-level files one by one (each rename is atomic).
     let figures = out_dir.join("figures");
     let old = tmp.with_extension("old-figures");
     if figures.exists() {
         if old.exists() {
-            std::fs::remove_dir_all(&old)?;
+            rm(&old)?;
         }
-        std::fs::rename(&figures, &old)?;
+        mv(&figures, &old)?;
     }
-    std::fs::rename(tmp.join("figures"), &figures)?;
+    if let Err(e) = mv(&figs, &figures) {
+        if old.exists() {
+            // put the previous figures back (best effort; the error says what failed)
+            let _ = std::fs::rename(&old, &figures);
+        }
+        return Err(e);
+    }
     if old.exists() {
-        std::fs::remove_dir_all(&old)?;
+        rm(&old)?;
     }
     for f in files
         .iter()
         .filter(|f| f.path.parent().is_none_or(|p| p.as_os_str().is_empty()))
     {
-        std::fs::rename(tmp.join(&f.path), out_dir.join(&f.path))?;
+        mv(&tmp.join(&f.path), &out_dir.join(&f.path))?;
     }
     Ok(())
 }
