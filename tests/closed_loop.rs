@@ -78,13 +78,9 @@ fn markus_yamabe_multipliers_are_the_closed_form_ones() {
     // the frozen matrix is Hurwitz at every time, and so is the average ...
     let a = averaged(&cl, &cl.nominal).unwrap();
     let want = [[-0.25, 1.0], [-1.0, -0.25]];
-    for i in 0..2 {
-        for j in 0..2 {
-            assert!(
-                (a.spectrum.a[i][j] - want[i][j]).abs() < 1e-12,
-                "{:?}",
-                a.spectrum.a
-            );
+    for (row, want_row) in a.spectrum.a.iter().zip(&want) {
+        for (v, w) in row.iter().zip(want_row) {
+            assert!((v - w).abs() < 1e-12, "{:?}", a.spectrum.a);
         }
     }
     assert!(a.spectrum.hurwitz);
@@ -231,7 +227,9 @@ fn routh_hurwitz_region_of_the_linear_loop() {
         .flat_map(|&a| g.axes[1].iter().map(move |&b| (a, b)))
         .collect();
     for ((k0, k1), c) in pts.iter().zip(&g.cells) {
-        if *k0 != 0.0 && k0 != k1 {
+        // grid points on the boundary lines k0 = 0 and k1 = k0 are left out (the closed form
+        // is not strict there)
+        if k0.abs() > 1e-12 && (k0 - k1).abs() > 1e-12 {
             assert_eq!(c.stable, Some(inside(*k0, *k1)), "({k0}, {k1})");
         }
     }

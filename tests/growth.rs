@@ -179,7 +179,7 @@ fn nilpotent_map_collapses_to_minus_infinity() {
         &GrowthOptions::default(),
     )
     .unwrap();
-    assert_eq!(out.rate_per_period, f64::NEG_INFINITY);
+    assert!(out.rate_per_period.is_infinite() && out.rate_per_period < 0.0);
     assert_eq!(out.starts[0].periods, 2);
 }
 

@@ -1339,6 +1339,8 @@ fn version_2_errors_name_file_key_line_and_column() {
 }
 
 #[test]
+// exact: the compared values are integers computed without rounding
+#[allow(clippy::float_cmp)]
 fn version_2_sections_parse_and_resolve() {
     let src = v2_file(
         ("", ""),
@@ -1366,6 +1368,8 @@ fn version_2_sections_parse_and_resolve() {
 }
 
 #[test]
+// exact: every value here is a small integer, computed without rounding
+#[allow(clippy::float_cmp)]
 fn comparisons_and_if_differentiate_piecewise() {
     let names = vars(&["x"]);
     let e = parse_expression("if(x > 1, x^2, 3*x)", &names).unwrap();

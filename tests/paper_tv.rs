@@ -2,6 +2,10 @@
 //! agree with the numeric ones (dual numbers), the phase coefficients and canonical forms
 //! against hand derivations, and the lyap.rs loop is the same law.
 
+// The exact comparisons below compare copied state components and small integers, which no
+// arithmetic rounds.
+#![allow(clippy::float_cmp)]
+
 use nalgebra::SVector;
 use nlcheck::averaging::phase::{Laurent, phase_coefficients};
 use nlcheck::expr::{Expr, Tape};

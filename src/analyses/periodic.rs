@@ -365,7 +365,7 @@ pub struct ThresholdOutcome {
 }
 
 fn log_space(lo: f64, hi: f64, k: usize) -> Vec<f64> {
-    if k < 2 || lo == hi {
+    if k < 2 || hi <= lo {
         return vec![lo];
     }
     let log = lo > 0.0 && hi / lo >= 20.0;

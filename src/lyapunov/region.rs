@@ -147,7 +147,7 @@ pub fn volume(v: &Poly, level: f64) -> Option<Volume> {
     let fv = FastPoly::new(v);
     let box_vol: f64 = b.iter().map(|(l, h)| h - l).product();
     let (inside, total, method) = match n {
-        1 | 2 | 3 => {
+        1..=3 => {
             let k = match n {
                 1 => 100_000,
                 2 => GRID_2D,

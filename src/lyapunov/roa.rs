@@ -97,6 +97,8 @@ pub struct Timing {
 }
 
 /// The outcome of [`max_level`].
+// One value per level search, never stored in bulk: boxing the certificate would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum LevelOutcome {
     Validated(LevelCertificate),

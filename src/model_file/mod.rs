@@ -840,7 +840,7 @@ impl Ctx<'_> {
                 "the point x_e = [{}], u_e = [{}] is not an equilibrium: f(x_e, u_e) = [{}]; {} fail{} the check |f_i| <= {EQUILIBRIUM_REL_TOL:e} times the largest term of the equation",
                 fmt(x_eq),
                 fmt(u_eq),
-                fmt(&residual),
+                fmt(residual),
                 bad.join(", "),
                 if bad.len() == 1 { "s" } else { "" }
             ),

@@ -1593,11 +1593,12 @@ fn show_roots(v: &[Root]) -> String {
         .join(", ")
 }
 
+/// Evidence rows, table rows, plans with singular times, plans with them only at T_f/2.
+type RegularDependence = (Vec<Value>, Vec<Vec<Vec<Inline>>>, usize, usize);
+
 /// Singular times of the model's and the printed u^r for each `(p_d, T_f)` of [`PLANS`]; how
 /// many plans have singular times, and how many only at T_f/2.
-fn regular_dependence(
-    p: &X4Params,
-) -> crate::Result<(Vec<Value>, Vec<Vec<Vec<Inline>>>, usize, usize)> {
+fn regular_dependence(p: &X4Params) -> crate::Result<RegularDependence> {
     let opts = root_options();
     let (mut dep, mut rows) = (Vec::new(), Vec::new());
     let (mut with_sing, mut at_half) = (0usize, 0usize);

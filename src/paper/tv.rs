@@ -614,8 +614,9 @@ fn decomposition(cfg: &RunConfig) -> Claim {
             }
         }
         let raw1 = raw_tape.eval(&v);
-        for i in 0..4 {
-            canonical_residual = canonical_residual.max((raw1[i] - h(1)[i]).abs());
+        let h1 = h(1);
+        for (i, r) in raw1.iter().enumerate().take(4) {
+            canonical_residual = canonical_residual.max((r - h1[i]).abs());
         }
         for &t in &times {
             let tau = t / l.eps;
@@ -1706,7 +1707,7 @@ fn stabilizes_figures(
         rates.extend(cb.rate_per_time.map(|r| (*b, r)));
     }
     rates.sort_by(|x, y| x.0.total_cmp(&y.0));
-    rates.dedup_by(|x, y| x.0 == y.0);
+    rates.dedup_by(|x, y| x.0.total_cmp(&y.0).is_eq());
     let growth = Figure {
         name: "tv-growth-vs-eps".into(),
         caption: format!(

@@ -295,7 +295,11 @@ where
         .iter()
         .map(|s| s.rate_per_period)
         .fold(f64::INFINITY, f64::min);
-    let spread = if max == min { 0.0 } else { max - min };
+    let spread = if max.total_cmp(&min).is_eq() {
+        0.0
+    } else {
+        max - min
+    };
     Ok(GrowthOutcome {
         rate_per_period: max,
         rate_per_time: max / period,
