@@ -1,4 +1,4 @@
-//! Flatness and tracking: exact derivatives of reference trajectories ([`jet`], [`reference`]),
+//! Flatness and tracking: exact derivatives of reference trajectories ([`jet`], [`reference`](mod@reference)),
 //! robust root finding with multiplicities ([`roots`]), checking a candidate flat
 //! parametrization by substitution into a model ([`flatmap`]), and model-derived tools for
 //! tracking laws built on it ([`tracking`]).

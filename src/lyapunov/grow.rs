@@ -5,9 +5,9 @@
 //! linearization). Each iteration alternates
 //!
 //! 1. **level step** (fixed V): the validated level `rho` and multiplier `s` of
-//!    [`super::roa::level_in`] (solver point rounded and checked exactly; back-off, bisection);
+//!    `roa::level_in` (solver point rounded and checked exactly; back-off, bisection);
 //! 2. **V step** (fixed `s`): with `V` normalised to level 1 (so `s` is unchanged: see
-//!    [`v_step`]), a new V of degree `d` with
+//!    `v_step`), a new V of degree `d` with
 //!    `(x^T x)^m (V - 1) - s V'` SOS, `V - eps x^T x` SOS, and its quadratic part `V2` bounded
 //!    below by a fraction of the start: `V2 >= alpha P0` and `-(A^T V2 + V2 A) >= alpha I0`
 //!    (`P0`, `I0` the normalised start's), so the decrease stays strict at the origin and the

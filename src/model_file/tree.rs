@@ -61,7 +61,7 @@ pub enum Tree {
     /// `der(e)`: the total time derivative along a closed loop (format version 2). Only
     /// [`super::parser::parse_tree_v2`] produces it; its meaning needs the closed loop, so
     /// [`Tree::eval`] and [`Tree::to_expr`] give NaN for it (use
-    /// [`Tree::to_expr_with`]).
+    /// `Tree::to_expr_with`).
     Der(Box<Tree>),
 }
 

@@ -3,7 +3,7 @@
 //!
 //! Every expression of such a file is parsed in one scope (states, inputs, time, parameters and
 //! the definitions, in that order of variable indices) and then *resolved* into symbolic
-//! expressions of the closed loop by [`Resolver`]: an input becomes its feedback law (or its
+//! expressions of the closed loop by `Resolver`: an input becomes its feedback law (or its
 //! equilibrium value when the file has no `[feedback]`), a definition its resolved expression,
 //! a parameter stays a variable (so that `small` and the gains can be swept), and `der(e)`
 //! becomes the total time derivative along the closed loop,

@@ -163,7 +163,7 @@ fn flatten(prefix: &str, v: &Value, view: &mut EvidenceView, tables: bool) {
     }
 }
 
-/// Formats a number: integers exactly, others with [`SIG_DIGITS`] significant digits, in
+/// Formats a number: integers exactly, others with `SIG_DIGITS` significant digits, in
 /// scientific notation outside `[1e-3, 1e6)`.
 pub fn format_number(x: f64) -> String {
     if x == 0.0 {

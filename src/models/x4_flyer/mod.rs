@@ -82,7 +82,7 @@ pub fn translational<S: Scalar>(p: &X4Params, x: &[S], u: &[S]) -> Vec<S> {
     ]
 }
 
-/// System (3) as a [`Dynamics`]: state `(x, x1, y, y1, alpha, beta)`, input `(u, psi)`.
+/// System (3) as a [`Dynamics`](crate::system::Dynamics): state `(x, x1, y, y1, alpha, beta)`, input `(u, psi)`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Augmented(pub X4Params);
 
@@ -98,7 +98,7 @@ impl crate::system::Dynamics for Augmented {
     }
 }
 
-/// System (2) as a [`Dynamics`]: state `(x, x1, y, y1, z, z1, psi, w)`, input `(u, v, tau_psi)`.
+/// System (2) as a [`Dynamics`](crate::system::Dynamics): state `(x, x1, y, y1, z, z1, psi, w)`, input `(u, v, tau_psi)`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Planar(pub X4Params);
 
@@ -114,7 +114,7 @@ impl crate::system::Dynamics for Planar {
     }
 }
 
-/// System (15) as a [`Dynamics`]: state `(x, x1, y, y1)`, input `(u, psi)`.
+/// System (15) as a [`Dynamics`](crate::system::Dynamics): state `(x, x1, y, y1)`, input `(u, psi)`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Translational(pub X4Params);
 

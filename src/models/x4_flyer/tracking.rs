@@ -290,7 +290,7 @@ impl<'a, R: Reference> Tracker<'a, R> {
 
     /// The printed (16) `(u^r, psi^r)` at `t`. Where `arctan(x'/y')` is `0/0` (at rest, e.g. at
     /// both ends of (17)) the printed formula is undefined; its one-sided limit, evaluated
-    /// [`SINGULAR_OFFSET`] `T_f` inside the interval, is used instead.
+    /// `SINGULAR_OFFSET` `T_f` inside the interval, is used instead.
     pub fn printed_inputs(&self, t: f64) -> (f64, f64) {
         let d = derivatives(self.inputs.reference, t, 1);
         let (ur, pr) = printed::reference_inputs_16(d[0][1], d[1][1], 1.0);
