@@ -321,7 +321,10 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 19] = [
+const ALL_MODELS: [&str; 22] = [
+    "chain-flat",
+    "pvtol-flat",
+    "kinematic-car-flat",
     "markus-yamabe",
     "mathieu",
     "linear-gains",
@@ -1344,7 +1347,7 @@ fn version_2_errors_name_file_key_line_and_column() {
 fn version_2_sections_parse_and_resolve() {
     let src = v2_file(
         ("", ""),
-        "[definitions]\nr = \"x1^2\"\ndr = \"der(r)\"\n[feedback]\nlaw = [\"if(x1 >= 0, -x1 - k*x2, -2*x1 - k*x2) + 0*dr\"]\n[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [0.1, 1.0]\nweights = [1, 1]\ninitial = [[1.0, 0.0], [0.0, 1.0]]\n[gains]\nk = [0.0, 4.0]\n[flat]\nnames = [\"X\"]\n",
+        "[definitions]\nr = \"x1^2\"\ndr = \"der(r)\"\n[feedback]\nlaw = [\"if(x1 >= 0, -x1 - k*x2, -2*x1 - k*x2) + 0*dr\"]\n[periodic]\nperiod = \"2*pi*eps\"\nsmall = \"eps\"\nrange = [0.1, 1.0]\nweights = [1, 1]\ninitial = [[1.0, 0.0], [0.0, 1.0]]\n[gains]\nk = [0.0, 4.0]\n[flat]\nnames = [\"X\"]\noutputs = [\"x1\"]\n",
     );
     let mf = parse(&src, "v2.toml").unwrap();
     assert_eq!(mf.time.as_deref(), Some("t"));

@@ -486,7 +486,7 @@ fn merged_shards_give_the_unsplit_run_byte_for_byte() {
             .as_array()
             .unwrap()
             .iter()
-            .find(|s| s["id"] == "gain-region.tv")
+            .find(|s| s["id"] == "gain-region.tv/grids")
             .expect("the paper's gain-region.tv sweep is sharded");
         let cells = tv["cells"].as_u64().unwrap() as usize;
         assert_eq!(tv["computed"], (k..cells).step_by(n).count());
