@@ -36,7 +36,14 @@ pub fn verify_model(model: &ModelFile, cfg: &RunConfig) -> crate::Result<RunResu
             .extend(crate::controllability::generic_checks(sys, cfg)?);
         part.extend(crate::lyapunov::model::roa_part_for_model(model, cfg)?);
     }
-    if let Some(cl) = crate::closed_loop::ClosedLoop::from_model(model) {
+    // A closed loop to analyse: a feedback law, an autonomous system, or a time-varying open loop
+    // (inputs held at u_e). A file that declares `time` only for its `[reference]` has none: its
+    // inputs held at u_e are not a loop anybody designed.
+    let has_loop = model
+        .loop_spec
+        .as_ref()
+        .is_some_and(|l| l.law.is_some() || sys.inputs.is_empty() || l.open_loop_time_varying);
+    if let Some(cl) = crate::closed_loop::ClosedLoop::from_model(model).filter(|_| has_loop) {
         part.extend(crate::claims::periodic::closed_loop_part(&cl, cfg)?);
     }
     part.extend(crate::claims::flat::flat_part(model, cfg)?);

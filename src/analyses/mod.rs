@@ -1,4 +1,5 @@
 //! Analyses of systems and closed loops: they run the generic mathematics and return typed,
 //! serialisable outcomes (claims and prose are written from them in [`crate::claims`]).
 
+pub mod homogeneous;
 pub mod periodic;

@@ -39,6 +39,9 @@ pub const AVERAGE_NODES: usize = 64;
 pub const UNIT_CIRCLE_TOL: f64 = 1e-7;
 /// Bisection steps of the threshold between two grid points (relative width 2^-30).
 pub const THRESHOLD_BISECTIONS: usize = 30;
+/// Bisection steps of the threshold by the homogeneous growth rate: a bracket of 2^-8 of a grid
+/// cell, finer than the growth rate's own resolution near 0 (its tolerance 1e-4 per period).
+pub const HOMOGENEOUS_BISECTIONS: usize = 8;
 /// Relative residual below which the Jacobian is accepted as multi-affine in the gains (its
 /// interpolant from the 2^d vertices reproduces it at every grid point up to rounding).
 pub const MULTI_AFFINE_TOL: f64 = 1e-9;
@@ -342,9 +345,14 @@ pub fn floquet_at(cl: &ClosedLoop, p: &[f64]) -> Result<FloquetOutcome, String> 
 /// One cell of the threshold sweep.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct RateCell {
-    /// `log` of the spectral radius of the monodromy (the asymptotic growth rate per period).
+    /// `log` of the spectral radius of the monodromy (the asymptotic growth rate per period),
+    /// or, where the loop is not differentiable at `x_e`, the converged growth rate of its
+    /// homogeneous period map.
     pub log_radius: Option<f64>,
     pub error: Option<String>,
+    /// The rate is that of the homogeneous period map ([`super::homogeneous`]).
+    #[serde(default)]
+    pub homogeneous: bool,
 }
 
 /// `periodic.threshold`: where the asymptotic growth rate crosses zero in `small`.
@@ -381,22 +389,49 @@ fn log_space(lo: f64, hi: f64, k: usize) -> Vec<f64> {
         .collect()
 }
 
-fn rate(cl: &ClosedLoop, k: usize, v: f64) -> RateCell {
-    match floquet_at(cl, &cl.params_with(k, v)) {
-        Ok(f) => RateCell {
+fn rate(cl: &ClosedLoop, k: usize, v: f64, hw: Option<&[f64]>, cfg: &RunConfig) -> RateCell {
+    let p = cl.params_with(k, v);
+    match (floquet_at(cl, &p), hw) {
+        (Ok(f), _) => RateCell {
             log_radius: Some(f.log_spectral_radius),
-            error: None,
+            ..Default::default()
         },
-        Err(e) => RateCell {
-            log_radius: None,
+        (Err(e), None) => RateCell {
             error: Some(e),
+            ..Default::default()
+        },
+        (Err(_), Some(w)) => match super::homogeneous::growth_at(cl, &p, w, cfg) {
+            Ok(g) if g.sign_settled() => RateCell {
+                log_radius: Some(g.rate_per_period),
+                error: None,
+                homogeneous: true,
+            },
+            Ok(g) => RateCell {
+                error: Some(format!(
+                    "the homogeneous growth iteration did not settle the sign of the rate in {} periods (rate {:.3e}, last disagreement {:.1e} per period)",
+                    g.periods, g.rate_per_period, g.gap
+                )),
+                homogeneous: true,
+                ..Default::default()
+            },
+            Err(e) => RateCell {
+                error: Some(e),
+                homogeneous: true,
+                ..Default::default()
+            },
         },
     }
 }
 
-/// Stability lost: the growth rate is not below the unit circle's tolerance.
+/// Stability lost: the growth rate is not below the tolerance of its method (the unit circle's
+/// for Floquet radii, the convergence tolerance of the growth iteration otherwise).
 fn lost(c: &RateCell) -> Option<bool> {
-    c.log_radius.map(|l| l >= -UNIT_CIRCLE_TOL)
+    let tol = if c.homogeneous {
+        super::homogeneous::GROWTH_TOL
+    } else {
+        UNIT_CIRCLE_TOL
+    };
+    c.log_radius.map(|l| l >= -tol)
 }
 
 /// See [`ThresholdOutcome`] (Floquet spectral radius of the linearization; loops that are not
@@ -406,14 +441,26 @@ pub fn threshold(cl: &ClosedLoop, cfg: &RunConfig) -> Option<ThresholdOutcome> {
     let (lo, hi) = cl.range?;
     let grid = log_space(lo, hi, cfg.pick(41, 13));
     let id = format!("periodic.threshold/{}", cl.params[k]);
+    // Where the loop is not differentiable at x_e, the homogeneous period map (if the field is
+    // homogeneous of degree 0) gives the rate instead.
+    let h = homogeneity(cl, &cl.nominal, cfg.seed);
+    let hw = super::homogeneous::degree_zero_weights(&h);
     let cells: Vec<RateCell> =
-        crate::sweep::map_cells(cfg, &id, grid.len(), |i| rate(cl, k, grid[i]));
+        crate::sweep::map_cells(cfg, &id, grid.len(), |i| rate(cl, k, grid[i], hw, cfg));
     let mut out = ThresholdOutcome {
         small: cl.params[k].clone(),
         range: [lo, hi],
         method: "spectral radius of the monodromy of the linearization at x_e (Floquet multipliers by periodic QR of 32 short-interval transition matrices, Liouville check), on a grid of `small`; at the first grid point where it is >= 1 (log radius >= -1e-7) the crossing is bisected against the previous grid point".into(),
         ..Default::default()
     };
+    let homogeneous = cells.iter().any(|c| c.homogeneous);
+    if homogeneous {
+        out.method = format!(
+            "the loop is not differentiable at x_e, so no Floquet radius: the asymptotic growth rate of its homogeneous period map per period (weights {:?}, degree 0; renormalised iteration, the largest rate over the random starts on the unit sphere of the homogeneous norm, components of weight 0 carried along; a cell counts when the iteration converged or its rate exceeds 10 times the last disagreement of its running estimates), on a grid of `small`; at the first grid point where it is >= -{:.0e} the crossing is bisected ({HOMOGENEOUS_BISECTIONS} steps) against the previous grid point",
+            hw.unwrap_or_default(),
+            super::homogeneous::GROWTH_TOL
+        );
+    }
     let first_lost = cells.iter().position(|c| lost(c) == Some(true));
     let all_known_before =
         first_lost.is_some_and(|i| cells[..i].iter().all(|c| lost(c) == Some(false)));
@@ -424,9 +471,15 @@ pub fn threshold(cl: &ClosedLoop, cfg: &RunConfig) -> Option<ThresholdOutcome> {
         }
         Some(i) if all_known_before => {
             let (mut a, mut b) = (grid[i - 1], grid[i]);
-            for _ in 0..THRESHOLD_BISECTIONS {
+            // a growth iteration costs hundreds of periods, a Floquet radius one
+            let steps = if homogeneous {
+                HOMOGENEOUS_BISECTIONS
+            } else {
+                THRESHOLD_BISECTIONS
+            };
+            for _ in 0..steps {
                 let mid = 0.5 * (a + b);
-                match lost(&rate(cl, k, mid)) {
+                match lost(&rate(cl, k, mid, hw, cfg)) {
                     Some(true) => b = mid,
                     Some(false) => a = mid,
                     None => break,

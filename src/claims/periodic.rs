@@ -4,6 +4,7 @@
 
 use serde_json::{Value, json};
 
+use crate::analyses::homogeneous as hom;
 use crate::analyses::periodic::{
     self as an, AveragedOutcome, EquilibriumOutcome, FloquetOutcome, GainFamily, GainRegionOutcome,
     Spectrum, ThresholdOutcome, UNIT_CIRCLE_TOL,
@@ -97,11 +98,11 @@ pub fn closed_loop_part(cl: &ClosedLoop, cfg: &RunConfig) -> crate::Result<Part>
         }
     }
     if cl.period.is_some() {
-        part.claims
-            .push(homogeneous_claim(cl, &an::homogeneity(cl, &p, cfg.seed)));
+        let h = an::homogeneity(cl, &p, cfg.seed);
+        part.claims.push(homogeneous_claim(cl, &h));
         part.claims.push(match blocked {
             Some(why) => inconclusive("periodic.stable", stable_statement(cl), why),
-            None => stable_claim(cl, &p),
+            None => stable_claim(cl, &p, &h, cfg),
         });
         if blocked.is_none()
             && let Ok(f) = an::floquet_at(cl, &p)
@@ -297,18 +298,111 @@ fn linear_field(cl: &ClosedLoop) -> bool {
         .all(|e| (0..n).all(|i| !e.depends_on(i)))
 }
 
-fn stable_claim(cl: &ClosedLoop, p: &[f64]) -> Claim {
+fn stable_claim(cl: &ClosedLoop, p: &[f64], h: &an::HomogeneityOutcome, cfg: &RunConfig) -> Claim {
     let st = stable_statement(cl);
     match an::floquet_at(cl, p) {
-        Err(why) => inconclusive(
-            "periodic.stable",
-            st,
-            &format!(
-                "no Floquet multipliers: {why}; the contraction of the homogeneous Poincare map would decide (not computed for model files on this branch)"
+        Err(why) => match hom::degree_zero_weights(h) {
+            None => inconclusive(
+                "periodic.stable",
+                st,
+                &format!(
+                    "no Floquet multipliers: {why}; and the field is not homogeneous of degree 0 for a dilation (periodic.homogeneous), so the homogeneous Poincare map does not decide either"
+                ),
             ),
-        ),
+            Some(w) => match hom::growth_at(cl, p, w, cfg) {
+                Err(e) => inconclusive(
+                    "periodic.stable",
+                    st,
+                    &format!(
+                        "no Floquet multipliers: {why}; the homogeneous growth iteration failed: {e}"
+                    ),
+                ),
+                Ok(g) => growth_claim(cl, st, &why, &g),
+            },
+        },
         Ok(f) => floquet_claim(st, &f, linear_field(cl)),
     }
+}
+
+/// `periodic.stable` from the growth rate of the homogeneous period map: a negative converged
+/// rate with every weight positive shows exponential decay from every small start; a positive
+/// one a trajectory that grows from arbitrarily small starts (by the dilation); anything else,
+/// or components of weight 0 (not covered by the dilation argument), is inconclusive.
+fn growth_claim(
+    cl: &ClosedLoop,
+    st: String,
+    why_not_floquet: &str,
+    g: &hom::HomogeneousGrowth,
+) -> Claim {
+    let zero: Vec<&str> = g
+        .weights
+        .iter()
+        .zip(&cl.states)
+        .filter(|(w, _)| **w <= 0.0)
+        .map(|(_, s)| s.as_str())
+        .collect();
+    let r = g.rate_per_period;
+    let decided = g.converged && r.abs() > g.spread.max(hom::GROWTH_TOL);
+    let (verdict, why) = if !decided {
+        (
+            Verdict::Inconclusive,
+            format!(
+                "the growth rate {} per period is not separated from 0 by its spread over the starts {} (or the iteration did not converge)",
+                num(r),
+                num(g.spread)
+            ),
+        )
+    } else if r > 0.0 {
+        (
+            Verdict::Fails,
+            format!(
+                "the homogeneous period map grows at {} per period on the components of positive weight: by the dilation, trajectories from arbitrarily small starts grow, so x_e is not asymptotically stable",
+                num(r)
+            ),
+        )
+    } else if zero.is_empty() {
+        (
+            Verdict::Holds,
+            format!(
+                "the homogeneous period map contracts at {} per period ({} per unit time) from every sampled start: by the dilation the same holds at every scale, so x_e is locally exponentially stable in the homogeneous norm",
+                num(r),
+                num(g.rate_per_time)
+            ),
+        )
+    } else {
+        (
+            Verdict::Inconclusive,
+            format!(
+                "the components of positive weight contract at {} per period, but {} have weight 0, which the dilation argument does not cover",
+                num(r),
+                zero.join(", ")
+            ),
+        )
+    };
+    let fin = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    claim(
+        "periodic.stable",
+        st,
+        verdict,
+        format!(
+            "no Floquet multipliers ({why_not_floquet}); instead the asymptotic growth rate of the homogeneous period map (weights {:?}, degree 0): renormalised iteration from {} random starts on the unit sphere of the homogeneous norm, DOP853 rtol 1e-10, up to {} periods, converged when the running estimates agree to {:.0e} per period",
+            g.weights,
+            g.starts,
+            g.periods,
+            hom::GROWTH_TOL
+        ),
+        json!({
+            "weights": g.weights,
+            "growth_rate_per_period": fin(r),
+            "growth_rate_per_time": fin(g.rate_per_time),
+            "spread": fin(g.spread),
+            "periods": g.periods,
+            "starts": g.starts,
+            "converged": g.converged,
+            "spectral_radius": Value::Null,
+        }),
+        vec![para(format!("So {why}."))],
+    )
 }
 
 fn floquet_claim(st: String, f: &FloquetOutcome, linear: bool) -> Claim {
@@ -360,11 +454,22 @@ fn floquet_claim(st: String, f: &FloquetOutcome, linear: bool) -> Claim {
     )
 }
 
+/// What the rate of a threshold sweep is: a Floquet radius, or the growth of the homogeneous
+/// period map where the loop is not differentiable at x_e.
+fn rate_name(t: &ThresholdOutcome) -> &'static str {
+    if t.cells.iter().any(|c| c.homogeneous) {
+        "growth rate of the homogeneous period map"
+    } else {
+        "log spectral radius of the monodromy"
+    }
+}
+
 fn threshold_analysis(t: &ThresholdOutcome) -> Analysis {
     let complete = an::threshold_complete(t);
     let summary = match (t.eps0_estimate, complete) {
         (Some(e), _) => format!(
-            "The asymptotic growth rate (log spectral radius of the monodromy) crosses zero at {} = {} (bracket [{}, {}]): stability is lost there.",
+            "The asymptotic growth rate ({}) crosses zero at {} = {} (bracket [{}, {}]): stability is lost there.",
+            rate_name(t),
             t.small,
             num(e),
             num(t.bracket.map_or(e, |b| b[0])),
@@ -604,21 +709,27 @@ fn threshold_figure(cl: &ClosedLoop, t: &ThresholdOutcome) -> Figure {
     Figure {
         name: format!("{}-threshold", slug(cl)),
         caption: format!(
-            "Asymptotic growth rate per period (log of the spectral radius of the monodromy) against {}; stability is lost where it crosses 0.",
+            "Asymptotic growth rate per period ({}) against {}; stability is lost where it crosses 0.",
+            rate_name(t),
             t.small
         ),
         plot: Plot::Lines(LinePlot {
             title: format!("growth rate against {}", t.small),
             x_label: t.small.clone(),
-            y_label: "log spectral radius per period".into(),
+            y_label: "growth rate per period".into(),
             series: vec![
                 Series {
-                    label: "log rho(M)".into(),
+                    label: if rate_name(t).starts_with("log") {
+                        "log rho(M)"
+                    } else {
+                        "homogeneous growth rate"
+                    }
+                    .into(),
                     points: pts,
                     style: SeriesStyle::Line,
                 },
                 Series {
-                    label: "0 (unit circle)".into(),
+                    label: "0 (stability boundary)".into(),
                     points: vec![(t.range[0], 0.0), (t.range[1], 0.0)],
                     style: SeriesStyle::Dashed,
                 },

@@ -288,12 +288,12 @@ fn jacobian_claim(p: &X4Params, samples: &[(f64, f64)]) -> Claim {
     if c.verdict == Verdict::Fails && d.symbolic <= tol {
         c.correction = Some(format!(
             "From model (15) (symbolic engine, equal to the AD matrix to {}): M = {}{}.",
-            fmt(d.symbolic),
+            crate::results::pretty::num(d.symbolic),
             plain_matrix(&sym, &names15(false)),
             if d.printed_rows_swapped <= tol {
                 format!(
                     ", the printed matrix with its rows swapped (they agree to {})",
-                    fmt(d.printed_rows_swapped)
+                    crate::results::pretty::num(d.printed_rows_swapped)
                 )
             } else {
                 String::new()
@@ -1588,7 +1588,7 @@ fn show_roots(v: &[Root]) -> String {
         return "none".into();
     }
     v.iter()
-        .map(|x| format!("{} (multiplicity {})", fmt(x.t), x.multiplicity / 2))
+        .map(|x| format!("{} s (multiplicity {})", fmt(x.t), x.multiplicity / 2))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -1754,7 +1754,7 @@ fn regular_correction(
         .map(|a| format!("{} ({})", a.0, show_roots(&a.1)))
         .collect();
     format!(
-        "Along (17) the model's u^r vanishes at t = {} s ({}); {with_sing} of the {} (p_d, T_f) pairs tried have singular times, {at_half} of them only at T_f/2; on the continuous branch psi^r stays within {} rad of {} rad. The printed u^r vanishes at {}. Of the other references with the same endpoints, {} {}.",
+        "Along (17) the model's u^r vanishes at t = {} ({}); {with_sing} of the {} (p_d, T_f) pairs tried have singular times, {at_half} of them only at T_f/2; on the continuous branch psi^r stays within {} rad of {} rad. The printed u^r vanishes at {}. Of the other references with the same endpoints, {} {}.",
         show_roots(sing),
         if odd {
             "odd multiplicity: u^r changes sign there"
@@ -2093,7 +2093,7 @@ fn summary<R: Reference>(
         )
     };
     format!(
-        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) u^r vanishes at t = {} s. The law rebuilt from the model (the model's flat map for u^r, psi^r; (Delta u, Delta psi) = m M^+ nu with the AD Jacobian M, damped inverse delta = {DELTA} N) {law}; from the {} initial errors its final errors are [{}] m ({}). The Remark's yaw loop with the model's tau_psi^r: [{}] m ({}). Exact inversion through the flat map: [{}] m ({}, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, singular times: {}) the corrected law with the exact inverse gives [{}] m.",
+        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) u^r vanishes at t = {}. The law rebuilt from the model (the model's flat map for u^r, psi^r; (Delta u, Delta psi) = m M^+ nu with the AD Jacobian M, damped inverse delta = {DELTA} N) {law}; from the {} initial errors its final errors are [{}] m ({}). The Remark's yaw loop with the model's tau_psi^r: [{}] m ({}). Exact inversion through the flat map: [{}] m ({}, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, singular times: {}) the corrected law with the exact inverse gives [{}] m.",
         show_roots(s.sing),
         INITIAL_ERRORS.len(),
         finals(&runs.corr),
