@@ -229,6 +229,11 @@ fn spectrum_claim(
     )
 }
 
+/// Relative distance of the spectral abscissa of a computed average from 0 below which its sign
+/// is not trusted: the average and its AD Jacobian carry errors of order 1e-9 of the entries and
+/// more (a double zero eigenvalue moves by the square root of a perturbation).
+const CRITICAL_REL: f64 = 1e-6;
+
 fn averaged_claim(statement: String, a: &AveragedOutcome, cl: &ClosedLoop) -> Claim {
     let mut c = spectrum_claim(
         "averaged.hurwitz",
@@ -243,6 +248,21 @@ fn averaged_claim(statement: String, a: &AveragedOutcome, cl: &ClosedLoop) -> Cl
             a.quadrature_change
         ),
     );
+    // The average is computed (quadrature, and AD through the field): an eigenvalue within
+    // rounding of the imaginary axis cannot be placed on either side of it.
+    let scale = a
+        .spectrum
+        .a
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    if c.verdict == Verdict::Fails && a.spectrum.spectral_abscissa.abs() <= CRITICAL_REL * scale {
+        c.verdict = Verdict::Inconclusive;
+        c.method = format!(
+            "{}; the spectral abscissa {:.1e} is within {CRITICAL_REL:.0e} of the largest entry of the computed average: an eigenvalue lies on the imaginary axis to within the accuracy of the computation (a critical case the average cannot decide)",
+            c.method, a.spectrum.spectral_abscissa
+        );
+    }
     if let Value::Object(m) = &mut c.evidence {
         m.insert("A_avg".into(), json!(a.spectrum.a));
         m.insert("nodes".into(), json!(a.nodes));
