@@ -182,18 +182,7 @@ fn equilibrium_claim(cl: &ClosedLoop, eq: &EquilibriumOutcome) -> Claim {
 }
 
 fn spectrum_text(s: &Spectrum) -> String {
-    let ev: Vec<String> = s
-        .eigenvalues
-        .iter()
-        .map(|z| {
-            format!(
-                "{} {} {}i",
-                num(z[0]),
-                if z[1] < 0.0 { "-" } else { "+" },
-                num(z[1].abs())
-            )
-        })
-        .collect();
+    let ev: Vec<String> = s.eigenvalues.iter().map(|z| complex(*z)).collect();
     format!(
         "Eigenvalues: {}; spectral abscissa {}. The Routh-Hurwitz test, in exact rational arithmetic on the matrix as computed, says {}.",
         ev.join(", "),
@@ -436,18 +425,7 @@ fn floquet_claim(st: String, f: &FloquetOutcome, linear: bool) -> Claim {
     } else {
         (Verdict::Inconclusive, "the largest multiplier lies on the unit circle (critical case): the linearization decides nothing about the nonlinear loop".to_string())
     };
-    let mults: Vec<String> = f
-        .multipliers
-        .iter()
-        .map(|z| {
-            format!(
-                "{} {} {}i",
-                num(z[0]),
-                if z[1] < 0.0 { "-" } else { "+" },
-                num(z[1].abs())
-            )
-        })
-        .collect();
+    let mults: Vec<String> = f.multipliers.iter().map(|z| complex(*z)).collect();
     claim(
         "periodic.stable",
         st,
@@ -482,6 +460,16 @@ fn rate_name(t: &ThresholdOutcome) -> &'static str {
     } else {
         "log spectral radius of the monodromy"
     }
+}
+
+/// A complex number `[re, im]` as `a + bi`.
+fn complex(z: [f64; 2]) -> String {
+    format!(
+        "{} {} {}i",
+        num(z[0]),
+        if z[1] < 0.0 { "-" } else { "+" },
+        num(z[1].abs())
+    )
 }
 
 fn threshold_analysis(t: &ThresholdOutcome) -> Analysis {

@@ -636,33 +636,28 @@ impl Ctx<'_> {
         // equilibrium at the frozen time 0 says nothing about other times).
         let mut point = x_eq.clone();
         point.extend_from_slice(&u_eq);
-        match &v2_f {
-            None => {
-                let residual: Vec<f64> = f.iter().map(|fi| fi.eval::<f64>(&point)).collect();
-                let scale: Vec<f64> = f.iter().map(|fi| fi.magnitude(&point)).collect();
-                self.check_equilibrium(
-                    &residual,
-                    &scale,
-                    &state_names,
-                    &x_eq,
-                    &u_eq,
-                    eq_span.as_ref(),
-                    dyn_items,
-                )?;
-            }
-            Some(_) if loop_spec.as_ref().is_some_and(|l| l.open_loop_time_varying) => {}
-            Some(fe) => {
-                let (residual, scale) = expr_residuals(fe, &point);
-                self.check_equilibrium(
-                    &residual,
-                    &scale,
-                    &state_names,
-                    &x_eq,
-                    &u_eq,
-                    eq_span.as_ref(),
-                    dyn_items,
-                )?;
-            }
+        let residuals = match &v2_f {
+            None => Some((
+                f.iter()
+                    .map(|fi| fi.eval::<f64>(&point))
+                    .collect::<Vec<f64>>(),
+                f.iter()
+                    .map(|fi| fi.magnitude(&point))
+                    .collect::<Vec<f64>>(),
+            )),
+            Some(_) if loop_spec.as_ref().is_some_and(|l| l.open_loop_time_varying) => None,
+            Some(fe) => Some(expr_residuals(fe, &point)),
+        };
+        if let Some((residual, scale)) = residuals {
+            self.check_equilibrium(
+                &residual,
+                &scale,
+                &state_names,
+                &x_eq,
+                &u_eq,
+                eq_span.as_ref(),
+                dyn_items,
+            )?;
         }
         let flat = self.flat_sections(doc, &state_names, &input_names, &param_values)?;
 
