@@ -323,6 +323,16 @@ fn reference_analysis(o: &ReferenceOutcome, sec: &FlatSections) -> Analysis {
         num(o.replay.worst_t)
     );
     let mut details = vec![para(summary.clone())];
+    // one end: each output's derivatives
+    let side = |ends: &[Vec<f64>]| {
+        sec.flat
+            .names
+            .iter()
+            .zip(ends)
+            .map(|(n, v)| format!("{n}: {}", fmt_list(v)))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
     details.push(para(format!(
         "Boundary derivatives (order 0..{}) at t = {}: {}; at t = {}: {}.",
         o.boundary
@@ -331,21 +341,9 @@ fn reference_analysis(o: &ReferenceOutcome, sec: &FlatSections) -> Analysis {
             .map_or(0, Vec::len)
             .saturating_sub(1),
         num(o.boundary.t0),
-        sec.flat
-            .names
-            .iter()
-            .zip(&o.boundary.start)
-            .map(|(n, v)| format!("{n}: {}", fmt_list(v)))
-            .collect::<Vec<_>>()
-            .join("; "),
+        side(&o.boundary.start),
         num(o.boundary.t1),
-        sec.flat
-            .names
-            .iter()
-            .zip(&o.boundary.end)
-            .map(|(n, v)| format!("{n}: {}", fmt_list(v)))
-            .collect::<Vec<_>>()
-            .join("; "),
+        side(&o.boundary.end),
     )));
     if let Some(e) = &o.replay.error {
         details.push(para(format!(

@@ -149,7 +149,6 @@ pub fn check_equilibrium_of<D: Dynamics + ?Sized>(
 /// The smallest subterm of `e` whose derivative in variable `var` is not finite at `point`
 /// (variables `x ++ u`), e.g. `sqrt(x)` at `x = 0`.
 pub fn nonsmooth_term(e: &crate::expr::Expr, var: usize, point: &[f64]) -> crate::expr::Expr {
-    use crate::expr::Node;
     use num_dual::Dual64;
     let vars: Vec<Dual64> = point
         .iter()
@@ -168,18 +167,7 @@ pub fn nonsmooth_term(e: &crate::expr::Expr, var: usize, point: &[f64]) -> crate
     };
     let mut cur = e.clone();
     loop {
-        let children: Vec<crate::expr::Expr> = match cur.node() {
-            Node::Const(_) | Node::Var(_) => vec![],
-            Node::Neg(a) | Node::Powi(a, _) | Node::Func(_, a) => vec![a.clone()],
-            Node::Add(a, b)
-            | Node::Sub(a, b)
-            | Node::Mul(a, b)
-            | Node::Div(a, b)
-            | Node::Pow(a, b)
-            | Node::Atan2(a, b)
-            | Node::Cmp(_, a, b) => vec![a.clone(), b.clone()],
-            Node::If(c, a, b) => vec![c.clone(), a.clone(), b.clone()],
-        };
+        let children = cur.children();
         match children.into_iter().find(|c| bad(c)) {
             Some(c) => cur = c,
             None => return cur,
@@ -904,17 +892,20 @@ pub fn access_at(
     let ca = sys.control_affine().ok()?;
     let gens = ca.generators();
     let max_degree = max_degree.unwrap_or_else(|| default_max_degree(sys.n()));
-    let c = crate::lie::grow(
-        &gens,
-        &sys.sample_low,
-        &sys.sample_high,
-        &ClosureOptions {
-            max_degree,
-            probes: crate::lie::closure::DEFAULT_PROBES,
-            seed,
-            ideal: false,
-        },
-    );
+    let grow = |ideal: bool| {
+        crate::lie::grow(
+            &gens,
+            &sys.sample_low,
+            &sys.sample_high,
+            &ClosureOptions {
+                max_degree,
+                probes: crate::lie::closure::DEFAULT_PROBES,
+                seed,
+                ideal,
+            },
+        )
+    };
+    let c = grow(false);
     let scaling = c.scaling.clone();
     let (mut status, mut generic_rank) = (c.status, c.generic_rank);
     let vanishing_drift = c.vanishing.contains(&0);
@@ -923,17 +914,7 @@ pub fn access_at(
     if p.rank < sys.n() && status != ClosureStatus::Closed {
         // At the equilibrium L(x_e) = L0(x_e): the ideal of the input fields may be closed
         // of low rank even where the drift raises the generic rank of L.
-        let i = crate::lie::grow(
-            &gens,
-            &sys.sample_low,
-            &sys.sample_high,
-            &ClosureOptions {
-                max_degree,
-                probes: crate::lie::closure::DEFAULT_PROBES,
-                seed,
-                ideal: true,
-            },
-        );
+        let i = grow(true);
         if i.status == ClosureStatus::Closed && i.generic_rank < sys.n() {
             (status, generic_rank) = (i.status, i.generic_rank);
         }

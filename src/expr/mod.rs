@@ -190,6 +190,22 @@ impl Expr {
     pub fn node(&self) -> &Node {
         &self.0
     }
+
+    /// The operands of this node, in order (none for constants and variables).
+    pub fn children(&self) -> Vec<Expr> {
+        match self.node() {
+            Node::Const(_) | Node::Var(_) => vec![],
+            Node::Neg(a) | Node::Powi(a, _) | Node::Func(_, a) => vec![a.clone()],
+            Node::Add(a, b)
+            | Node::Sub(a, b)
+            | Node::Mul(a, b)
+            | Node::Div(a, b)
+            | Node::Pow(a, b)
+            | Node::Atan2(a, b)
+            | Node::Cmp(_, a, b) => vec![a.clone(), b.clone()],
+            Node::If(c, a, b) => vec![c.clone(), a.clone(), b.clone()],
+        }
+    }
     /// The value if the expression is a constant.
     pub fn as_const(&self) -> Option<f64> {
         match self.node() {
