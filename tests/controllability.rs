@@ -102,6 +102,18 @@ fn brockett_verdict<D: Dynamics>(
     (o.verdict, o)
 }
 
+/// The proof (or search outcome) that decided a Brockett outcome, as serialised.
+fn brockett_method(o: &controllability::BrockettOutcome) -> String {
+    serde_json::to_value(&o.decision).unwrap()["method"]
+        .as_str()
+        .unwrap()
+        .to_string()
+}
+
+fn why(o: &controllability::BrockettOutcome) -> String {
+    controllability::brockett_reason(o)
+}
+
 #[test]
 fn equilibrium_check_reports_the_residual() {
     assert!(controllability::check_equilibrium_of(&Unicycle, &zeros(3), &zeros(2)).is_ok());
@@ -133,9 +145,10 @@ fn unicycle_linear_test_fails_and_brockett_fails_with_lateral_witness() {
     assert!(!t.controllable);
     assert_eq!(t.kalman.rank, 2);
     let (v, o) = brockett_verdict(&Unicycle, &zeros(3), &zeros(2));
-    assert_eq!(v, Verdict::Fails, "{}", o.reason);
-    let s = o.search.as_ref().unwrap();
-    let w = &s.directions[s.witness.unwrap()].w;
+    assert_eq!(v, Verdict::Fails, "{}", why(&o));
+    // f = G(th) (v, w) is linear in the inputs with G of full column rank 2
+    assert_eq!(brockett_method(&o), "linear", "{}", why(&o));
+    let w = o.uncovered.as_ref().unwrap();
     // Any direction with a lateral (y) component is uncovered (Brockett's example); the
     // complement of range [A B] at 0 is the y axis.
     assert!(w[1].abs() > 0.1, "{w:?}");
@@ -144,9 +157,9 @@ fn unicycle_linear_test_fails_and_brockett_fails_with_lateral_witness() {
 #[test]
 fn nonholonomic_integrator_fails_brockett() {
     let (v, o) = brockett_verdict(&NonholonomicIntegrator, &zeros(3), &zeros(2));
-    assert_eq!(v, Verdict::Fails, "{}", o.reason);
-    let s = o.search.as_ref().unwrap();
-    let w = &s.directions[s.witness.unwrap()].w;
+    assert_eq!(v, Verdict::Fails, "{}", why(&o));
+    assert_eq!(brockett_method(&o), "linear", "{}", why(&o));
+    let w = o.uncovered.as_ref().unwrap();
     // (0, 0, 1) is Brockett's uncovered direction: x v - y u with x = u = ... (any point with
     // z-component and small (x, y) needs (x, y) and (u, v) not parallel, but then (u, v) != 0).
     assert!(w[2].abs() > 0.5, "{w:?}");
@@ -156,10 +169,11 @@ fn nonholonomic_integrator_fails_brockett() {
 fn quadratic_drift_fails_brockett_in_the_negative_direction() {
     // Image of x2' = x1^2 is x2' >= 0: -e2 is uncovered, +e2 covered.
     let (v, o) = brockett_verdict(&QuadraticDrift, &zeros(2), &zeros(1));
-    assert_eq!(v, Verdict::Fails, "{}", o.reason);
-    let s = o.search.as_ref().unwrap();
-    let w = &s.directions[s.witness.unwrap()].w;
-    assert!(w[1] < -0.5, "{w:?}");
+    assert_eq!(v, Verdict::Fails, "{}", why(&o));
+    // second order: c = -e2 annihilates range [A B], and c . D^2 f = -2 on the kernel (x1)
+    assert_eq!(brockett_method(&o), "second-order", "{}", why(&o));
+    let w = o.uncovered.as_ref().unwrap();
+    assert!(w[1] < -0.99, "{w:?}");
 }
 
 /// z' = (x, y^2 - w^2) with inputs: open although [A B] is rank-deficient (second coordinate is
@@ -183,8 +197,82 @@ impl Dynamics for QuadraticOpen {
 #[test]
 fn quadratically_open_map_is_not_called_a_failure() {
     let (v, o) = brockett_verdict(&QuadraticOpen, &zeros(2), &zeros(2));
-    assert_ne!(v, Verdict::Fails, "{}", o.reason);
-    assert_eq!(v, Verdict::Holds, "{}", o.reason);
+    assert_ne!(v, Verdict::Fails, "{}", why(&o));
+    // corank 1, Hessian of x2^2 - w^2 on the kernel (x2, w): diag(2, -2), nondegenerate and
+    // indefinite: open by the Morse lemma with parameters
+    assert_eq!(v, Verdict::Holds, "{}", why(&o));
+    assert_eq!(brockett_method(&o), "second-order", "{}", why(&o));
+}
+
+/// `x1' = u1, x2' = u2, x3' = q(x1, x2)` with a quadratic `q`: definite `q` (x3 moves one way
+/// only) fails Brockett's condition at second order; `q = x1 x2` (indefinite, nondegenerate) is
+/// open. Known answers: the image of `(u1, u2, q(x1, x2))` near 0 is `R^2 x q(small disc)`.
+struct QuadraticThird([f64; 3]);
+impl Dynamics for QuadraticThird {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn n_inputs(&self) -> usize {
+        2
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        // q = a x1^2 + b x1 x2 + c x2^2
+        let [a, b, c] = self.0;
+        let q = S::cst(a) * x[0].clone() * x[0].clone()
+            + S::cst(b) * x[0].clone() * x[1].clone()
+            + S::cst(c) * x[1].clone() * x[1].clone();
+        vec![u[0].clone(), u[1].clone(), q]
+    }
+}
+
+#[test]
+fn multi_input_quadratic_images_are_decided_at_second_order() {
+    // q = x1^2 + x2^2: -e3 is uncovered
+    let (v, o) = brockett_verdict(&QuadraticThird([1.0, 0.0, 1.0]), &zeros(3), &zeros(2));
+    assert_eq!(v, Verdict::Fails, "{}", why(&o));
+    assert_eq!(brockett_method(&o), "second-order");
+    assert!(
+        o.uncovered.as_ref().unwrap()[2] < -0.99,
+        "{:?}",
+        o.uncovered
+    );
+    // q = -3 x1^2 + x1 x2 - x2^2 (negative definite): +e3 is uncovered
+    let (v, o) = brockett_verdict(&QuadraticThird([-3.0, 1.0, -1.0]), &zeros(3), &zeros(2));
+    assert_eq!(v, Verdict::Fails, "{}", why(&o));
+    assert!(o.uncovered.as_ref().unwrap()[2] > 0.99, "{:?}", o.uncovered);
+    // q = x1 x2 and q = x1^2 - x2^2: open
+    for q in [[0.0, 1.0, 0.0], [1.0, 0.0, -1.0]] {
+        let (v, o) = brockett_verdict(&QuadraticThird(q), &zeros(3), &zeros(2));
+        assert_eq!(v, Verdict::Holds, "{}", why(&o));
+        assert!(o.uncovered.is_none());
+    }
+}
+
+/// `x' = u, y' = x^4`: Brockett's condition fails (y' >= 0), but neither proof applies (the
+/// Hessian vanishes; f is not homogeneous in the input). The search finds no preimage of
+/// `-e2`; that is evidence, and the verdict must be inconclusive, never `fails`.
+struct QuarticDrift;
+impl Dynamics for QuarticDrift {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_inputs(&self) -> usize {
+        1
+    }
+    fn eval<S: Scalar>(&self, x: &[S], u: &[S]) -> Vec<S> {
+        vec![u[0].clone(), x[0].clone().powi(4)]
+    }
+}
+
+#[test]
+fn a_search_witness_without_proof_is_inconclusive() {
+    let (v, o) = brockett_verdict(&QuarticDrift, &zeros(2), &zeros(1));
+    assert_eq!(v, Verdict::Inconclusive, "{}", why(&o));
+    assert_eq!(brockett_method(&o), "search-witness", "{}", why(&o));
+    assert!(o.uncovered.is_none());
+    let s = o.search.as_ref().unwrap();
+    assert!(s.directions[s.witness.unwrap()].w[1] < -0.5);
+    assert!(why(&o).contains("not a proof"), "{}", why(&o));
 }
 
 fn lin_strategy(n: usize, m: usize) -> impl Strategy<Value = (Vec<Vec<f64>>, Vec<Vec<f64>>)> {
@@ -284,6 +372,26 @@ fn paper_brockett_claims_match_hand_derivation() {
         .iter()
         .find(|c| c.id == "brockett.not-stabilizable")
         .unwrap();
+    // Hand derivation: f = M(beta) (x1, y1, alpha, u, psi) with M of full column rank 5, so
+    // the proof is the linear structure in exactly those variables (x ++ u indices 1, 3, 4, 6, 7)
+    assert_eq!(ns.verdict, Verdict::Holds, "{}", ns.method);
+    let d = &ns.evidence["decision"];
+    assert_eq!(d["method"], "linear", "{d}");
+    let mut vars: Vec<u64> = d["vars"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    vars.sort_unstable();
+    assert_eq!(vars, vec![1, 3, 4, 6, 7]);
+    let wit: Vec<f64> = ns.evidence["witness"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!((wit[1].abs() - 1.0).abs() < 1e-9, "{wit:?}");
     eprintln!("{}", serde_json::to_string_pretty(&ns.evidence).unwrap());
     eprintln!("{}", serde_json::to_string_pretty(&w.evidence).unwrap());
 }
@@ -473,6 +581,13 @@ fn cubic_drift_five_verdicts() {
         claim(&cs, "brockett").method
     );
     assert_eq!(claim(&cs, "stlc").evidence["method"], "sussmann");
+    // y' = x^3 covers both signs: an odd (third) leading order along the curve u = 0
+    let d = &claim(&cs, "brockett").evidence["decision"];
+    assert_eq!(
+        (d["method"].as_str(), d["order"].as_u64()),
+        (Some("odd-order"), Some(3)),
+        "{d}"
+    );
 }
 
 #[test]
@@ -625,7 +740,7 @@ fn higher_odd_power_needs_a_higher_degree_and_is_stlc() {
     let sys = system(&PowerDrift(5));
     let lt = linear_test(&sys, &zeros(2), &zeros(1));
     let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
-    assert_eq!(o.verdict, Verdict::Holds, "{}", o.reason);
+    assert_eq!(o.verdict, Verdict::Holds, "{:?}", o.reason);
     assert_eq!(o.method, StlcMethod::Sussmann);
     assert!(o.max_degree >= 6);
 }
@@ -637,11 +752,11 @@ fn even_power_is_never_called_stlc() {
     let sys = system(&PowerDrift(4));
     let lt = linear_test(&sys, &zeros(2), &zeros(1));
     let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
-    assert_ne!(o.verdict, Verdict::Holds, "{}", o.reason);
+    assert_ne!(o.verdict, Verdict::Holds, "{:?}", o.reason);
     // The obstruction found is ad_f1^4 f0 = (0, 24): degree 1 in f0, 4 in f1.
     let (label, _) = o.obstruction.as_ref().expect("an obstruction");
     assert_eq!(label.matches("f1").count(), 4, "{label}");
-    assert!(o.reason.contains("Stefani"), "{}", o.reason);
+    assert!(o.stefani.is_some(), "{:?}", o.reason);
 }
 
 /// x1' = u1, x2' = u2, x3' = x1^2 + sign * x2^2.
@@ -669,7 +784,7 @@ fn definite_two_input_quadratic_fails_by_the_second_order_condition() {
     let sys = system(&TwoSquares(1.0));
     let lt = linear_test(&sys, &zeros(3), &zeros(2));
     let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
-    assert_eq!(o.verdict, Verdict::Fails, "{}", o.reason);
+    assert_eq!(o.verdict, Verdict::Fails, "{:?}", o.reason);
     assert_eq!(o.method, StlcMethod::SecondOrderNecessary);
     let q = o.quadratic.as_ref().expect("the obstruction");
     assert!(
@@ -692,9 +807,9 @@ fn symmetrization_cancels_the_indefinite_quadratic() {
     let sys = system(&TwoSquares(-1.0));
     let lt = linear_test(&sys, &zeros(3), &zeros(2));
     let o = controllability::stlc_for_system(&sys, &zeros(3), &lt, 0);
-    assert_ne!(o.verdict, Verdict::Fails, "{}", o.reason);
+    assert_ne!(o.verdict, Verdict::Fails, "{:?}", o.reason);
     let s = o.sussmann.as_ref().expect("Sussmann ran");
-    assert!(s.at_one.first_failure.is_none(), "{}", o.reason);
+    assert!(s.at_one.first_failure.is_none(), "{:?}", o.reason);
 }
 
 #[test]
@@ -744,8 +859,13 @@ fn high_power_is_never_called_inaccessible() {
     let sys = system(&PowerDrift(12));
     let lt = linear_test(&sys, &zeros(2), &zeros(1));
     let o = controllability::stlc_for_system(&sys, &zeros(2), &lt, 0);
-    assert_eq!(o.verdict, Verdict::Inconclusive, "{}", o.reason);
-    assert_eq!(o.method, StlcMethod::AccessibilityUndecided, "{}", o.reason);
+    assert_eq!(o.verdict, Verdict::Inconclusive, "{:?}", o.reason);
+    assert_eq!(
+        o.method,
+        StlcMethod::AccessibilityUndecided,
+        "{:?}",
+        o.reason
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

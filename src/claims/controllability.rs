@@ -5,9 +5,11 @@
 use serde_json::{Value, json};
 
 use crate::controllability::brockett::{self, DirectionKind};
+use crate::controllability::image::SecondOrderKind;
 use crate::controllability::stlc::{self, BracketValue};
 use crate::controllability::{
-    BrockettOutcome, LinearTest, StlcMethod, StlcOutcome, fmt_vec, linear,
+    BrockettDecision, BrockettOutcome, LinearTest, StlcMethod, StlcOutcome, StlcReason, fmt_vec,
+    linear,
 };
 use crate::results::{Block, math, text};
 
@@ -314,11 +316,13 @@ pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
             "max_degree": c.max_degree, "deepened": c.deepened, "nonfinite_bracket": c.nonfinite,
         })),
         "quadratic_obstruction": o.quadratic,
+        "decision": o.reason,
+        "stefani": o.stefani,
     });
+    let reason = stlc_reason(o, n);
     let mut details = vec![para(format!(
-        "Decision: {} ({}).",
-        o.verdict.as_str(),
-        o.reason
+        "Decision: {} ({reason}).",
+        o.verdict.as_str()
     ))];
     if !spanning.is_empty() {
         details.push(para(format!(
@@ -379,15 +383,214 @@ pub fn stlc_claim(o: &StlcOutcome, n: usize) -> Claim {
         source: "generic check".into(),
         statement: "The system is small-time locally controllable at the equilibrium.".into(),
         verdict: o.verdict,
-        method: format!("{}: {}.", o.method.as_str(), o.reason),
+        method: format!("{}: {reason}.", o.method.as_str()),
         evidence,
         correction: (o.verdict == Verdict::Fails).then(|| {
             format!(
-                "The system is not small-time locally controllable at the equilibrium ({}).",
-                o.reason
+                "The system is not small-time locally controllable at the equilibrium ({reason})."
             )
         }),
         details,
+    }
+}
+
+/// The sentence that says what decided an STLC outcome, written only from its typed reason.
+pub fn stlc_reason(o: &StlcOutcome, n: usize) -> String {
+    let mut out = match &o.reason {
+        StlcReason::NotAffine { detail } => detail.clone(),
+        StlcReason::NonFiniteBracket { label } => format!(
+            "the bracket {label} is not finite at x_e (the model is not smooth enough there for the bracket tests)"
+        ),
+        StlcReason::NonFiniteAccess { label } => format!(
+            "the bracket {label} is not finite at x_e (the model is not smooth there), so the rank of the Lie algebra at \
+             x_e is not decided"
+        ),
+        StlcReason::NoInputs => format!(
+            "the system has no inputs: from x_e, where f vanishes, only x_e itself is reachable (n = {n} > 0)"
+        ),
+        StlcReason::ClosedDeficient {
+            generic_rank,
+            spanning,
+        } => format!(
+            "the Lie algebra is closed with generic rank {generic_rank} < {n}: every bracket of the next generation of the \
+             kept brackets ({}) lies in their span at generic probe states, so the accessibility distribution has rank at \
+             most {generic_rank} at every state (analytic case); the system is not accessible from x_e, hence not STLC",
+            spanning.join(", ")
+        ),
+        StlcReason::DepthBound {
+            rank,
+            generic_rank,
+            status,
+            max_degree,
+        } => format!(
+            "the brackets span only {rank} of {n} dimensions at x_e (generic rank {generic_rank}, closure status {}, \
+             brackets up to degree {max_degree} at x_e); the algebra was not shown to be closed, so brackets of higher \
+             degree may complete it: raise the bound with `--max-degree N`",
+            status.as_str()
+        ),
+        StlcReason::Linear => "the Jacobian linearization is controllable, which implies STLC".into(),
+        StlcReason::Chow { spanning } => format!(
+            "the drift vanishes identically and the brackets {} have full rank {n} at x_e (Chow-Rashevskii)",
+            spanning.join(", ")
+        ),
+        StlcReason::Sussmann { theta, level } => format!(
+            "Sussmann's condition holds with theta = {theta:.4}: every bad bracket of the P. Hall basis up to degree {} \
+             is, at x_e, in the span of good brackets of lower weighted degree, and the good brackets of weighted degree \
+             below {level} span R^{n}",
+            o.max_degree
+        ),
+        StlcReason::SecondOrderSingle {
+            label,
+            residual_rel,
+        } => format!(
+            "{label}(x_e) is not in the span of {{ad_f0^k f1 (x_e)}} (the controllable subspace of the linearization): \
+             relative residual {residual_rel:.3e} > {:.0e}; by the single-input second-order necessary condition \
+             (Sussmann 1983; Coron, Control and Nonlinearity, Sec. 3.4) the system is not STLC",
+            stlc::SPAN_RTOL
+        ),
+        StlcReason::SecondOrderMulti => o.quadratic.as_ref().map_or_else(String::new, |q| {
+            format!(
+                "the covector lambda = {} (model coordinates) annihilates every first-order direction ad_f0^k f_i (x_e), \
+                 and the quadratic form u -> sum_ij u_i u_j lambda . [f_i,[f0,f_j]](x_e) is {} (eigenvalues {} in scaled \
+                 units, smallest |eigenvalue| {:.3e} of the bracket scale > {:.0e}): the component lambda . x can move in \
+                 one direction only at second order, so by the second-order necessary condition (Sussmann 1987, Prop. \
+                 6.3; Bianchini-Stefani 1986; Coron, Control and Nonlinearity, Sec. 3.4) the system is not STLC",
+                fmt_vec(&q.covector_model),
+                if q.positive {
+                    "positive definite"
+                } else {
+                    "negative definite"
+                },
+                fmt_vec(&q.eigenvalues),
+                q.margin_rel,
+                stlc::SPAN_RTOL
+            )
+        }),
+        StlcReason::BadNotNeutralized {
+            label,
+            degree,
+            thetas_tried,
+        } => format!(
+            "the bad bracket {label} (degree {degree:?}) could not be neutralized by good brackets of lower degree at any \
+             theta tried ({thetas_tried} values in [0, 1]); no known necessary condition is violated"
+        ),
+        StlcReason::GoodRankShort {
+            good_rank,
+            max_degree,
+        } => format!(
+            "every enumerated bad bracket is neutralized, but the good brackets of weighted degree below the first \
+             unenumerated bad level span only {good_rank} of {n} dimensions, so the bad brackets beyond degree \
+             {max_degree} are not covered by the finite check (Sussmann's condition may still hold; it is not established)"
+        ),
+    };
+    if let Some(t) = &o.stefani {
+        out.push_str(&format!(
+            ". Note: {}(x_e) is not in the span of the enumerated brackets (degree <= {}) with at most {} occurrences of \
+             f1 (relative residual {:.3e}); by Stefani's necessary condition this indicates that the system is not STLC, \
+             but the span of all such brackets (any number of f0) was not enumerated, so the verdict stays inconclusive",
+            t.label, t.max_degree, t.occurrences, t.residual_rel
+        ));
+    }
+    out
+}
+
+/// The sentence that says what decided a Brockett outcome, written only from its decision.
+pub fn brockett_reason(o: &BrockettOutcome) -> String {
+    let n = o.n_states;
+    let names = |vars: &[usize]| {
+        vars.iter()
+            .map(|&v| o.names.get(v).cloned().unwrap_or_else(|| format!("z{v}")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let w = || o.uncovered.as_deref().map(fmt_vec).unwrap_or_default();
+    match &o.decision {
+        BrockettDecision::FullRank {
+            rank,
+            sigma_min_rel,
+        } => format!(
+            "[A B] has full rank {rank} (smallest singular value {sigma_min_rel:.3e} of the largest), so (x, u) -> f(x, u) \
+             is open at the equilibrium and the image of every neighbourhood covers a neighbourhood of 0"
+        ),
+        BrockettDecision::Linear(l) => format!(
+            "f is linear and homogeneous in ({}) about the equilibrium (shown symbolically), f = M(y) (v - v_e), and M has \
+             full column rank {} < {n} there (smallest singular value {:.3e} of the largest, scaled); near the equilibrium \
+             every value of f lies in the range of M(y), a {}-dimensional subspace that moves continuously with y, so the \
+             direction w = {} outside the range of [A B] = [0 M] keeps a positive distance from it: no eps w, eps != 0, is \
+             in the image of a small neighbourhood",
+            names(&l.vars),
+            l.rank,
+            l.sigma_min_rel,
+            l.rank,
+            w()
+        ),
+        BrockettDecision::SecondOrder(q) => {
+            let c = o.covector.as_deref().map(fmt_vec).unwrap_or_default();
+            match q.kind {
+                SecondOrderKind::Definite => format!(
+                    "[A B] has rank {} < {n}; the covector c = {c} annihilates its range, and the Hessian of c . f at the \
+                     equilibrium on the kernel of [A B] (dimension {}) is negative definite (eigenvalues {}, scaled; margin \
+                     {:.3e} of the largest second derivative): on the manifold where the components of f in the range of \
+                     [A B] vanish, c . f has a strict maximum 0 at the equilibrium, so eps w with w = {} and eps > 0 is not \
+                     in the image of a small neighbourhood",
+                    o.jacobian.rank,
+                    q.kernel_dim,
+                    fmt_vec(&q.eigenvalues),
+                    q.margin_rel,
+                    w()
+                ),
+                SecondOrderKind::Indefinite => format!(
+                    "[A B] has rank {} = {n} - 1; on the kernel of [A B] (dimension {}) the Hessian of c . f, c = {c} the \
+                     covector annihilating its range, is nondegenerate and indefinite (eigenvalues {}, scaled; margin {:.3e}): \
+                     by the Morse lemma with parameters the map is open at the equilibrium and covers a neighbourhood of 0",
+                    o.jacobian.rank,
+                    q.kernel_dim,
+                    fmt_vec(&q.eigenvalues),
+                    q.margin_rel
+                ),
+            }
+        }
+        BrockettDecision::OddOrder(q) => format!(
+            "[A B] has rank {} = {n} - 1; along a curve through the equilibrium on which the components of f in the range \
+             of [A B] vanish (tangent {} in the kernel, scaled), c . f with c = {} has leading Taylor term of odd order {} \
+             (coefficient {:.3e} of the Jacobian scale), so it takes both signs on every small neighbourhood, also on the \
+             nearby level sets, and the image of every neighbourhood covers a neighbourhood of 0",
+            o.jacobian.rank,
+            fmt_vec(&q.direction),
+            o.covector.as_deref().map(fmt_vec).unwrap_or_default(),
+            q.order,
+            q.coefficient_rel
+        ),
+        BrockettDecision::SearchWitness { rank } => {
+            let d = o
+                .search
+                .as_ref()
+                .and_then(|s| s.witness.map(|i| &s.directions[i]));
+            format!(
+                "[A B] has rank {rank} < {n}, and no proof applies (f is not linear and homogeneous in variables with a \
+                 full-rank coefficient, no second-order form on the kernel is definite, and no odd leading order was \
+                 found); the local search found no \
+                 preimage of eps w for w = {} ({}) in any ball tried (relative miss at least {:.3}), which is evidence that \
+                 the condition fails, not a proof: an argument at higher order would decide it",
+                d.map(|d| fmt_vec(&d.w)).unwrap_or_default(),
+                d.map_or("", |d| d.kind.as_str()),
+                d.map_or(f64::NAN, |d| d.min_relative())
+            )
+        }
+        BrockettDecision::SearchCovered { rank, directions } => format!(
+            "[A B] has rank {rank} < {n}, and no proof applies; every one of the {directions} directions searched has a \
+             preimage in every ball tried, which is evidence that the condition holds, not a proof (directions are \
+             sampled): an argument at higher order would decide it"
+        ),
+        BrockettDecision::SearchUnresolved {
+            rank,
+            covered,
+            directions,
+            unresolved,
+        } => format!(
+            "[A B] has rank {rank} < {n}, and no proof applies; {covered} of {directions} directions were covered and \
+             {unresolved} stayed unresolved by the search"
+        ),
     }
 }
 
@@ -416,9 +619,12 @@ pub fn brockett_evidence(o: &BrockettOutcome) -> Value {
         "jacobian_rank": o.jacobian.rank,
         "jacobian_singular_values": o.jacobian.singular_values,
         "range_complement": o.complement,
-        "witness": witness.map(|d| d.w.clone()),
-        "witness_kind": witness.map(|d| d.kind.as_str()),
-        "witness_min_relative_residual": witness.map(|d| d.min_relative()),
+        "decision": o.decision,
+        "witness": o.uncovered,
+        "covector": o.covector,
+        "search_witness": witness.map(|d| d.w.clone()),
+        "search_witness_kind": witness.map(|d| d.kind.as_str()),
+        "search_witness_min_relative_residual": witness.map(|d| d.min_relative()),
         "residuals": witness.map(|d| d.per_radius.iter().map(|r| json!({
             "radius": r.radius, "eps": r.eps, "relative_residual": r.relative
         })).collect::<Vec<_>>()),
@@ -443,10 +649,10 @@ pub fn brockett_evidence(o: &BrockettOutcome) -> Value {
 
 /// The `brockett` claim.
 pub fn brockett_claim(o: &BrockettOutcome) -> Claim {
+    let reason = brockett_reason(o);
     let mut details = vec![para(format!(
-        "Decision: {} ({}).",
-        o.verdict.as_str(),
-        o.reason
+        "Decision: {} ({reason}).",
+        o.verdict.as_str()
     ))];
     if let Some(s) = &o.search
         && let Some(w) = s.witness
@@ -491,16 +697,19 @@ pub fn brockett_claim(o: &BrockettOutcome) -> Claim {
             .into(),
         verdict: o.verdict,
         method: format!(
-            "Rank of [A B] by AD; if deficient, projected Levenberg-Marquardt from {} starts on min |f(z) - eps w| over \
-             shrinking balls for structural, axis and low-discrepancy directions: {}.",
-            o.options.starts, o.reason
+            "Rank of [A B] by AD; if deficient, a proof from the structure of f (linear and homogeneous in some variables \
+             with a full-rank coefficient, shown symbolically), from the second-order form of f on the kernel of [A B] or \
+             from an odd leading order along a curve (corank 1), \
+             and as evidence a projected Levenberg-Marquardt search from {} starts on min |f(z) - eps w| over shrinking \
+             balls for structural, axis and low-discrepancy directions: {reason}.",
+            o.options.starts
         ),
         evidence: brockett_evidence(o),
-        correction: match (o.verdict, o.search.as_ref().and_then(|s| s.witness.map(|w| &s.directions[w]))) {
-            (Verdict::Fails, Some(d)) => Some(format!(
-                "Brockett's condition fails: small multiples of w = {} are not in the image of small neighbourhoods of \
-                 the equilibrium, so no continuous static feedback makes it asymptotically stable.",
-                fmt_vec(&d.w)
+        correction: match (o.verdict, &o.uncovered) {
+            (Verdict::Fails, Some(w)) => Some(format!(
+                "Brockett's condition fails: small positive multiples of w = {} are not in the image of small \
+                 neighbourhoods of the equilibrium, so no continuous static feedback makes it asymptotically stable.",
+                fmt_vec(w)
             )),
             _ => None,
         },

@@ -36,7 +36,9 @@
 //! its own is an input whose column of `B` vanishes at `x_e` (then its scale is 1).
 
 pub mod brockett;
+pub mod image;
 pub mod linear;
+pub mod quadratic;
 pub mod stlc;
 
 use crate::config::RunConfig;
@@ -50,7 +52,8 @@ use crate::system::{Dynamics, NotAffine, System};
 use brockett::{BrockettOptions, BrockettSearch};
 
 pub use crate::claims::controllability::{
-    brockett_claim, brockett_evidence, greedy_spanning, linear_claim, stlc_claim,
+    brockett_claim, brockett_evidence, brockett_reason, greedy_spanning, linear_claim, stlc_claim,
+    stlc_reason,
 };
 use linear::{Linearization, RankTest};
 use stlc::{BracketValue, SussmannResult};
@@ -333,12 +336,69 @@ impl StlcMethod {
     }
 }
 
+/// Why the STLC decision came out as it did (the prose is written from it in [`crate::claims`]).
+#[derive(Clone, Debug, serde::Serialize)]
+#[serde(tag = "reason", rename_all = "kebab-case")]
+pub enum StlcReason {
+    /// The model is not control-affine, so no bracket test applies.
+    NotAffine { detail: String },
+    /// A bracket value at `x_e` is not finite.
+    NonFiniteBracket { label: String },
+    /// A bracket of the closure is not finite at `x_e`: the rank there is not decided.
+    NonFiniteAccess { label: String },
+    /// No inputs: only `x_e` is reachable.
+    NoInputs,
+    /// The Lie algebra is closed with generic rank below `n`.
+    ClosedDeficient {
+        generic_rank: usize,
+        spanning: Vec<String>,
+    },
+    /// Rank below `n` at `x_e` with the algebra not shown closed: a depth bound.
+    DepthBound {
+        rank: usize,
+        generic_rank: usize,
+        status: ClosureStatus,
+        max_degree: usize,
+    },
+    /// The Jacobian linearization is controllable.
+    Linear,
+    /// Driftless with full rank at `x_e`.
+    Chow { spanning: Vec<String> },
+    /// Sussmann's condition at `theta`; good brackets of weighted degree below `level` span.
+    Sussmann { theta: f64, level: f64 },
+    /// One input: `[f1,[f1,f0]](x_e)` outside the first-order span.
+    SecondOrderSingle { label: String, residual_rel: f64 },
+    /// `m` inputs: a definite second-order form ([`StlcOutcome::quadratic`]).
+    SecondOrderMulti,
+    /// A bad bracket not neutralized at any `theta` tried.
+    BadNotNeutralized {
+        label: String,
+        degree: Vec<usize>,
+        thetas_tried: usize,
+    },
+    /// Every enumerated bad bracket neutralized, but the good brackets below the first
+    /// unenumerated bad level span only `good_rank` dimensions.
+    GoodRankShort { good_rank: usize, max_degree: usize },
+}
+
+/// Stefani's higher even-order condition seen violated within the enumerated span.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StefaniNote {
+    pub label: String,
+    pub max_degree: usize,
+    pub occurrences: usize,
+    pub residual_rel: f64,
+}
+
 /// Everything the STLC decision used.
 #[derive(Clone, Debug)]
 pub struct StlcOutcome {
     pub verdict: Verdict,
     pub method: StlcMethod,
-    pub reason: String,
+    pub reason: StlcReason,
+    /// A higher even-order bracket outside the enumerated span (Stefani's condition), reported
+    /// with an undecided outcome.
+    pub stefani: Option<StefaniNote>,
     pub max_degree: usize,
     pub lie_rank: Option<usize>,
     pub lie_sigma_min_rel: Option<f64>,
@@ -364,18 +424,19 @@ pub fn decide_stlc(
     let b = match brackets {
         Err(reason) => {
             let (verdict, method, reason) = if linear.controllable {
-                (
-                    Verdict::Holds,
-                    StlcMethod::Linear,
-                    "the linearization is controllable".to_string(),
-                )
+                (Verdict::Holds, StlcMethod::Linear, StlcReason::Linear)
             } else {
-                (Verdict::Inconclusive, StlcMethod::NotAffine, reason)
+                (
+                    Verdict::Inconclusive,
+                    StlcMethod::NotAffine,
+                    StlcReason::NotAffine { detail: reason },
+                )
             };
             return StlcOutcome {
                 verdict,
                 method,
                 reason,
+                stefani: None,
                 max_degree: 0,
                 lie_rank: None,
                 lie_sigma_min_rel: None,
@@ -415,10 +476,10 @@ pub fn decide_stlc(
         return StlcOutcome {
             verdict: Verdict::Inconclusive,
             method: StlcMethod::AccessibilityUndecided,
-            reason: format!(
-                "the bracket {} is not finite at x_e (the model is not smooth enough there for the bracket tests)",
-                bv.label
-            ),
+            reason: StlcReason::NonFiniteBracket {
+                label: bv.label.clone(),
+            },
+            stefani: None,
             max_degree: b.max_degree,
             lie_rank: None,
             lie_sigma_min_rel: None,
@@ -436,7 +497,11 @@ pub fn decide_stlc(
     let mut out = StlcOutcome {
         verdict: Verdict::Inconclusive,
         method: StlcMethod::Undecided,
-        reason: String::new(),
+        reason: StlcReason::GoodRankShort {
+            good_rank: 0,
+            max_degree: b.max_degree,
+        },
+        stefani: None,
         max_degree: b.max_degree,
         lie_rank: Some(rank),
         lie_sigma_min_rel: Some(if hall_rank > 0 { sig_kept } else { 0.0 }),
@@ -450,10 +515,7 @@ pub fn decide_stlc(
     // 1. Accessibility.
     if let Some(w) = &b.access.nonfinite {
         out.method = StlcMethod::AccessibilityUndecided;
-        out.reason = format!(
-            "the bracket {w} is not finite at x_e (the model is not smooth there), so the rank of the Lie algebra at x_e \
-             is not decided"
-        );
+        out.reason = StlcReason::NonFiniteAccess { label: w.clone() };
         return out;
     }
     if rank < n {
@@ -461,30 +523,22 @@ pub fn decide_stlc(
         if b.m == 0 {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::NotAccessible;
-            out.reason = format!(
-                "the system has no inputs: from x_e, where f vanishes, only x_e itself is reachable (n = {n} > 0)"
-            );
+            out.reason = StlcReason::NoInputs;
         } else if acc.status == ClosureStatus::Closed && acc.generic_rank < n {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::NotAccessible;
-            out.reason = format!(
-                "the Lie algebra is closed with generic rank {} < {n}: every bracket of the next generation of the kept \
-                 brackets ({}) lies in their span at generic probe states, so the accessibility distribution has rank at \
-                 most {} at every state (analytic case); the system is not accessible from x_e, hence not STLC",
-                acc.generic_rank,
-                acc.spanning.join(", "),
-                acc.generic_rank
-            );
+            out.reason = StlcReason::ClosedDeficient {
+                generic_rank: acc.generic_rank,
+                spanning: acc.spanning.clone(),
+            };
         } else {
             out.method = StlcMethod::AccessibilityUndecided;
-            out.reason = format!(
-                "the brackets span only {rank} of {n} dimensions at x_e (generic rank {}, closure status {}, brackets up to \
-                 degree {} at x_e); the algebra was not shown to be closed, so brackets of higher degree may complete it: \
-                 raise the bound with `--max-degree N`",
-                acc.generic_rank,
-                acc.status.as_str(),
-                acc.max_degree
-            );
+            out.reason = StlcReason::DepthBound {
+                rank,
+                generic_rank: acc.generic_rank,
+                status: acc.status,
+                max_degree: acc.max_degree,
+            };
         }
         return out;
     }
@@ -492,18 +546,16 @@ pub fn decide_stlc(
     if linear.controllable {
         out.verdict = Verdict::Holds;
         out.method = StlcMethod::Linear;
-        out.reason = "the Jacobian linearization is controllable, which implies STLC".into();
+        out.reason = StlcReason::Linear;
         return out;
     }
     // 3. Chow-Rashevskii.
     if b.driftless {
         out.verdict = Verdict::Holds;
         out.method = StlcMethod::Chow;
-        out.reason = format!(
-            "the drift vanishes identically and the brackets {} have full rank {} at x_e (Chow-Rashevskii)",
-            b.access.spanning.join(", "),
-            n
-        );
+        out.reason = StlcReason::Chow {
+            spanning: b.access.spanning.clone(),
+        };
         return out;
     }
     // 4. Sussmann.
@@ -511,12 +563,10 @@ pub fn decide_stlc(
     if let Some(ok) = &s.success {
         out.verdict = Verdict::Holds;
         out.method = StlcMethod::Sussmann;
-        out.reason = format!(
-            "Sussmann's condition holds with theta = {:.4}: every bad bracket of the P. Hall basis up to degree {} is, at \
-             x_e, in the span of good brackets of lower weighted degree, and the good brackets of weighted degree below {} \
-             span R^{}",
-            ok.theta, b.max_degree, ok.level, n
-        );
+        out.reason = StlcReason::Sussmann {
+            theta: ok.theta,
+            level: ok.level,
+        };
         out.sussmann = Some(s);
         return out;
     }
@@ -528,14 +578,10 @@ pub fn decide_stlc(
         if !t.in_span {
             out.verdict = Verdict::Fails;
             out.method = StlcMethod::SecondOrderNecessary;
-            out.reason = format!(
-                "{}(x_e) is not in the span of {{ad_f0^k f1 (x_e)}} (the controllable subspace of the linearization): \
-                 relative residual {:.3e} > {:.0e}; by the single-input second-order necessary condition (Sussmann 1983; \
-                 Coron, Control and Nonlinearity, Sec. 3.4) the system is not STLC",
-                brackets[k].label,
-                t.residual_rel,
-                stlc::SPAN_RTOL
-            );
+            out.reason = StlcReason::SecondOrderSingle {
+                label: brackets[k].label.clone(),
+                residual_rel: t.residual_rel,
+            };
             out.obstruction = Some((brackets[k].label.clone(), t));
             out.sussmann = Some(s);
             return out;
@@ -547,22 +593,7 @@ pub fn decide_stlc(
     {
         out.verdict = Verdict::Fails;
         out.method = StlcMethod::SecondOrderNecessary;
-        out.reason = format!(
-            "the covector lambda = {} (model coordinates) annihilates every first-order direction ad_f0^k f_i (x_e), and \
-             the quadratic form u -> sum_ij u_i u_j lambda . [f_i,[f0,f_j]](x_e) is {} (eigenvalues {} in scaled units, \
-             smallest |eigenvalue| {:.3e} of the bracket scale > {:.0e}): the component lambda . x can move in one \
-             direction only at second order, so by the second-order necessary condition (Sussmann 1987, Prop. 6.3; \
-             Bianchini-Stefani 1986; Coron, Control and Nonlinearity, Sec. 3.4) the system is not STLC",
-            fmt_vec(&q.covector_model),
-            if q.positive {
-                "positive definite"
-            } else {
-                "negative definite"
-            },
-            fmt_vec(&q.eigenvalues),
-            q.margin_rel,
-            stlc::SPAN_RTOL
-        );
+        out.reason = StlcReason::SecondOrderMulti;
         out.quadratic = Some(q);
         out.sussmann = Some(s);
         return out;
@@ -570,17 +601,15 @@ pub fn decide_stlc(
     // 6. Undecided.
     let first = s.at_one.first_failure.map(|i| s.at_one.checks[i].clone());
     out.reason = match &first {
-        Some(c) => format!(
-            "the bad bracket {} (degree {:?}) could not be neutralized by good brackets of lower degree at any theta tried \
-             ({} values in [0, 1]); no known necessary condition is violated",
-            c.label, c.degree, s.thetas_tried
-        ),
-        None => format!(
-            "every enumerated bad bracket is neutralized, but the good brackets of weighted degree below the first \
-             unenumerated bad level span only {} of {} dimensions, so the bad brackets beyond degree {} are not covered \
-             by the finite check (Sussmann's condition may still hold; it is not established)",
-            s.at_one.good_rank_below_level, n, b.max_degree
-        ),
+        Some(c) => StlcReason::BadNotNeutralized {
+            label: c.label.clone(),
+            degree: c.degree.clone(),
+            thetas_tried: s.thetas_tried,
+        },
+        None => StlcReason::GoodRankShort {
+            good_rank: s.at_one.good_rank_below_level,
+            max_degree: b.max_degree,
+        },
     };
     // Higher even orders (Stefani 1986): if STLC, ad_f1^(2k) f0 (x_e) lies in the span of the
     // brackets with at most 2k - 1 occurrences of f1 (any number of f0). That span is only
@@ -598,16 +627,12 @@ pub fn decide_stlc(
             let (basis, _, _) = stlc::span_basis(&lower, n, scale);
             let t = stlc::in_span(&basis, &brackets[j].value, scale);
             if !t.in_span {
-                out.reason.push_str(&format!(
-                    ". Note: {}(x_e) is not in the span of the enumerated brackets (degree <= {}) with at most {} \
-                     occurrences of f1 (relative residual {:.3e}); by Stefani's necessary condition this indicates that \
-                     the system is not STLC, but the span of all such brackets (any number of f0) was not enumerated, \
-                     so the verdict stays inconclusive",
-                    brackets[j].label,
-                    b.max_degree,
-                    2 * k - 1,
-                    t.residual_rel
-                ));
+                out.stefani = Some(StefaniNote {
+                    label: brackets[j].label.clone(),
+                    max_degree: b.max_degree,
+                    occurrences: 2 * k - 1,
+                    residual_rel: t.residual_rel,
+                });
                 break;
             }
         }
@@ -623,15 +648,86 @@ pub fn decide_stlc(
 // Brockett
 // ---------------------------------------------------------------------------------------------
 
+/// What decided Brockett's condition (the prose is written from it in [`crate::claims`]).
+#[derive(Clone, Debug, serde::Serialize)]
+#[serde(tag = "method", rename_all = "kebab-case")]
+pub enum BrockettDecision {
+    /// `[A B]` has full rank `n`: `f` is open at the equilibrium (holds).
+    FullRank { rank: usize, sigma_min_rel: f64 },
+    /// `f` is linear and homogeneous in some variables with a coefficient matrix of full column
+    /// rank below `n` ([`image::linear_structure`]; fails).
+    Linear(image::LinearStructure),
+    /// The second-order test ([`image::second_order`]): fails when definite, holds when
+    /// indefinite at corank 1.
+    SecondOrder(image::SecondOrder),
+    /// Corank 1 and `c . f` of odd leading order along a curve where the other components
+    /// vanish ([`image::odd_order`]; holds).
+    OddOrder(image::OddOrder),
+    /// No proof; the direction search found a direction without preimage (inconclusive).
+    SearchWitness { rank: usize },
+    /// No proof; every direction searched has a preimage in every ball tried (inconclusive).
+    SearchCovered { rank: usize, directions: usize },
+    /// No proof, and the search left directions unresolved (inconclusive).
+    SearchUnresolved {
+        rank: usize,
+        covered: usize,
+        directions: usize,
+        unresolved: usize,
+    },
+}
+
+impl BrockettDecision {
+    pub fn verdict(&self) -> Verdict {
+        match self {
+            BrockettDecision::FullRank { .. } => Verdict::Holds,
+            BrockettDecision::Linear(_) => Verdict::Fails,
+            BrockettDecision::OddOrder(_) => Verdict::Holds,
+            BrockettDecision::SecondOrder(s) => match s.kind {
+                image::SecondOrderKind::Definite => Verdict::Fails,
+                image::SecondOrderKind::Indefinite => Verdict::Holds,
+            },
+            _ => Verdict::Inconclusive,
+        }
+    }
+}
+
 /// Outcome of Brockett's test.
 #[derive(Clone, Debug)]
 pub struct BrockettOutcome {
     pub verdict: Verdict,
-    pub reason: String,
+    pub decision: BrockettDecision,
+    pub n_states: usize,
+    /// Names of `x ++ u` for the prose (`x1 .. u1 ..` unless the caller sets them).
+    pub names: Vec<String>,
     pub jacobian: RankTest,
     pub complement: Vec<Vec<f64>>,
+    /// A unit direction (model units) proved uncovered: no small multiple `eps w`, `eps > 0`, is
+    /// in the image of a small neighbourhood. `None` unless the verdict is `fails`.
+    pub uncovered: Option<Vec<f64>>,
+    /// The covector of a second-order certificate, in model units (unit length).
+    pub covector: Option<Vec<f64>>,
     pub search: Option<BrockettSearch>,
     pub options: BrockettOptions,
+}
+
+impl BrockettOutcome {
+    /// The outcome with the variable names of `x ++ u` used in the prose.
+    pub fn with_names(mut self, states: &[String], inputs: &[String]) -> Self {
+        self.names = states.iter().chain(inputs).cloned().collect();
+        self
+    }
+}
+
+/// `-0.0` printed as `0` (a sign of zero is rounding, not information).
+fn positive_zero(v: Vec<f64>) -> Vec<f64> {
+    v.into_iter().map(|a| a + 0.0).collect()
+}
+
+fn default_names(n: usize, m: usize) -> Vec<String> {
+    (1..=n)
+        .map(|i| format!("x{i}"))
+        .chain((1..=m).map(|j| format!("u{j}")))
+        .collect()
 }
 
 pub fn brockett_options(cfg: &RunConfig) -> BrockettOptions {
@@ -684,78 +780,72 @@ pub fn decide_brockett<D: Dynamics + ?Sized>(
         .iter()
         .map(|c| sc.complement_to_model(c))
         .collect();
+    let mut out = BrockettOutcome {
+        verdict: Verdict::Holds,
+        decision: BrockettDecision::FullRank {
+            rank: n,
+            sigma_min_rel: linear.jacobian.smallest_kept_rel,
+        },
+        n_states: n,
+        names: default_names(n, m),
+        jacobian: linear.jacobian.clone(),
+        complement,
+        uncovered: None,
+        covector: None,
+        search: None,
+        options: opts.clone(),
+    };
     if linear.jacobian.rank == n {
-        return BrockettOutcome {
-            verdict: Verdict::Holds,
-            reason: format!(
-                "[A B] has full rank {n} (smallest singular value {:.3e} of the largest), so (x, u) -> f(x, u) is open at \
-                 the equilibrium and the image of every neighbourhood covers a neighbourhood of 0",
-                linear.jacobian.smallest_kept_rel
-            ),
-            jacobian: linear.jacobian.clone(),
-            complement,
-            search: None,
-            options: opts.clone(),
-        };
+        return out;
     }
-    // The search runs in scaled coordinates (balls and cover relative to each coordinate's
-    // scale) and is mapped back to model units for the evidence.
+    // The proofs and the search run in scaled coordinates (balls and cover relative to each
+    // coordinate's scale); directions and preimages are mapped back to model units.
     let z_e: Vec<f64> = x_e
         .iter()
         .zip(&sc.x_scale)
         .map(|(a, s)| a / s)
         .chain(u_e.iter().zip(&sc.u_scale).map(|(a, s)| a / s))
         .collect();
+    let f_sym = sc.eval(
+        &crate::expr::Expr::vars(0, n),
+        &crate::expr::Expr::vars(n, m),
+    );
     let dirs = brockett::directions(n, &complement_scaled, opts.directions, seed);
     let mut s = brockett::search(&sc, &z_e, dirs, opts, seed);
     brockett::search_to_model(&mut s, &sc);
-    let (verdict, reason) = if let Some(w) = s.witness {
-        let d = &s.directions[w];
-        (
-            Verdict::Fails,
-            format!(
-                "[A B] has rank {} < {n}; the direction w = {} ({}) is not covered: for every radius r tried the nearest \
-                 image point of the ball |z - z_e| <= r misses eps w by at least {:.3} eps (eps from {} r down to {} r^{})",
-                linear.jacobian.rank,
-                fmt_vec(&d.w),
-                d.kind.as_str(),
-                d.min_relative(),
-                opts.kappa,
-                opts.kappa,
-                opts.poly_order
-            ),
-        )
+    let rank = linear.jacobian.rank;
+    out.decision = if let Some(l) = image::linear_structure(&f_sym, &z_e, n)
+        .filter(|l| l.rank == rank && !complement_scaled.is_empty())
+    {
+        out.uncovered = Some(positive_zero(sc.direction_to_model(&complement_scaled[0])));
+        BrockettDecision::Linear(l)
+    } else if let Some(q) = image::second_order(&f_sym, &z_e, &complement_scaled) {
+        if q.kind == image::SecondOrderKind::Definite {
+            out.uncovered = Some(positive_zero(sc.direction_to_model(&q.covector)));
+        }
+        out.covector = Some(positive_zero(sc.complement_to_model(&q.covector)));
+        BrockettDecision::SecondOrder(q)
+    } else if let Some(q) = image::odd_order(&f_sym, &z_e, &complement_scaled) {
+        out.covector = Some(positive_zero(sc.complement_to_model(&q.covector)));
+        BrockettDecision::OddOrder(q)
+    } else if s.witness.is_some() {
+        BrockettDecision::SearchWitness { rank }
     } else if s.n_unresolved == 0 {
-        (
-            Verdict::Holds,
-            format!(
-                "[A B] has rank {} < {n}, but every one of the {} directions tested has a preimage in every ball tried \
-                 (numerical; directions sampled, not proved)",
-                linear.jacobian.rank,
-                s.directions.len()
-            ),
-        )
+        BrockettDecision::SearchCovered {
+            rank,
+            directions: s.directions.len(),
+        }
     } else {
-        (
-            Verdict::Inconclusive,
-            format!(
-                "[A B] has rank {} < {n}; {} of {} directions were covered, none stayed uncovered at every radius \
-                 ({} unresolved)",
-                linear.jacobian.rank,
-                s.n_covered,
-                s.directions.len(),
-                s.n_unresolved
-            ),
-        )
+        BrockettDecision::SearchUnresolved {
+            rank,
+            covered: s.n_covered,
+            directions: s.directions.len(),
+            unresolved: s.n_unresolved,
+        }
     };
-    BrockettOutcome {
-        verdict,
-        reason,
-        jacobian: linear.jacobian.clone(),
-        complement,
-        search: Some(s),
-        options: opts.clone(),
-    }
+    out.verdict = out.decision.verdict();
+    out.search = Some(s);
+    out
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1132,7 +1222,8 @@ pub fn generic_checks(sys: &System, cfg: &RunConfig) -> crate::Result<Vec<Claim>
     let lt = linear_test_scaled(sys, &x_e, &u_e, &scale);
     let st = stlc_for_system_with(sys, &x_e, &lt, cfg.seed, cfg.max_degree);
     let opts = brockett_options(cfg);
-    let br = decide_brockett(sys, &x_e, &u_e, &lt, &opts, cfg.seed);
+    let br =
+        decide_brockett(sys, &x_e, &u_e, &lt, &opts, cfg.seed).with_names(&sys.states, &sys.inputs);
     Ok(vec![
         linear_claim(&lt, n),
         stlc_claim(&st, n),

@@ -18,6 +18,7 @@
 //! `> D` (those bad brackets are then neutralized automatically). [`sussmann`] checks exactly
 //! this and reports the level used.
 
+use super::quadratic::definite_combination;
 use nalgebra::DMatrix;
 
 /// Relative threshold for the span tests on bracket values: a singular value (or a
@@ -372,11 +373,6 @@ pub struct QuadraticObstruction {
     pub tried: usize,
 }
 
-/// Number of pseudo-random covectors (besides the basis of the annihilator) tried by
-/// [`second_order_multi_input`]. A definite form found at any covector is a certificate; not
-/// finding one decides nothing, so more candidates can only find more obstructions.
-pub const QUADRATIC_CANDIDATES: usize = 64;
-
 /// The m-input second-order necessary condition at an equilibrium (Sussmann 1987, Prop. 6.3;
 /// Bianchini and Stefani 1986; Coron, *Control and Nonlinearity*, 2007, Sec. 3.4): let `lambda`
 /// annihilate every first-order direction `ad_f0^k f_i (x_e)`. If the quadratic form
@@ -421,63 +417,35 @@ pub fn second_order_multi_input(
     if p == 0 {
         return None;
     }
-    let mut cands: Vec<Vec<f64>> = (0..p)
-        .map(|k| (0..p).map(|j| if j == k { 1.0 } else { 0.0 }).collect())
+    let forms: Vec<DMatrix<f64>> = comp
+        .iter()
+        .map(|ck| {
+            let dot = |v: &[f64]| -> f64 { v.iter().zip(ck).map(|(a, b)| a * b).sum() };
+            DMatrix::from_fn(m, m, |i, j| {
+                0.5 * (dot(&quadratic[i][j]) + dot(&quadratic[j][i]))
+            })
+        })
         .collect();
-    let mut rng = crate::rng::Rng::new(0x005e_c00d, p as u64);
-    cands.extend((0..if p > 1 { QUADRATIC_CANDIDATES } else { 0 }).map(|_| rng.unit_vector(p)));
-    let tried = cands.len();
-    let tol = SPAN_RTOL * scale;
-    let mut best: Option<QuadraticObstruction> = None;
-    for c in cands {
-        let lambda: Vec<f64> = (0..n)
-            .map(|i| (0..p).map(|k| c[k] * comp[k][i]).sum())
-            .collect();
-        let dot = |v: &[f64]| -> f64 { v.iter().zip(&lambda).map(|(a, b)| a * b).sum() };
-        let form = DMatrix::from_fn(m, m, |i, j| {
-            0.5 * (dot(&quadratic[i][j]) + dot(&quadratic[j][i]))
-        });
-        let eig = form.clone().symmetric_eigen();
-        let ev: Vec<f64> = eig.eigenvalues.iter().copied().collect();
-        let (lo, hi) = ev
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &e| {
-                (l.min(e), h.max(e))
-            });
-        let (positive, margin) = if lo > tol {
-            (true, lo)
-        } else if hi < -tol {
-            (false, -hi)
-        } else {
-            continue;
-        };
-        if best.as_ref().is_none_or(|b| margin / scale > b.margin_rel) {
-            let model: Vec<f64> = lambda.iter().zip(state_scale).map(|(l, s)| l / s).collect();
-            let nm = model
-                .iter()
-                .map(|a| a * a)
-                .sum::<f64>()
-                .sqrt()
-                .max(f64::MIN_POSITIVE);
-            let mut sorted = ev.clone();
-            sorted.sort_by(|a, b| a.total_cmp(b));
-            best = Some(QuadraticObstruction {
-                covector: lambda.clone(),
-                covector_model: model.iter().map(|a| a / nm).collect(),
-                form: (0..m)
-                    .map(|i| (0..m).map(|j| form[(i, j)]).collect())
-                    .collect(),
-                eigenvalues: sorted,
-                positive,
-                margin_rel: margin / scale,
-                tried,
-            });
-        }
-    }
-    if let Some(b) = &mut best {
-        b.tried = tried;
-    }
-    best
+    let d = definite_combination(&forms, SPAN_RTOL * scale, 0x005e_c00d)?;
+    let lambda: Vec<f64> = (0..n)
+        .map(|i| (0..p).map(|k| d.coefficients[k] * comp[k][i]).sum())
+        .collect();
+    let model: Vec<f64> = lambda.iter().zip(state_scale).map(|(l, s)| l / s).collect();
+    let nm = model
+        .iter()
+        .map(|a| a * a)
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
+    Some(QuadraticObstruction {
+        covector: lambda,
+        covector_model: model.iter().map(|a| a / nm).collect(),
+        form: d.form,
+        eigenvalues: d.eigenvalues,
+        positive: d.positive,
+        margin_rel: d.margin / scale,
+        tried: d.tried,
+    })
 }
 
 #[cfg(test)]

@@ -51,7 +51,9 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     controllability::check_equilibrium_of(&sys, &x_e, &u_e)?;
     let lt = controllability::linear_test(&sys, &x_e, &u_e);
     let opts = controllability::brockett_options(cfg);
-    let b = controllability::decide_brockett(&sys, &x_e, &u_e, &lt, &opts, cfg.seed);
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let b = controllability::decide_brockett(&sys, &x_e, &u_e, &lt, &opts, cfg.seed)
+        .with_names(&names(&AUGMENTED_STATES), &names(&AUGMENTED_INPUTS));
     let z_e: Vec<f64> = x_e.iter().chain(&u_e).copied().collect();
     let targets: Vec<Vec<f64>> = WITNESS_EPS
         .iter()
@@ -115,7 +117,7 @@ fn not_stabilizable(b: &BrockettOutcome, tests: &[brockett::PointTest]) -> Claim
         para(format!(
             "Brockett's condition for system (3) at X = 0, U = 0: {} ({}).",
             b.verdict.as_str(),
-            b.reason
+            controllability::brockett_reason(b)
         )),
     ];
     details.extend(
@@ -127,7 +129,7 @@ fn not_stabilizable(b: &BrockettOutcome, tests: &[brockett::PointTest]) -> Claim
     let n_in = tests.iter().filter(|t| t.in_image).count();
     details.push(para(format!(
         "The proof in the paper rests on the points (0,0,0,0,0,eps); {n_in} of the {} tested are in the image \
-         (claim brockett.witness). The verdict here rests on the direction found by the search, not on those points.",
+         (claim brockett.witness). The verdict here rests on the decision above, not on those points.",
         tests.len()
     )));
     details.push(Block::Figure(FIGURE.into()));
@@ -138,7 +140,11 @@ fn not_stabilizable(b: &BrockettOutcome, tests: &[brockett::PointTest]) -> Claim
                     condition fails."
             .into(),
         verdict,
-        method: format!("Brockett's condition decided numerically on the model: {}", b.reason),
+        method: format!(
+            "Brockett's condition decided on the model (a proof from its structure or second-order form; the direction \
+             search is evidence): {}",
+            controllability::brockett_reason(b)
+        ),
         evidence: controllability::brockett_evidence(b),
         correction: match verdict {
             Verdict::Fails => Some(
@@ -158,10 +164,17 @@ fn witness(
     opts: &brockett::BrockettOptions,
 ) -> Claim {
     let n_in = tests.iter().filter(|t| t.in_image).count();
-    let uncovered = b
-        .search
-        .as_ref()
-        .and_then(|s| s.witness.map(|w| s.directions[w].clone()));
+    // The direction proved uncovered, with the search's residuals for it when it was searched.
+    let uncovered = b.uncovered.as_ref();
+    let searched = uncovered.and_then(|w| {
+        b.search.as_ref()?.directions.iter().find(|d| {
+            d.w.iter()
+                .zip(w)
+                .map(|(a, c)| (a - c).abs())
+                .fold(0.0, f64::max)
+                < 1e-9
+        })
+    });
     let verdict = if n_in > 0 {
         Verdict::Fails
     } else if tests
@@ -222,14 +235,18 @@ fn witness(
         ]));
     }
     let correction = if verdict == Verdict::Fails {
-        Some(match &uncovered {
-            Some(d) => format!(
+        Some(match uncovered {
+            Some(w) => format!(
                 "The points (0,0,0,0,0,eps) are in the image (preimage at distance |eps| from the equilibrium). Brockett's \
                  condition fails in another direction: small multiples of w = {}{} are not in the image of small \
-                 neighbourhoods (relative miss at least {:.3}).",
-                fmt_vec(&d.w),
-                axis_name(&d.w).map_or(String::new(), |a| format!(" (the {a}' component of f)")),
-                d.min_relative()
+                 neighbourhoods ({}{}).",
+                fmt_vec(w),
+                axis_name(w).map_or(String::new(), |a| format!(" (the {a}' component of f)")),
+                controllability::brockett_reason(b),
+                searched.map_or(String::new(), |d| format!(
+                    "; the search's relative miss is at least {:.3}",
+                    d.min_relative()
+                ))
             ),
             None => {
                 "The points (0,0,0,0,0,eps) are in the image; no uncovered direction was found."
@@ -253,8 +270,8 @@ fn witness(
         verdict,
         method,
         evidence: json!({
-            "uncovered_direction": uncovered.as_ref().map(|d| d.w.clone()),
-            "uncovered_min_relative_residual": uncovered.as_ref().map(|d| d.min_relative()),
+            "uncovered_direction": uncovered,
+            "uncovered_min_relative_residual": searched.map(|d| d.min_relative()),
             "paper_points": tests.iter().map(|t| json!({
                 "eps": t.target[5],
                 "radius": t.radius,
