@@ -162,9 +162,11 @@ fn kinematic_car_model_file() {
         nlcheck::model_file::load(std::path::Path::new("models/kinematic-car-flat.toml")).unwrap();
     let r = verify_model(&model, &cfg()).unwrap();
     let inv = claim(&r, "flat.inversion");
-    // Known open defect: a few Newton round trips of the car (about 7 of 200) do not return to
-    // the sampled (x, u), which makes the verdict inconclusive; the order and regularity are right.
-    assert_ne!(inv.verdict, Verdict::Fails, "{}", inv.evidence);
+    // By hand: the map is regular wherever v != 0, and Newton started near a sample (in
+    // proportion to sigma_min) returns to it; other exact preimages (phi + pi, theta + 2 pi)
+    // are not round-trip failures.
+    assert_eq!(inv.verdict, Verdict::Holds, "{}", inv.evidence);
+    assert_eq!(inv.evidence["round_trip_failures"], 0, "{}", inv.evidence);
     assert_eq!(inv.evidence["order"], 2);
     assert_eq!(inv.evidence["singular_fraction"].as_f64(), Some(0.0));
     let par = claim(&r, "flat.parametrization");

@@ -37,7 +37,13 @@ use crate::system::{Dynamics, System};
 /// `|x'_j - f_j| / max(|x'_j|, |f_j|, s_j)` is below this (`s_j` the RMS of `f_j` over the
 /// samples): the two sides are exact up to rounding of a few hundred operations (~1e-13).
 pub const PARAM_TOL: f64 = 1e-8;
-/// Relative perturbation of the Newton start in the round trip of [`inversion_outcome`].
+/// Relative perturbation of the Newton start in the round trip of [`inversion_outcome`], times
+/// the sample's `sigma_min / sigma_max` (at most 1): the local inverse is defined on a ball whose
+/// radius is proportional to the smallest singular value of the prolonged Jacobian
+/// (Newton-Kantorovich), so a start perturbed in proportion to it stays in the basin of the
+/// local inverse being checked. A fixed perturbation near the singular set lets Newton reach
+/// another exact preimage (the kinematic car's `phi + pi`, `theta + 2 pi`), which says nothing
+/// about local invertibility.
 pub const ROUND_TRIP_PERTURBATION: f64 = 0.01;
 /// Round trips are run where `sigma_min / sigma_max` exceeds this: closer to the singular set
 /// the recovered values carry an error of about (residual / sigma), above [`ROUND_TRIP_TOL`],
@@ -156,7 +162,10 @@ pub fn inversion_outcome(
         }
         let start: Vec<f64> = (0..d)
             .map(|k| {
-                z[k] + ROUND_TRIP_PERTURBATION * rng.range(-1.0, 1.0) * (z[k].abs() + widths[k])
+                z[k] + ROUND_TRIP_PERTURBATION
+                    * sigma.min(1.0)
+                    * rng.range(-1.0, 1.0)
+                    * (z[k].abs() + widths[k])
             })
             .collect();
         let ok = p.solve(&y, &start).is_ok_and(|s| {
