@@ -125,8 +125,6 @@ pub struct Solution {
     /// Largest relative residual of the equations (see [`NEWTON_REL_TOL`]).
     pub residual: f64,
     pub iterations: usize,
-    /// `sigma_min / sigma_max` of the equilibrated Jacobian at `z`.
-    pub sigma_rel: f64,
 }
 
 /// Newton did not converge.
@@ -458,9 +456,18 @@ impl Prolongation {
     /// Largest relative residual `|F_i(z) - Y_i| / (|Y_i| + sum_j |J_ij z_j| + 1/r_i)` (`fz = F(z)`,
     /// `j` the Jacobian at `z`).
     pub fn rel_residual(&self, fz: &[f64], jet: &[f64], j: &DMatrix<f64>, z: &[f64]) -> f64 {
+        let rows: Vec<f64> = (0..j.nrows())
+            .flat_map(|i| (0..j.ncols()).map(move |k| j[(i, k)]))
+            .collect();
+        self.rel_residual_rows(fz, jet, &rows, z)
+    }
+
+    /// [`Prolongation::rel_residual`] with the Jacobian row-major in a slice.
+    fn rel_residual_rows(&self, fz: &[f64], jet: &[f64], j: &[f64], z: &[f64]) -> f64 {
+        let d = z.len();
         (0..fz.len())
             .map(|i| {
-                let terms: f64 = (0..z.len()).map(|k| (j[(i, k)] * z[k]).abs()).sum();
+                let terms: f64 = (0..d).map(|k| (j[i * d + k] * z[k]).abs()).sum();
                 // 1 / row_scale: the size of the equation's change for a unit (equilibrated) move
                 // of the unknowns, in the equation's own units, so that a row whose terms all
                 // vanish at z (a zero derivative) is not judged against rounding alone.
@@ -491,27 +498,34 @@ impl Prolongation {
                 .map(|i| ((fz[i] - jet[i]) * self.row_scale[i]).powi(2))
                 .sum::<f64>()
         };
-        let mut fz = self.forward(&z);
+        // caller-free buffers: one register file, the values at z and at a trial, the Jacobian
+        let mut regs = Vec::new();
+        let (mut fz, mut ft, mut jv) = (vec![0.0; d], vec![0.0; d], vec![0.0; d * d]);
+        let mut trial = vec![0.0; d];
+        self.f_tape.eval_f64(&z, &mut regs, &mut fz);
         let mut res = f64::INFINITY;
         for it in 0..NEWTON_MAX_ITER {
-            let j = self.jacobian(&z);
-            if !(fz.iter().all(|v| v.is_finite()) && j.iter().all(|v| v.is_finite())) {
+            self.j_tape.eval_f64(&z, &mut regs, &mut jv);
+            if !(fz.iter().all(|v| v.is_finite()) && jv.iter().all(|v| v.is_finite())) {
                 break;
             }
-            res = self.rel_residual(&fz, jet, &j, &z);
+            res = self.rel_residual_rows(&fz, jet, &jv, &z);
             if res <= NEWTON_REL_TOL {
                 return Ok(Solution {
-                    sigma_rel: self.sigma_rel(&z),
                     z,
                     residual: res,
                     iterations: it,
                 });
             }
-            let js = scaled(&j, &self.row_scale, &self.col_scale);
+            let js = |jv: &[f64]| {
+                DMatrix::from_fn(d, d, |i, k| {
+                    jv[i * d + k] * self.row_scale[i] * self.col_scale[k]
+                })
+            };
             let rhs = DVector::from_fn(d, |i, _| (jet[i] - fz[i]) * self.row_scale[i]);
-            let step = match js.clone().lu().solve(&rhs) {
+            let step = match js(&jv).lu().solve(&rhs) {
                 Some(s) if s.iter().all(|v| v.is_finite()) => s,
-                _ => js
+                _ => js(&jv)
                     .svd(true, true)
                     .solve(&rhs, RANK_REL_TOL)
                     .unwrap_or_else(|_| DVector::zeros(d)),
@@ -520,14 +534,14 @@ impl Prolongation {
             let mut lambda = 1.0;
             let mut accepted = false;
             for _ in 0..30 {
-                let trial: Vec<f64> = (0..d)
-                    .map(|k| z[k] + lambda * step[k] * self.col_scale[k])
-                    .collect();
-                let ft = self.forward(&trial);
+                for k in 0..d {
+                    trial[k] = z[k] + lambda * step[k] * self.col_scale[k];
+                }
+                self.f_tape.eval_f64(&trial, &mut regs, &mut ft);
                 let nt = norm(&ft);
                 if nt.is_finite() && nt < n0 {
-                    z = trial;
-                    fz = ft;
+                    std::mem::swap(&mut z, &mut trial);
+                    std::mem::swap(&mut fz, &mut ft);
                     accepted = true;
                     break;
                 }
@@ -541,7 +555,6 @@ impl Prolongation {
         let last = self.rel_residual(&fz, jet, &j, &z);
         if last <= NEWTON_REL_TOL {
             return Ok(Solution {
-                sigma_rel: self.sigma_rel(&z),
                 z,
                 residual: last,
                 iterations: NEWTON_MAX_ITER,

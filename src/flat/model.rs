@@ -524,7 +524,7 @@ fn continuation(
     for &i in order.iter().take(g.min(50)) {
         let y = reference_jet(tape, times[i], p.order());
         if let Ok(s) = p.solve_multistart(sys, &y, None, 20, &mut rng)
-            && s.sigma_rel > RANK_REL_TOL
+            && p.sigma_rel(&s.z) > RANK_REL_TOL
         {
             start = Some((i, s.z));
             break;
@@ -737,7 +737,7 @@ pub fn reference_outcome(
     let sig: Vec<f64> = zs.iter().map(|z| p.sigma_rel(z)).collect();
     let sigma_at = |t: f64| -> f64 {
         match invert_at(p, &tape, &times, &zs, t) {
-            Ok(s) => s.sigma_rel,
+            Ok(s) => p.sigma_rel(&s.z),
             Err(_) => 0.0,
         }
     };
