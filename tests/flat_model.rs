@@ -386,3 +386,38 @@ fn roots_closer_than_two_cells_are_both_reported() {
         "{ts:?}"
     );
 }
+
+/// The paper's Sections 5-6 as a model file (`models/x4-flat.toml`) through the generic path give
+/// the paper run's numbers: the same singular time of (17) and the same boundary acceleration
+/// (both computed independently: the paper part from the hand-derived flat map, the file from the
+/// inversion of the prolonged equations), the printed (16) rejected by substitution, and, by hand,
+/// the flat outputs (x, y) need their second derivatives (order 2).
+#[test]
+fn paper_sections_5_6_from_the_model_file_match_the_paper_run() {
+    let model = nlcheck::model_file::load(std::path::Path::new("models/x4-flat.toml")).unwrap();
+    let r = verify_model(&model, &cfg()).unwrap();
+    let inv = claim(&r, "flat.inversion");
+    assert_eq!(inv.verdict, Verdict::Holds, "{}", inv.evidence);
+    assert_eq!(inv.evidence["order"], 2);
+    assert_eq!(claim(&r, "flat.parametrization").verdict, Verdict::Fails);
+    let paper = nlcheck::paper::flat::part(&cfg()).unwrap();
+    let pc = |id: &str| paper.claims.iter().find(|c| c.id == id).unwrap();
+    let paper_sing: Vec<f64> = pc("plan.regular").evidence["singular_times"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let st = singular_times(&r);
+    assert_eq!(st.len(), paper_sing.len(), "{st:?} vs {paper_sing:?}");
+    for ((t, mult), tp) in st.iter().zip(&paper_sing) {
+        assert!((t - tp).abs() < 1e-6, "{t} vs {tp}");
+        // det of the prolonged Jacobian is proportional to u: a simple zero of u^r
+        assert_eq!(*mult, 1);
+    }
+    let reference = r.analyses.iter().find(|a| a.id == "reference").unwrap();
+    let xdd0 = reference.evidence["boundary"]["start"][0][2].as_f64().unwrap();
+    let paper_xdd0 = pc("plan.boundary").evidence["xddot_0"].as_f64().unwrap();
+    assert!((xdd0 - paper_xdd0).abs() < 1e-12, "{xdd0} vs {paper_xdd0}");
+    assert!(pc("plan.regular").evidence["methods_agree"].as_bool().unwrap());
+}

@@ -321,7 +321,7 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 22] = [
+const ALL_MODELS: [&str; 23] = [
     "chain-flat",
     "pvtol-flat",
     "kinematic-car-flat",
@@ -330,6 +330,7 @@ const ALL_MODELS: [&str; 22] = [
     "linear-gains",
     "backstepping",
     "x4-tv-loop",
+    "x4-flat",
     "x4-augmented",
     "unicycle",
     "brockett-integrator",

@@ -35,6 +35,12 @@ use crate::results::{
 };
 use crate::rng::Rng;
 
+/// Two singular times (of the hand-derived flat map's `u^r` and of the generic inversion's
+/// prolonged Jacobian) are the same root when they differ by less than this fraction of `T_f`:
+/// both are located to machine precision by bisection on exact jets, so 1e-6 leaves room only
+/// for the conditioning of a multiple root.
+const SINGULAR_AGREE_RTOL: f64 = 1e-6;
+
 /// AD results are exact up to rounding: 1e-10 (relative to the entries, which are O(1) to
 /// O(|u|) on the sampled box) is ~1e6 ulps, far below any printed-vs-model discrepancy that
 /// matters (those are O(1)).
@@ -165,14 +171,16 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     part.claims.push(jacobian_claim(&p, &samples));
     part.claims.push(invertible_claim(&p, &samples));
     part.claims.push(inverse_claim(&p, &samples));
+    let generic = generic_reference(&p, cfg.seed)?;
+    let agreement = map_vs_generic(&p, &r17, &sing17, &generic);
     part.claims
-        .push(reference_inputs_claim(&p, &r17, &bump, cfg)?);
+        .push(reference_inputs_claim(&p, &r17, &bump, cfg, agreement)?);
     let (stable, runs17) = tracking_stable_claim(&p, &r17, &sing17, cfg)?;
     part.claims.push(stable);
     part.claims.push(yaw_claim(&p, &r17, &bump, cfg)?);
     part.claims.push(boundary_claim()?);
     part.claims
-        .push(regular_claim(&p, &sing17, &sing_printed, &bump)?);
+        .push(regular_claim(&p, &sing17, &sing_printed, &bump, &generic)?);
     let tau = model_yaw_torque(&p).ok_or_else(|| {
         crate::Error::Internal("the flyer's yaw rows cannot be solved for tau_psi".into())
     })?;
@@ -199,6 +207,70 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
 fn model15_expr(p: &X4Params) -> Vec<Expr> {
     let v = Expr::vars(0, 6);
     translational(p, &v[..4], &v[4..])
+}
+
+/// The generic path on (15) and (17) (the model's flat map computed by Newton on the prolonged
+/// equations of the outputs `(x, y)`, [`crate::flat::model::reference_outcome`]), for the
+/// p_d and T_f of this part: the second method behind `plan.regular`.
+fn generic_reference(
+    p: &X4Params,
+    seed: u64,
+) -> crate::Result<crate::flat::model::ReferenceOutcome> {
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let sys = crate::system::System::new(
+        "x4-translational",
+        names(&["x", "x1", "y", "y1"]),
+        names(&["u", "psi"]),
+        model15_expr(p),
+    );
+    let outputs = [Expr::var(0), Expr::var(2)];
+    let pro = crate::flat::inversion::Prolongation::new(&sys, &outputs, seed)
+        .map_err(|e| crate::Error::Internal(format!("the flat outputs (x, y) of (15): {e}")))?;
+    // (17) as an expression in t = Var(0)
+    let t = Expr::var(0);
+    let t2 = Expr::powi(t.clone(), 2);
+    let rest = Expr::powi(Expr::sub(Expr::cst(T_F), t), 2);
+    let x17 = Expr::div(Expr::mul(Expr::cst(P_D), t2.clone()), Expr::add(t2, rest));
+    let spec = crate::model_file::flat::ReferenceSpec {
+        outputs: vec![x17.clone(), x17],
+        horizon: (0.0, T_F),
+        text: vec![],
+        time: "t".into(),
+    };
+    crate::flat::model::reference_outcome(&sys, &pro, &spec, 400, seed).map_err(|e| {
+        crate::Error::Internal(format!("the reference (17) through the generic path: {e}"))
+    })
+}
+
+/// The hand-derived flat map against the generic inversion along (17), on the generic path's
+/// grid: the largest `| |u| - |u_g| |` (N) and the largest difference of `psi` modulo pi (rad)
+/// (the two may take opposite branches `(u, psi)`, `(-u, psi + pi)`, which give the same
+/// forces).
+fn map_vs_generic(
+    p: &X4Params,
+    r17: &RationalPointToPoint,
+    sing: &[Root],
+    generic: &crate::flat::model::ReferenceOutcome,
+) -> (f64, f64) {
+    let inputs = ReferenceInputs::new(*p, r17, sing);
+    generic
+        .times
+        .iter()
+        .zip(&generic.inputs)
+        .fold((0.0_f64, 0.0_f64), |(du, dpsi), (&t, ug)| {
+            let rp = inputs.at(t);
+            let d = wrap_angle(2.0 * (rp.psi - ug[1])).abs() / 2.0;
+            (du.max((rp.u.abs() - ug[0].abs()).abs()), dpsi.max(d))
+        })
+}
+
+/// Do the two methods find the same singular times?
+fn singular_agree(sing: &[Root], generic: &[crate::flat::model::SingularTime]) -> bool {
+    sing.len() == generic.len()
+        && sing
+            .iter()
+            .zip(generic)
+            .all(|(a, b)| (a.t - b.t).abs() <= SINGULAR_AGREE_RTOL * T_F)
 }
 
 fn names15(latex: bool) -> Vec<String> {
@@ -678,6 +750,7 @@ fn reference_inputs_claim<R: Reference>(
     r17: &RationalPointToPoint,
     bump: &R,
     cfg: &RunConfig,
+    (du_generic, dpsi_generic): (f64, f64),
 ) -> crate::Result<Claim> {
     let mut c = claim(
         "flat.reference-inputs",
@@ -717,8 +790,22 @@ fn reference_inputs_claim<R: Reference>(
     ev.insert("r17_max_abs_abs_u_printed_minus_model".into(), num(du));
     ev.insert("p_d".into(), json!(P_D));
     ev.insert("t_f".into(), json!(T_F));
+    ev.insert("r17_model_map_vs_generic_abs_u".into(), num(du_generic));
+    ev.insert(
+        "r17_model_map_vs_generic_psi_mod_pi".into(),
+        num(dpsi_generic),
+    );
     c.evidence = Value::Object(ev);
-    if c.verdict == Verdict::Fails && model_max <= SUBSTITUTION_TOL {
+    c.method.push_str(&format!(
+        " The model's flat map used here is checked against the generic inversion of (15) (Newton on the prolonged \
+         equations of the outputs (x, y), computed from the model alone) along (17): |u^r| differs by at most {} N and \
+         psi^r (modulo pi) by at most {} rad.",
+        fmt(du_generic),
+        fmt(dpsi_generic)
+    ));
+    // the correction is the model's map only when the generic inversion confirms it
+    let confirmed = du_generic <= SUBSTITUTION_TOL && dpsi_generic <= SUBSTITUTION_TOL;
+    if c.verdict == Verdict::Fails && model_max <= SUBSTITUTION_TOL && confirmed {
         c.correction = Some(reference_inputs_correction(
             p, model_max, required, dpsi, du,
         ));
@@ -1662,6 +1749,7 @@ fn regular_claim<R: Reference>(
     sing: &[Root],
     sing_printed: &[Root],
     bump: &R,
+    generic: &crate::flat::model::ReferenceOutcome,
 ) -> crate::Result<Claim> {
     let mut c = claim(
         "plan.regular",
@@ -1679,18 +1767,49 @@ fn regular_claim<R: Reference>(
         .map(|k| wrap_angle(inputs.at(T_F * k as f64 / 400.0).psi - psi0).abs())
         .fold(0.0, f64::max);
     let alternatives = regular_alternatives(p, bump)?;
-    c.verdict = if sing.is_empty() {
+    let agree = singular_agree(sing, &generic.singular_times);
+    c.verdict = if !agree {
+        Verdict::Inconclusive
+    } else if sing.is_empty() {
         Verdict::Holds
     } else {
         Verdict::Fails
     };
+    let generic_times: Vec<String> = generic
+        .singular_times
+        .iter()
+        .map(|s| {
+            format!(
+                "t = {} s (multiplicity {} of det)",
+                fmt(s.t),
+                s.multiplicity
+            )
+        })
+        .collect();
     c.method = format!(
         "u^r from the model's flat map vanishes exactly where (x^r'')^2 + (y^r'')^2 = 0; its roots on [0, T_f] are found by bracketing on a grid of {} cells (sign changes of the function and of its exact derivative, bisection to machine precision), with multiplicity from exact jets; the multiplicity of u^r is half that of its square. Same for the printed u^r = sqrt((x^r')^2 + (y^r')^2). p_d = {P_D} m, T_f = {T_F} s, and {} other (p_d, T_f) pairs.",
         root_options().grid,
         PLANS.len() - 1
+    ) + &format!(
+        " Second method, the generic path: the model's flat map computed by Newton on the prolonged equations of the \
+         outputs (x, y) of (15), singular where the prolonged Jacobian is, along (17) on a grid of {} cells: {}; {}.",
+        generic.times.len().saturating_sub(1),
+        if generic_times.is_empty() {
+            "no singular time".to_string()
+        } else {
+            generic_times.join(", ")
+        },
+        if agree {
+            "the two methods agree"
+        } else {
+            "the two methods disagree, so the verdict is left open"
+        }
     );
     c.evidence = json!({
         "p_d": P_D, "t_f": T_F,
+        "singular_times_generic": generic.singular_times.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
+        "singular_multiplicities_generic": generic.singular_times.iter().map(|x| x.multiplicity).collect::<Vec<_>>(),
+        "methods_agree": agree,
         "singular_times": sing.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
         "singular_multiplicities": sing.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
         "singular_times_printed": sing_printed.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
