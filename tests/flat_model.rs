@@ -416,8 +416,14 @@ fn paper_sections_5_6_from_the_model_file_match_the_paper_run() {
         assert_eq!(*mult, 1);
     }
     let reference = r.analyses.iter().find(|a| a.id == "reference").unwrap();
-    let xdd0 = reference.evidence["boundary"]["start"][0][2].as_f64().unwrap();
+    let xdd0 = reference.evidence["boundary"]["start"][0][2]
+        .as_f64()
+        .unwrap();
     let paper_xdd0 = pc("plan.boundary").evidence["xddot_0"].as_f64().unwrap();
     assert!((xdd0 - paper_xdd0).abs() < 1e-12, "{xdd0} vs {paper_xdd0}");
-    assert!(pc("plan.regular").evidence["methods_agree"].as_bool().unwrap());
+    assert!(
+        pc("plan.regular").evidence["methods_agree"]
+            .as_bool()
+            .unwrap()
+    );
 }

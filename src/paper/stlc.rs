@@ -141,8 +141,8 @@ fn not_stabilizable(b: &BrockettOutcome, tests: &[brockett::PointTest]) -> Claim
             .into(),
         verdict,
         method: format!(
-            "Brockett's condition decided on the model (a proof from its structure or second-order form; the direction \
-             search is evidence): {}",
+            "Brockett's condition decided on the model (a proof from its structure, its second-order form or an odd \
+             leading order; the direction search is evidence): {}.",
             controllability::brockett_reason(b)
         ),
         evidence: controllability::brockett_evidence(b),
