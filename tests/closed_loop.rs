@@ -235,6 +235,41 @@ fn routh_hurwitz_region_of_the_linear_loop() {
     }
 }
 
+/// A family that is not multi-affine (k2 enters squared): the certified boxes come from interval
+/// matrices with vertex certificates; by hand the region is k1 > 0 and |k2| > 1, two thirds of
+/// [0.1, 2] x [0, 3]. Every certified box must lie inside it (a box reaching k2 <= 1 would
+/// certify an unstable or critical loop) and together they must cover most of it.
+#[test]
+fn interval_certificates_for_a_non_multi_affine_family() {
+    let cl = model("nonaffine-gains");
+    let g = gain_region(&cl, GainFamily::TimeInvariant, &RunConfig::default())
+        .unwrap()
+        .unwrap();
+    assert!(g.certified, "{}", g.method);
+    assert!(g.method.contains("interval"), "{}", g.method);
+    assert!(!g.boxes.is_empty());
+    for b in &g.boxes {
+        assert!(
+            b.low["k1"] > 0.0 && b.low["k2"] > 1.0,
+            "box {b:?} leaves the region"
+        );
+    }
+    assert!(
+        g.certified_fraction > 0.55 && g.certified_fraction < 2.0 / 3.0,
+        "{}",
+        g.certified_fraction
+    );
+    // the affine family still takes the gain-vertex path
+    let lin = gain_region(
+        &model("linear-gains"),
+        GainFamily::TimeInvariant,
+        &RunConfig::default(),
+    )
+    .unwrap()
+    .unwrap();
+    assert!(lin.method.contains("is multi-affine"), "{}", lin.method);
+}
+
 #[test]
 fn backstepping_law_with_der_and_its_linearization() {
     let cl = model("backstepping");

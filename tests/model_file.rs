@@ -321,7 +321,7 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 23] = [
+const ALL_MODELS: [&str; 24] = [
     "chain-flat",
     "pvtol-flat",
     "kinematic-car-flat",
@@ -331,6 +331,7 @@ const ALL_MODELS: [&str; 23] = [
     "backstepping",
     "x4-tv-loop",
     "x4-flat",
+    "nonaffine-gains",
     "x4-augmented",
     "unicycle",
     "brockett-integrator",

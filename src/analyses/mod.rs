@@ -2,4 +2,5 @@
 //! serialisable outcomes (claims and prose are written from them in [`crate::claims`]).
 
 pub mod homogeneous;
+pub mod interval_gain;
 pub mod periodic;

@@ -670,29 +670,42 @@ pub fn gain_region(
     if residual <= MULTI_AFFINE_TOL && fam.a0.iter().all(|v| v.is_finite()) {
         let depth = cfg.pick(5, 3);
         let sub = gain::subdivide(&fam, &low, &high, depth)?;
-        for b in &sub.boxes {
-            let gb = GainBox {
-                low: names.iter().cloned().zip(b.lo.iter().copied()).collect(),
-                high: names.iter().cloned().zip(b.hi.iter().copied()).collect(),
-            };
-            match b.kind {
-                RegionKind::Certified => out.boxes.push(gb),
-                RegionKind::Rejected => out.rejected.push(gb),
-                RegionKind::Undecided => out.undecided.push(gb),
-            }
-        }
-        out.certified_fraction = sub.certified_fraction;
-        out.certified = true;
+        push_boxes(&mut out, &names, &sub);
         out.method = format!(
             "{what} is multi-affine in the gains (its interpolant from the 2^{d} vertices of the gain box reproduces it at all {} grid points, relative residual {residual:.1e}); a box is certified by one quadratic Lyapunov matrix P validated exactly (rational arithmetic) at every vertex of the box, which covers the whole box because the Lyapunov derivative is multi-affine in the gains; boxes are halved up to {depth} times; the grid is decided exactly by Routh-Hurwitz",
             pts.len()
         );
+    } else if family == GainFamily::TimeInvariant {
+        let depth = cfg.pick(5, 3);
+        let sub = super::interval_gain::interval_boxes(cl, &low, &high, depth)?;
+        push_boxes(&mut out, &names, &sub);
+        out.method = format!(
+            "{what} is not multi-affine in the gains (vertex interpolation residual {residual:.1e}), so gain-vertex certificates would not be sound; instead each box of gains gets an enclosure of every entry of the linearization by interval arithmetic (outward rounding) on its symbolic Jacobian, and is certified by one quadratic Lyapunov matrix P validated exactly (rational arithmetic) at every vertex of that interval matrix (the Lyapunov derivative is affine in each entry); boxes are halved up to {depth} times ({} SDPs); the grid is decided exactly by Routh-Hurwitz",
+            sub.sdps
+        );
     } else {
         out.method = format!(
-            "{what} is not multi-affine in the gains (vertex interpolation residual {residual:.1e}), so vertex certificates would not be sound and no box is certified; the grid is decided exactly by Routh-Hurwitz at each grid point only"
+            "{what} is not multi-affine in the gains (vertex interpolation residual {residual:.1e}), and the average has no symbolic form to enclose over a box, so no box is certified; the grid is decided exactly by Routh-Hurwitz at each grid point only"
         );
     }
     Ok(Some(out))
+}
+
+/// The boxes of a subdivision, by kind, with the certified fraction.
+fn push_boxes(out: &mut GainRegionOutcome, names: &[String], sub: &gain::Subdivision) {
+    for b in &sub.boxes {
+        let gb = GainBox {
+            low: names.iter().cloned().zip(b.lo.iter().copied()).collect(),
+            high: names.iter().cloned().zip(b.hi.iter().copied()).collect(),
+        };
+        match b.kind {
+            RegionKind::Certified => out.boxes.push(gb),
+            RegionKind::Rejected => out.rejected.push(gb),
+            RegionKind::Undecided => out.undecided.push(gb),
+        }
+    }
+    out.certified_fraction = sub.certified_fraction;
+    out.certified = true;
 }
 
 fn to_matrix(a: &[Vec<f64>]) -> DMatrix<f64> {

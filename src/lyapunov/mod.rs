@@ -25,6 +25,7 @@ pub mod exact;
 pub mod figure;
 pub mod gain;
 pub mod grow;
+pub mod interval_gain;
 pub mod linear;
 pub mod model;
 pub mod poly;
