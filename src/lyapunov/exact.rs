@@ -8,6 +8,7 @@
 
 use nalgebra::DMatrix;
 use num_bigint::BigInt;
+use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
@@ -116,41 +117,125 @@ pub struct Definiteness {
 /// complement (congruence keeps the inertia). A negative diagonal means not PSD; a zero diagonal
 /// with a nonzero entry in its row means not PSD; a zero row is dropped (PSD, not PD). The
 /// matrix is only read through its entries `m[i][j]`; it must be symmetric.
+///
+/// The matrix is first split into the blocks of its nonzero pattern (connected components:
+/// after a symmetric permutation it is block diagonal, and it is PSD/PD iff every block is);
+/// each block is scaled by the lcm of its denominators to integers and eliminated
+/// fraction-free ([`definiteness_integer`]), so no rational is ever normalised.
 pub fn definiteness(m: &QMat) -> Definiteness {
+    let mut out = Definiteness {
+        positive_definite: true,
+        positive_semidefinite: true,
+        min_pivot: f64::INFINITY,
+    };
+    for block in components(m) {
+        let d = definiteness_integer(integer_block(m, &block));
+        out.min_pivot = out.min_pivot.min(d.min_pivot);
+        out.positive_definite &= d.positive_definite;
+        if !d.positive_semidefinite {
+            out.positive_definite = false;
+            out.positive_semidefinite = false;
+            break;
+        }
+    }
+    if !out.min_pivot.is_finite() {
+        out.min_pivot = 0.0;
+    }
+    out
+}
+
+/// The index sets of the connected components of the graph of nonzero entries of `m`.
+fn components(m: &QMat) -> Vec<Vec<usize>> {
     let n = m.len();
-    let mut a: QMat = m.clone();
-    let mut alive: Vec<usize> = (0..n).collect();
-    let mut pd = true;
-    let mut min_pivot = f64::INFINITY;
+    let mut seen = vec![false; n];
+    let mut out = vec![];
+    for start in 0..n {
+        if seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        let (mut block, mut stack) = (vec![], vec![start]);
+        while let Some(i) = stack.pop() {
+            block.push(i);
+            for j in 0..n {
+                if !seen[j] && !(m[i][j].is_zero() && m[j][i].is_zero()) {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        block.sort_unstable();
+        out.push(block);
+    }
+    out
+}
+
+/// The principal submatrix on `idx` times the (positive) lcm of its denominators: an integer
+/// matrix with the same inertia; the lcm is returned with it (pivots are reported unscaled).
+fn integer_block(m: &QMat, idx: &[usize]) -> (Vec<Vec<BigInt>>, BigInt) {
+    let mut l = BigInt::one();
+    for &i in idx {
+        for &j in idx {
+            l = l.lcm(m[i][j].denom());
+        }
+    }
+    let a = idx
+        .iter()
+        .map(|&i| idx.iter().map(|&j| (&m[i][j] * &l).to_integer()).collect())
+        .collect();
+    (a, l)
+}
+
+/// `a / b` as `f64` for big integers of any size (`b > 0`), to about 50 bits.
+fn ratio_f64(a: &BigInt, b: &BigInt) -> f64 {
+    let excess = |x: &BigInt| x.bits().saturating_sub(60);
+    let (sa, sb) = (excess(a), excess(b));
+    let (a, b) = (a >> sa, b >> sb);
+    let (af, bf) = (
+        a.to_f64().unwrap_or(f64::NAN),
+        b.to_f64().unwrap_or(f64::NAN),
+    );
+    af / bf * 2f64.powi(sa as i32 - sb as i32)
+}
+
+/// Fraction-free (Bareiss) symmetric elimination of an integer matrix `a` (scaled by `l > 0`
+/// from the rational one). After pivots `k_1..k_t` the working entry `(i, j)` is the minor on
+/// rows `{k_1..k_t, i}` and columns `{k_1..k_t, j}`, which is the Schur complement entry times
+/// the last pivot (positive): signs and zeros are those of [`definiteness`]'s Schur
+/// complements, and the divisions by the previous pivot are exact. The LDL^T pivot of step t is
+/// `a_kk / prev / l`.
+fn definiteness_integer((mut a, l): (Vec<Vec<BigInt>>, BigInt)) -> Definiteness {
+    let mut alive: Vec<usize> = (0..a.len()).collect();
+    let (mut pd, mut min_pivot) = (true, f64::INFINITY);
+    let mut prev = BigInt::one();
     let not_psd = |min_pivot: f64| Definiteness {
         positive_definite: false,
         positive_semidefinite: false,
         min_pivot: min_pivot.min(0.0),
     };
     while !alive.is_empty() {
-        // A negative diagonal entry: not PSD.
         if alive.iter().any(|&i| a[i][i].is_negative()) {
             return not_psd(min_pivot);
         }
-        // Zero diagonal: its row must vanish; then drop it.
-        let mut dropped = false;
-        for pos in (0..alive.len()).rev() {
-            let i = alive[pos];
-            if a[i][i].is_zero() {
-                if alive.iter().any(|&j| !a[i][j].is_zero()) {
-                    return not_psd(min_pivot);
-                }
-                alive.remove(pos);
-                pd = false;
-                min_pivot = min_pivot.min(0.0);
-                dropped = true;
+        let zero_rows: Vec<usize> = alive
+            .iter()
+            .copied()
+            .filter(|&i| a[i][i].is_zero())
+            .collect();
+        if !zero_rows.is_empty() {
+            if zero_rows
+                .iter()
+                .any(|&i| alive.iter().any(|&j| !a[i][j].is_zero()))
+            {
+                return not_psd(min_pivot);
             }
-        }
-        if dropped {
+            alive.retain(|i| !zero_rows.contains(i));
+            pd = false;
+            min_pivot = min_pivot.min(0.0);
             continue;
         }
-        // Pivot on the largest diagonal (any positive one would do; the largest keeps the
-        // numbers tame).
+        // Pivot on the largest diagonal (the same order as the rational elimination: all
+        // working diagonals carry the same positive factor).
         let (pos, &k) = alive
             .iter()
             .enumerate()
@@ -158,35 +243,114 @@ pub fn definiteness(m: &QMat) -> Definiteness {
             .expect("alive is non-empty");
         alive.remove(pos);
         let piv = a[k][k].clone();
-        min_pivot = min_pivot.min(piv.to_f64().unwrap_or(0.0));
-        let row: Vec<Q> = alive.iter().map(|&j| a[k][j].clone()).collect();
-        for (ii, &i) in alive.iter().enumerate() {
-            if row[ii].is_zero() {
-                continue;
-            }
-            let f = &row[ii] / &piv;
-            for (jj, &j) in alive.iter().enumerate() {
-                if !row[jj].is_zero() {
-                    let d = &f * &row[jj];
-                    a[i][j] -= d;
-                }
-            }
-        }
+        min_pivot = min_pivot.min(ratio_f64(&piv, &(&prev * &l)));
+        bareiss_step(&mut a, &alive, k, &piv, &prev);
+        prev = piv;
     }
     Definiteness {
         positive_definite: pd,
         positive_semidefinite: true,
-        min_pivot: if min_pivot.is_finite() {
-            min_pivot
-        } else {
-            0.0
-        },
+        min_pivot,
+    }
+}
+
+/// `a_ij <- (piv a_ij - a_ik a_kj) / prev` on the alive indices (upper triangle, mirrored).
+fn bareiss_step(a: &mut [Vec<BigInt>], alive: &[usize], k: usize, piv: &BigInt, prev: &BigInt) {
+    let row: Vec<BigInt> = alive.iter().map(|&j| a[k][j].clone()).collect();
+    for (ii, &i) in alive.iter().enumerate() {
+        for (jj, &j) in alive.iter().enumerate().skip(ii) {
+            let mut x = piv * &a[i][j];
+            if !row[ii].is_zero() && !row[jj].is_zero() {
+                x -= &row[ii] * &row[jj];
+            }
+            if !prev.is_one() {
+                debug_assert!((&x % prev).is_zero(), "Bareiss division must be exact");
+                x /= prev;
+            }
+            a[i][j] = x.clone();
+            a[j][i] = x;
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The previous elimination in `BigRational` (normalising every entry): the oracle the
+    /// fraction-free one is compared with.
+    /// Exact test of positive (semi)definiteness of a symmetric rational matrix, by symmetric
+    /// elimination: pick a remaining index with positive diagonal as pivot and take the Schur
+    /// complement (congruence keeps the inertia). A negative diagonal means not PSD; a zero diagonal
+    /// with a nonzero entry in its row means not PSD; a zero row is dropped (PSD, not PD). The
+    /// matrix is only read through its entries `m[i][j]`; it must be symmetric.
+    fn definiteness_rational(m: &QMat) -> Definiteness {
+        let n = m.len();
+        let mut a: QMat = m.clone();
+        let mut alive: Vec<usize> = (0..n).collect();
+        let mut pd = true;
+        let mut min_pivot = f64::INFINITY;
+        let not_psd = |min_pivot: f64| Definiteness {
+            positive_definite: false,
+            positive_semidefinite: false,
+            min_pivot: min_pivot.min(0.0),
+        };
+        while !alive.is_empty() {
+            // A negative diagonal entry: not PSD.
+            if alive.iter().any(|&i| a[i][i].is_negative()) {
+                return not_psd(min_pivot);
+            }
+            // Zero diagonal: its row must vanish; then drop it.
+            let mut dropped = false;
+            for pos in (0..alive.len()).rev() {
+                let i = alive[pos];
+                if a[i][i].is_zero() {
+                    if alive.iter().any(|&j| !a[i][j].is_zero()) {
+                        return not_psd(min_pivot);
+                    }
+                    alive.remove(pos);
+                    pd = false;
+                    min_pivot = min_pivot.min(0.0);
+                    dropped = true;
+                }
+            }
+            if dropped {
+                continue;
+            }
+            // Pivot on the largest diagonal (any positive one would do; the largest keeps the
+            // numbers tame).
+            let (pos, &k) = alive
+                .iter()
+                .enumerate()
+                .max_by(|x, y| a[*x.1][*x.1].cmp(&a[*y.1][*y.1]))
+                .expect("alive is non-empty");
+            alive.remove(pos);
+            let piv = a[k][k].clone();
+            min_pivot = min_pivot.min(piv.to_f64().unwrap_or(0.0));
+            let row: Vec<Q> = alive.iter().map(|&j| a[k][j].clone()).collect();
+            for (ii, &i) in alive.iter().enumerate() {
+                if row[ii].is_zero() {
+                    continue;
+                }
+                let f = &row[ii] / &piv;
+                for (jj, &j) in alive.iter().enumerate() {
+                    if !row[jj].is_zero() {
+                        let d = &f * &row[jj];
+                        a[i][j] -= d;
+                    }
+                }
+            }
+        }
+        Definiteness {
+            positive_definite: pd,
+            positive_semidefinite: true,
+            min_pivot: if min_pivot.is_finite() {
+                min_pivot
+            } else {
+                0.0
+            },
+        }
+    }
 
     fn q(v: i64) -> Q {
         Q::from_integer(BigInt::from(v))
@@ -228,6 +392,81 @@ mod tests {
         assert!(definiteness(&a).positive_definite);
         let b = vec![vec![q(1), q(1)], vec![q(1), q(1) - &eps]];
         assert!(!definiteness(&b).positive_semidefinite);
+    }
+
+    /// Random symmetric rational matrices `B^T D B` (D diagonal with some zero or negative
+    /// entries, B with dyadic and thirds entries), some with a block pattern: the fraction-free
+    /// block elimination agrees with the rational one on PD, PSD and the smallest pivot.
+    #[test]
+    fn fraction_free_agrees_with_the_rational_elimination() {
+        let mut rng = crate::rng::Rng::new(0xBA2E155, 3);
+        let mut kinds = [0usize; 3];
+        for case in 0..300 {
+            let n = 1 + case % 7;
+            let r = |rng: &mut crate::rng::Rng| {
+                let k = (rng.range(-8.0, 8.0)).round() as i64;
+                Q::new(
+                    k.into(),
+                    if rng.range(0.0, 1.0) < 0.5 {
+                        3.into()
+                    } else {
+                        64.into()
+                    },
+                )
+            };
+            let b: QMat = (0..n)
+                .map(|_| (0..n).map(|_| r(&mut rng)).collect())
+                .collect();
+            let d: Vec<Q> = (0..n)
+                .map(|i| match (case + i) % 5 {
+                    0 => Q::zero(),
+                    1 if case % 3 == 0 => q(-1),
+                    _ => r(&mut rng).abs(),
+                })
+                .collect();
+            let mut m = vec![vec![Q::zero(); n]; n];
+            for i in 0..n {
+                for j in 0..n {
+                    for k in 0..n {
+                        m[i][j] += &b[k][i] * &d[k] * &b[k][j];
+                    }
+                }
+            }
+            if case % 4 == 1 && n > 2 {
+                // Two blocks, interleaved: zero the entries between odd and even indices.
+                for i in 0..n {
+                    for j in 0..n {
+                        if (i + j) % 2 == 1 {
+                            m[i][j] = Q::zero();
+                        }
+                    }
+                }
+            }
+            let (fast, slow) = (definiteness(&m), definiteness_rational(&m));
+            kinds[usize::from(slow.positive_semidefinite) + usize::from(slow.positive_definite)] +=
+                1;
+            assert_eq!(
+                fast.positive_definite, slow.positive_definite,
+                "case {case}: {m:?}"
+            );
+            assert_eq!(
+                fast.positive_semidefinite, slow.positive_semidefinite,
+                "case {case}"
+            );
+            if slow.positive_semidefinite {
+                // The same pivots in another order of the blocks: the minimum agrees to f64
+                // conversion accuracy (relative 1e-12; the fast one converts via 60-bit shifts).
+                let tol = 1e-12 * slow.min_pivot.abs().max(f64::MIN_POSITIVE);
+                assert!(
+                    (fast.min_pivot - slow.min_pivot).abs() <= tol,
+                    "case {case}: {} vs {}",
+                    fast.min_pivot,
+                    slow.min_pivot
+                );
+            }
+        }
+        // Indefinite, PSD but singular, and PD matrices were all met.
+        assert!(kinds.iter().all(|&k| k >= 20), "{kinds:?}");
     }
 
     #[test]
