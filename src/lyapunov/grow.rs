@@ -12,7 +12,10 @@
 //!    below by a fraction of the start: `V2 >= alpha P0` and `-(A^T V2 + V2 A) >= alpha I0`
 //!    (`P0`, `I0` the normalised start's), so the decrease stays strict at the origin and the
 //!    level problem well posed; the objective, the integral of V over the box of the region
-//!    searched, pushes V down and the sublevel set out.
+//!    searched, pushes V down and the sublevel set out. V ranges over the polynomials
+//!    invariant under the sign symmetries of the field and the start ([`super::symmetry`]):
+//!    the step's data are invariant, so averaging any solution over the symmetries gives an
+//!    invariant one with the same objective; nothing is lost and the SDP is smaller.
 //!
 //! The area/volume of each validated set is estimated ([`super::region::volume`]); the search
 //! stops when it grows by less than [`GROWTH_TOL`]. Degrees are continued: the search of
@@ -26,6 +29,7 @@ use super::roa::{self, LevelCertificate, LevelOutcome};
 use super::scale::{self, Scaling};
 use super::sdp::{LinExpr, Sdp, SdpStatus, SymExpr};
 use super::sos::{self, LinPoly};
+use super::symmetry::SignSymmetry;
 use nalgebra::DMatrix;
 use num_traits::{ToPrimitive, Zero};
 
@@ -168,6 +172,7 @@ pub fn grow(
         })
         .unwrap_or_else(|| vec![1.0; f.len()]);
     let bounds = Bounds {
+        sym: SignSymmetry::of(&[&v], &ft),
         p0,
         i0,
         eps,
@@ -249,6 +254,9 @@ pub fn grow(
 }
 
 struct Bounds {
+    /// The sign symmetries of the field and the start: V is searched among invariant
+    /// polynomials and the Gram matrices are split by class ([`super::symmetry`]).
+    sym: SignSymmetry,
     p0: DMatrix<f64>,
     i0: DMatrix<f64>,
     eps: f64,
@@ -267,7 +275,10 @@ fn v_step(
     let s = &cur.multiplier;
     let m = cur.m;
     let mut sdp = Sdp::new();
-    let monos = monomials(n, 2, deg);
+    let monos: Vec<_> = monomials(n, 2, deg)
+        .into_iter()
+        .filter(|e| b.sym.invariant(e))
+        .collect();
     let coef: Vec<usize> = monos.iter().map(|_| sdp.scalar_index()).collect();
     let mut v_lin = LinPoly::new();
     let mut vd_lin = LinPoly::new();
@@ -286,14 +297,14 @@ fn v_step(
     sos::lin_add(&mut p, &sos::lin_const(&w), -1.0);
     sos::lin_add(&mut p, &sos::lin_mul(&vd_lin, s), -1.0);
     let basis = sos::newton_basis(n, &sos::lin_support(&p));
-    if let Err(missing) = sos::add_sos(&mut sdp, &p, basis) {
+    if let Err(missing) = sos::add_sos(&mut sdp, &p, basis, &b.sym) {
         return Ok(Err(format!(
             "monomials {missing:?} outside the Newton basis"
         )));
     }
     let mut pos = v_lin.clone();
     sos::lin_add(&mut pos, &sos::lin_const(&Poly::norm2(n)), -b.eps);
-    if let Err(missing) = sos::add_sos(&mut sdp, &pos, monomials(n, 1, deg / 2)) {
+    if let Err(missing) = sos::add_sos(&mut sdp, &pos, monomials(n, 1, deg / 2), &b.sym) {
         return Ok(Err(format!(
             "positivity: monomials {missing:?} outside the basis"
         )));

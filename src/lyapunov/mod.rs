@@ -34,3 +34,4 @@ pub mod scale;
 pub mod sdp;
 pub mod sos;
 pub mod svec;
+pub mod symmetry;

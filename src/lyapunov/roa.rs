@@ -31,7 +31,8 @@ use super::exact::{self, Q, QMat};
 use super::poly::{Mono, Poly, monomials};
 use super::scale::{self, Scaling};
 use super::sdp::{LinExpr, Sdp};
-use super::sos::{self, Gram, LinPoly};
+use super::sos::{self, Diagonal, Gram};
+use super::symmetry::SignSymmetry;
 use crate::config::RunConfig;
 use crate::results::{Claim, Verdict, display, para};
 use nalgebra::DMatrix;
@@ -76,6 +77,9 @@ pub struct LevelCertificate {
     pub m: u32,
     /// Sizes of the Gram matrices (main, multiplier).
     pub gram_sizes: (usize, usize),
+    /// Number of sign symmetries of V and the field (the identity included) whose classes
+    /// split the solver's Gram matrices into blocks ([`super::symmetry`]).
+    pub sign_symmetries: u64,
     /// Smallest pivot of the exact LDL^T of the main Gram matrix.
     pub min_pivot: f64,
     /// Largest change of a Gram entry by the exact projection.
@@ -125,24 +129,13 @@ struct LevelSdp {
 /// costs a relative level of the same order; solver residuals are about 1e-8.
 pub const LEVEL_GRAM_MARGIN: f64 = 1e-6;
 
-fn gram_with_margin(sdp: &mut Sdp, basis: Vec<Mono>, t: Option<usize>) -> Gram {
-    let var = sdp.sym(basis.len());
-    let mut e = var.expr();
-    for i in 0..basis.len() {
-        match t {
-            Some(t) => e.get_mut(i, i).add_term(t, -1.0),
-            None => e.get_mut(i, i).constant -= LEVEL_GRAM_MARGIN,
-        }
-    }
-    sdp.psd(&e);
-    Gram { basis, var }
-}
-
-fn constrain_equal(sdp: &mut Sdp, p: &LinPoly, g: &Gram) {
-    for (e, q) in &g.poly() {
-        let pe = p.get(e).cloned().unwrap_or_default();
-        sdp.eq(&pe - q);
-    }
+fn gram_with_margin(sdp: &mut Sdp, basis: Vec<Mono>, t: Option<usize>, sym: &SignSymmetry) -> Gram {
+    let diag = match t {
+        Some(t) => Diagonal::Var(t),
+        None => Diagonal::Margin(LEVEL_GRAM_MARGIN),
+    };
+    let blocks = sym.blocks(&basis);
+    Gram::new(sdp, basis, blocks, diag)
 }
 
 /// `(x^T x)^m`.
@@ -162,6 +155,7 @@ fn build_level_sdp(
     mult_deg: u32,
     m: u32,
     rho: Rho,
+    sym: &SignSymmetry,
 ) -> Result<LevelSdp, String> {
     let n = v.n_vars();
     let mut sdp = Sdp::new();
@@ -169,7 +163,7 @@ fn build_level_sdp(
         Rho::Maximize => (Some(sdp.scalar_index()), None),
         Rho::Centre(_) => (None, Some(sdp.scalar_index())),
     };
-    let s = gram_with_margin(&mut sdp, monomials(n, 0, mult_deg / 2), t);
+    let s = gram_with_margin(&mut sdp, monomials(n, 0, mult_deg / 2), t, sym);
     let w = xxm(n, m);
     let mut p = sos::lin_const(&w.mul(v));
     match rho {
@@ -186,14 +180,12 @@ fn build_level_sdp(
     sos::lin_add(&mut p, &sos::lin_mul(&s.poly(), vd), -1.0);
     let support = sos::lin_support(&p);
     let basis = sos::newton_basis(n, &support);
-    let pairs = sos::gram_pairs(&basis);
-    if let Some(e) = support.iter().find(|e| !pairs.contains_key(*e)) {
+    let g = gram_with_margin(&mut sdp, basis, t, sym);
+    if let Err(missing) = sos::constrain_equal(&mut sdp, &p, &g) {
         return Err(format!(
-            "monomial {e:?} of the SOS condition is outside its Newton basis"
+            "monomials {missing:?} of the SOS condition are outside its Newton basis"
         ));
     }
-    let g = gram_with_margin(&mut sdp, basis, t);
-    constrain_equal(&mut sdp, &p, &g);
     match (rho_var, t) {
         (Some(r), _) => {
             sdp.nonneg(&LinExpr::constant(RHO_CAP) - &LinExpr::var(r));
@@ -271,7 +263,8 @@ pub(crate) fn level_in(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<Lev
     let vd = v.lie(f);
     let m = choose_m(v, &vd, mult_deg);
     let t0 = Instant::now();
-    let lvl = match build_level_sdp(v, &vd, mult_deg, m, Rho::Maximize) {
+    let sym = SignSymmetry::of(&[v], f);
+    let lvl = match build_level_sdp(v, &vd, mult_deg, m, Rho::Maximize, &sym) {
         Ok(l) => l,
         Err(why) => return Ok(LevelOutcome::Inconclusive(why)),
     };
@@ -286,6 +279,7 @@ pub(crate) fn level_in(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<Lev
     let mut failures = vec![];
     let ctx = LevelCtx {
         v,
+        sym,
         vd: &vd,
         w: &w,
         mult_deg,
@@ -302,6 +296,7 @@ pub(crate) fn level_in(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<Lev
             multiplier: s,
             m,
             gram_sizes: (cert.gram.len(), ctx.s_basis().len()),
+            sign_symmetries: ctx.sym.order(),
             min_pivot: cert.definiteness.min_pivot,
             projection_change: cert.projection_change,
             timing: Timing::default(),
@@ -402,6 +397,8 @@ pub(crate) fn level_in(f: &[Poly], v: &Poly, mult_deg: u32) -> crate::Result<Lev
 
 struct LevelCtx<'a> {
     v: &'a Poly,
+    /// The sign symmetries of V and the field (Gram blocks).
+    sym: SignSymmetry,
     vd: &'a Poly,
     w: &'a Poly,
     mult_deg: u32,
@@ -420,7 +417,14 @@ impl LevelCtx<'_> {
     ) -> Result<(Poly, sos::GramCertificate), String> {
         let rho_f = rho_q.to_f64().unwrap_or(f64::NAN);
         let t1 = Instant::now();
-        let centre = build_level_sdp(self.v, self.vd, self.mult_deg, self.m, Rho::Centre(rho_f))?;
+        let centre = build_level_sdp(
+            self.v,
+            self.vd,
+            self.mult_deg,
+            self.m,
+            Rho::Centre(rho_f),
+            &self.sym,
+        )?;
         let csol = centre
             .sdp
             .solve()
@@ -461,6 +465,7 @@ pub fn certify_level(
     let m = choose_m(&v, &vd, mult_deg);
     let w = xxm(v.n_vars(), m);
     let ctx = LevelCtx {
+        sym: SignSymmetry::of(&[&v], &f),
         v: &v,
         vd: &vd,
         w: &w,
@@ -807,10 +812,11 @@ pub fn claim_of(rep: &RoaReport, states: &[String], spec: &RoaSpec) -> Claim {
             evidence["backoff"] = json!(c.backoff);
             evidence["m"] = json!(c.m);
             evidence["gram_sizes"] = json!([c.gram_sizes.0, c.gram_sizes.1]);
+            evidence["sign_symmetries"] = json!(c.sign_symmetries);
             evidence["min_pivot"] = json!(c.min_pivot);
             evidence["projection_change"] = json!(c.projection_change);
             evidence["validation"] = json!(
-                "exact: multiplier Gram rounded to 2^-40 and PSD by rational LDL^T; main Gram rounded, projected exactly onto the SOS identity, PSD by rational LDL^T"
+                "exact: multiplier Gram rounded to 2^-40 and PSD by exact (fraction-free) LDL^T; main Gram rounded, projected exactly onto the SOS identity, PSD by exact LDL^T; whole matrices are checked, whatever block structure the solver was given"
             );
             let how = if c.bisection_steps > 0 {
                 format!(

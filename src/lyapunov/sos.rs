@@ -3,7 +3,10 @@
 //! A polynomial `p` is SOS if `p = z^T Q z` for a vector of monomials `z` and some `Q >= 0`
 //! (the Gram matrix). In an SOS program the coefficients of `p` are affine in the decision
 //! variables ([`LinPoly`]); [`add_sos`] adds a PSD Gram variable and one equality per monomial
-//! of `z z^T`. The basis `z` is reduced with the Newton polytope ([`newton_basis`]): only
+//! of `z z^T`. Gram variables are block diagonal by the sign symmetries of the problem
+//! ([`super::symmetry`]: entries between classes would only multiply into monomials the
+//! problem cannot have), which shrinks the solver's dense blocks; validation always checks the
+//! whole matrix. The basis `z` is reduced with the Newton polytope ([`newton_basis`]): only
 //! monomials `a` with `2a` in the convex hull of `p`'s support can appear (an LP per candidate,
 //! solved with Clarabel; a candidate is dropped only when the LP is reported infeasible).
 //!
@@ -16,6 +19,7 @@
 use super::exact::{self, Definiteness, Q, QMat};
 use super::poly::{Mono, Poly, monomials};
 use super::sdp::{LinExpr, Sdp, SdpStatus, SymVar};
+use super::symmetry::SignSymmetry;
 use nalgebra::DMatrix;
 use num_traits::{ToPrimitive, Zero};
 use std::collections::BTreeMap;
@@ -77,56 +81,120 @@ pub fn gram_pairs(basis: &[Mono]) -> BTreeMap<Mono, Vec<(usize, usize)>> {
     g
 }
 
-/// A Gram matrix variable and its basis.
+/// What is subtracted from the diagonal of each Gram block before it is constrained PSD.
+#[derive(Clone, Copy, Debug)]
+pub enum Diagonal {
+    /// `Q >= 0`.
+    Zero,
+    /// `Q >= margin I`.
+    Margin(f64),
+    /// `Q >= t I` for the scalar variable `t`.
+    Var(usize),
+}
+
+/// A Gram matrix variable on a basis, block diagonal: one symmetric variable per block of
+/// basis positions (entries between blocks are zero).
 #[derive(Clone, Debug)]
 pub struct Gram {
     pub basis: Vec<Mono>,
-    pub var: SymVar,
+    blocks: Vec<(Vec<usize>, SymVar)>,
 }
 
 impl Gram {
+    /// A new Gram variable with the given blocks (a partition of the basis positions), each
+    /// block PSD after `diag` is taken off its diagonal.
+    pub fn new(sdp: &mut Sdp, basis: Vec<Mono>, blocks: Vec<Vec<usize>>, diag: Diagonal) -> Gram {
+        let blocks: Vec<(Vec<usize>, SymVar)> = blocks
+            .into_iter()
+            .filter(|b| !b.is_empty())
+            .map(|b| {
+                let var = sdp.sym(b.len());
+                let mut e = var.expr();
+                for i in 0..b.len() {
+                    match diag {
+                        Diagonal::Zero => {}
+                        Diagonal::Margin(c) => e.get_mut(i, i).constant -= c,
+                        Diagonal::Var(t) => e.get_mut(i, i).add_term(t, -1.0),
+                    }
+                }
+                sdp.psd(&e);
+                (b, var)
+            })
+            .collect();
+        Gram { basis, blocks }
+    }
+    /// Sizes of the blocks.
+    pub fn block_sizes(&self) -> Vec<usize> {
+        self.blocks.iter().map(|(b, _)| b.len()).collect()
+    }
     /// `z^T Q z` as a [`LinPoly`].
     pub fn poly(&self) -> LinPoly {
         let mut out = LinPoly::new();
-        for (e, pairs) in gram_pairs(&self.basis) {
-            let entry = out.entry(e).or_default();
-            for (i, j) in pairs {
-                entry.add_term(self.var.var_index(i, j), 1.0);
+        for (b, var) in &self.blocks {
+            for (ii, &i) in b.iter().enumerate() {
+                for (jj, &j) in b.iter().enumerate() {
+                    out.entry(add_mono(&self.basis[i], &self.basis[j]))
+                        .or_default()
+                        .add_term(var.var_index(ii, jj), 1.0);
+                }
             }
         }
         out
     }
-    /// The solver's Gram matrix.
+    /// The solver's Gram matrix on the whole basis (zero between blocks).
     pub fn value(&self, x: &[f64]) -> DMatrix<f64> {
-        self.var.value(x)
+        let n = self.basis.len();
+        let mut m = DMatrix::zeros(n, n);
+        for (b, var) in &self.blocks {
+            let v = var.value(x);
+            for (ii, &i) in b.iter().enumerate() {
+                for (jj, &j) in b.iter().enumerate() {
+                    m[(i, j)] = v[(ii, jj)];
+                }
+            }
+        }
+        m
     }
 }
 
-/// A new SOS polynomial `z^T Q z`, `Q >= 0`, on the given basis.
+/// A new SOS polynomial `z^T Q z`, `Q >= 0`, on the given basis (one block).
 pub fn sos_poly(sdp: &mut Sdp, basis: Vec<Mono>) -> Gram {
-    let var = sdp.psd_var(basis.len());
-    Gram { basis, var }
+    let all = vec![(0..basis.len()).collect()];
+    Gram::new(sdp, basis, all, Diagonal::Zero)
 }
 
-/// Constrain `p` to be SOS on `basis`: a Gram variable `Q >= 0` and `coeff(p) = coeff(z^T Q z)`
-/// for every monomial. Returns the Gram variable, or the monomials of `p` that the basis cannot
-/// represent (then no constraint is added).
-pub fn add_sos(sdp: &mut Sdp, p: &LinPoly, basis: Vec<Mono>) -> Result<Gram, Vec<Mono>> {
-    let pairs = gram_pairs(&basis);
+/// Constrain `p` to be SOS on `basis`: a Gram variable `Q >= 0`, block diagonal by the classes
+/// of `sym` ([`SignSymmetry::none`] for one block), and `coeff(p) = coeff(z^T Q z)` for every
+/// monomial. Returns the Gram variable, or the monomials of `p` that the blocks cannot
+/// represent (then the constraints are not added; the Gram variable may be).
+pub fn add_sos(
+    sdp: &mut Sdp,
+    p: &LinPoly,
+    basis: Vec<Mono>,
+    sym: &SignSymmetry,
+) -> Result<Gram, Vec<Mono>> {
+    let blocks = sym.blocks(&basis);
+    let g = Gram::new(sdp, basis, blocks, Diagonal::Zero);
+    constrain_equal(sdp, p, &g)?;
+    Ok(g)
+}
+
+/// `coeff(p) = coeff(z^T Q z)` for every monomial; `Err` with the monomials of `p` that the
+/// Gram variable cannot represent (nothing is added then).
+pub fn constrain_equal(sdp: &mut Sdp, p: &LinPoly, g: &Gram) -> Result<(), Vec<Mono>> {
+    let zqz = g.poly();
     let missing: Vec<Mono> = lin_support(p)
         .into_iter()
-        .filter(|e| !pairs.contains_key(e))
+        .filter(|e| !zqz.contains_key(e))
         .collect();
     if !missing.is_empty() {
         return Err(missing);
     }
-    let g = sos_poly(sdp, basis);
-    let zqz = g.poly();
     for (e, q) in &zqz {
         let pe = p.get(e).cloned().unwrap_or_default();
         sdp.eq(&pe - q);
     }
-    Ok(g)
+    Ok(())
 }
 
 /// Monomials `a` with `2a` in the convex hull of `support` (the half Newton polytope), among
@@ -250,26 +318,13 @@ pub fn prove_sos(p: &Poly) -> Result<GramCertificate, String> {
     let basis = newton_basis(n, &support);
     let mut sdp = Sdp::new();
     let t = sdp.scalar_index();
-    let lp = lin_const(p);
-    let pairs = gram_pairs(&basis);
-    if let Some(e) = support.iter().find(|e| !pairs.contains_key(*e)) {
+    let sym = SignSymmetry::of(&[p], &[]);
+    let blocks = sym.blocks(&basis);
+    let g = Gram::new(&mut sdp, basis.clone(), blocks, Diagonal::Var(t));
+    if let Err(missing) = constrain_equal(&mut sdp, &lin_const(p), &g) {
         return Err(format!(
-            "monomial {e:?} cannot be represented: p is not SOS"
+            "monomials {missing:?} cannot be represented: p is not SOS"
         ));
-    }
-    let var = sdp.sym(basis.len());
-    let g = Gram {
-        basis: basis.clone(),
-        var,
-    };
-    let mut shifted = g.var.expr();
-    for i in 0..basis.len() {
-        shifted.get_mut(i, i).add_term(t, -1.0);
-    }
-    sdp.psd(&shifted);
-    for (e, q) in &g.poly() {
-        let pe = lp.get(e).cloned().unwrap_or_default();
-        sdp.eq(&pe - q);
     }
     // t <= 1 keeps the problem bounded.
     sdp.nonneg(&LinExpr::constant(1.0) - &LinExpr::var(t));
