@@ -72,8 +72,9 @@ pub fn bounding_box(v: &Poly, level: f64) -> Option<Vec<(f64, f64)>> {
         .fold(0.0, f64::max)
         .max(1e-300);
     let r_max = 1e6 * (level.abs() / scale).sqrt().max(1.0);
+    let vr = super::scale::RayPoly::new(v);
     for u in &dirs {
-        let mut a = super::scale::along_ray(v, u);
+        let mut a = vr.along(u);
         a[0] -= level;
         let r = super::scale::first_nonnegative(&a, r_max * 1e-12, r_max)?;
         for ((l, h), ui) in lo.iter_mut().zip(hi.iter_mut()).zip(u) {

@@ -106,30 +106,91 @@ impl Scaling {
 
 /// Coefficients `a_k` of the univariate polynomial `r -> p(r u)`.
 pub fn along_ray(p: &Poly, u: &[f64]) -> Vec<f64> {
-    let mut a = vec![0.0; p.degree() as usize + 1];
-    for (e, c) in p.terms() {
-        let d: u32 = e.iter().sum();
-        let m: f64 = e.iter().zip(u).map(|(&k, &x)| x.powi(k as i32)).product();
-        a[d as usize] += c.to_f64().unwrap_or(f64::NAN) * m;
+    RayPoly::new(p).along(u)
+}
+
+/// A polynomial with its coefficients converted to `f64` once, for many rays.
+pub struct RayPoly {
+    degree: usize,
+    terms: Vec<(Vec<u32>, usize, f64)>,
+}
+
+impl RayPoly {
+    pub fn new(p: &Poly) -> Self {
+        let terms = p
+            .terms()
+            .iter()
+            .map(|(e, c)| {
+                let d = e.iter().sum::<u32>() as usize;
+                (e.clone(), d, c.to_f64().unwrap_or(f64::NAN))
+            })
+            .collect();
+        RayPoly {
+            degree: p.degree() as usize,
+            terms,
+        }
     }
-    a
+    /// Coefficients `a_k` of `r -> p(r u)`.
+    pub fn along(&self, u: &[f64]) -> Vec<f64> {
+        let mut a = vec![0.0; self.degree + 1];
+        for (e, d, c) in &self.terms {
+            let m: f64 = e.iter().zip(u).map(|(&k, &x)| x.powi(k as i32)).product();
+            a[*d] += c * m;
+        }
+        a
+    }
 }
 
 fn horner(a: &[f64], r: f64) -> f64 {
     a.iter().rev().fold(0.0, |acc, &c| acc * r + c)
 }
 
+/// A radius below which `p(r) < 0` is certain for `p` with a negative lowest coefficient
+/// `a_d`: only the positive higher coefficients can raise `p`, and with `K` of them each
+/// `a_k r^(k-d) <= |a_d| / (2K)` below `min_k (|a_d| / (2K a_k))^(1/(k-d))`, so
+/// `p(r) <= -|a_d| r^d / 2`. `None` when the lowest coefficient is not negative; infinity when
+/// no higher coefficient is positive (then `p < 0` on all of `r > 0`).
+fn certainly_negative_below(a: &[f64]) -> Option<f64> {
+    let d = a.iter().position(|&c| c != 0.0)?;
+    if a[d] >= 0.0 || a.iter().any(|c| c.is_nan()) {
+        return None;
+    }
+    let k_terms = a[d + 1..].iter().filter(|&&c| c > 0.0).count() as f64;
+    Some(
+        a[d + 1..]
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c > 0.0)
+            .map(|(j, c)| (a[d].abs() / (2.0 * k_terms * c)).powf(1.0 / (j + 1) as f64))
+            .fold(f64::INFINITY, f64::min),
+    )
+}
+
+/// Relative width at which the bisection of [`first_nonnegative`] stops (about 38 halvings of
+/// a grid cell): its results only choose powers of two ([`choose`]) and boxes padded by 5 %
+/// ([`super::region::bounding_box`]), so 1e-13 is far below anything they can resolve while
+/// staying above the f64 resolution of the root (2.2e-16), where halving would stall.
+pub const RAY_REL_TOL: f64 = 1e-13;
+
 /// The smallest `r` in `(0, r_max]` with `p(r) >= 0` for a univariate `p` negative just above
-/// 0 (`None` if there is none on the log grid), refined by bisection.
+/// 0 (`None` if there is none on the log grid), refined by bisection. The grid points below
+/// the radius of [`certainly_negative_below`] are skipped (they cannot be the answer).
 pub fn first_nonnegative(a: &[f64], r_min: f64, r_max: f64) -> Option<f64> {
     const STEPS: usize = 600;
     let ratio = (r_max / r_min).powf(1.0 / STEPS as f64);
-    let mut lo = r_min;
-    for _ in 0..STEPS {
+    let skip = match certainly_negative_below(a) {
+        Some(r) if r >= r_max => return None,
+        Some(r) if r > r_min => ((r / r_min).ln() / ratio.ln())
+            .floor()
+            .clamp(0.0, STEPS as f64),
+        _ => 0.0,
+    } as usize;
+    let mut lo = r_min * ratio.powi(skip as i32);
+    for _ in skip..STEPS {
         let hi = lo * ratio;
         if horner(a, hi) >= 0.0 {
             let (mut a0, mut b0) = (lo, hi);
-            for _ in 0..60 {
+            while b0 - a0 > RAY_REL_TOL * b0 {
                 let m = 0.5 * (a0 + b0);
                 if horner(a, m) >= 0.0 { b0 = m } else { a0 = m }
             }
@@ -164,15 +225,15 @@ pub fn directions(n: usize, count: usize) -> Vec<Vec<f64>> {
 /// definite, or not finite).
 pub fn ray_estimate(f: &[Poly], v: &Poly) -> Option<(f64, Vec<f64>)> {
     let n = v.n_vars();
-    let vd = v.lie(f);
+    let (vr, vdr) = (RayPoly::new(v), RayPoly::new(&v.lie(f)));
     let dirs = directions(n, 720.max(400 * n));
     let scale = coefficient_scale(v);
     let (r_min, r_max) = (1e-6 * scale, 1e6 * scale);
     let mut level = f64::INFINITY;
     for u in &dirs {
-        let a = along_ray(&vd, u);
+        let a = vdr.along(u);
         if let Some(r) = first_nonnegative(&a, r_min, r_max) {
-            level = level.min(horner(&along_ray(v, u), r));
+            level = level.min(horner(&vr.along(u), r));
         }
     }
     if level.is_nan() || level <= 0.0 {
@@ -181,7 +242,7 @@ pub fn ray_estimate(f: &[Poly], v: &Poly) -> Option<(f64, Vec<f64>)> {
     let target = if level.is_finite() { level } else { 1.0 };
     let mut ext = vec![0.0f64; n];
     for u in &dirs {
-        let mut a = along_ray(v, u);
+        let mut a = vr.along(u);
         a[0] -= target;
         let r = first_nonnegative(&a, r_min, r_max)?;
         for (e, ui) in ext.iter_mut().zip(u) {
