@@ -297,14 +297,19 @@ fn v_step(
     sos::lin_add(&mut p, &sos::lin_const(&w), -1.0);
     sos::lin_add(&mut p, &sos::lin_mul(&vd_lin, s), -1.0);
     let basis = sos::newton_basis(n, &sos::lin_support(&p));
-    if let Err(missing) = sos::add_sos(&mut sdp, &p, basis, &b.sym) {
+    // The margin of the level SDP: the new V at level 1 with the same s is then a strictly
+    // feasible point of the next level step (without it the V step ends on the boundary and
+    // the level SDP with its margin is infeasible, leaving only bisection).
+    let margin = sos::Diagonal::Margin(roa::LEVEL_GRAM_MARGIN);
+    if let Err(missing) = sos::add_sos(&mut sdp, &p, basis, &b.sym, margin) {
         return Ok(Err(format!(
             "monomials {missing:?} outside the Newton basis"
         )));
     }
     let mut pos = v_lin.clone();
     sos::lin_add(&mut pos, &sos::lin_const(&Poly::norm2(n)), -b.eps);
-    if let Err(missing) = sos::add_sos(&mut sdp, &pos, monomials(n, 1, deg / 2), &b.sym) {
+    let basis = monomials(n, 1, deg / 2);
+    if let Err(missing) = sos::add_sos(&mut sdp, &pos, basis, &b.sym, sos::Diagonal::Zero) {
         return Ok(Err(format!(
             "positivity: monomials {missing:?} outside the basis"
         )));

@@ -163,18 +163,19 @@ pub fn sos_poly(sdp: &mut Sdp, basis: Vec<Mono>) -> Gram {
     Gram::new(sdp, basis, all, Diagonal::Zero)
 }
 
-/// Constrain `p` to be SOS on `basis`: a Gram variable `Q >= 0`, block diagonal by the classes
-/// of `sym` ([`SignSymmetry::none`] for one block), and `coeff(p) = coeff(z^T Q z)` for every
-/// monomial. Returns the Gram variable, or the monomials of `p` that the blocks cannot
-/// represent (then the constraints are not added; the Gram variable may be).
+/// Constrain `p` to be SOS on `basis`: a Gram variable `Q >= diag`, block diagonal by the
+/// classes of `sym` ([`SignSymmetry::none`] for one block), and `coeff(p) = coeff(z^T Q z)`
+/// for every monomial. Returns the Gram variable, or the monomials of `p` that the blocks
+/// cannot represent (then the constraints are not added; the Gram variable may be).
 pub fn add_sos(
     sdp: &mut Sdp,
     p: &LinPoly,
     basis: Vec<Mono>,
     sym: &SignSymmetry,
+    diag: Diagonal,
 ) -> Result<Gram, Vec<Mono>> {
     let blocks = sym.blocks(&basis);
-    let g = Gram::new(sdp, basis, blocks, Diagonal::Zero);
+    let g = Gram::new(sdp, basis, blocks, diag);
     constrain_equal(sdp, p, &g)?;
     Ok(g)
 }
