@@ -38,6 +38,45 @@ impl FastPoly {
             })
             .sum()
     }
+    /// Coefficients in `x_0` of the polynomial with `x_1.. = rest` fixed (for rows of grids).
+    pub fn in_first(&self, rest: &[f64]) -> Vec<f64> {
+        let deg = self.terms.iter().map(|(e, _)| e[0]).max().unwrap_or(0) as usize;
+        let mut a = vec![0.0; deg + 1];
+        for (e, c) in &self.terms {
+            let mut t = *c;
+            for (&k, &xi) in e[1..].iter().zip(rest) {
+                if k > 0 {
+                    t *= xi.powi(k as i32);
+                }
+            }
+            a[e[0] as usize] += t;
+        }
+        a
+    }
+}
+
+/// Grid cell centres of `b` (`k` per axis) with `v < level`, row by row along the first axis:
+/// each row's polynomial in `x_0` is formed once and evaluated by Horner's rule.
+fn grid_count(fv: &FastPoly, level: f64, b: &[(f64, f64)], k: usize) -> usize {
+    let n = b.len();
+    let centre =
+        |axis: usize, c: usize| b[axis].0 + (c as f64 + 0.5) / k as f64 * (b[axis].1 - b[axis].0);
+    let xs: Vec<f64> = (0..k).map(|c| centre(0, c)).collect();
+    let mut rest = vec![0.0; n - 1];
+    let mut count = 0;
+    for row in 0..k.pow(n as u32 - 1) {
+        let mut r = row;
+        for (axis, x) in rest.iter_mut().enumerate() {
+            *x = centre(axis + 1, r % k);
+            r /= k;
+        }
+        let a = fv.in_first(&rest);
+        count += xs
+            .iter()
+            .filter(|&&x| a.iter().rev().fold(0.0, |acc, &c| acc * x + c) < level)
+            .count();
+    }
+    count
 }
 
 /// An estimate of the area (2-D) or volume of `{V < level}`, and how it was obtained.
@@ -154,20 +193,8 @@ pub fn volume(v: &Poly, level: f64) -> Option<Volume> {
                 2 => GRID_2D,
                 _ => GRID_3D,
             };
-            let mut count = 0usize;
             let total = k.pow(n as u32);
-            let mut x = vec![0.0; n];
-            for idx in 0..total {
-                let mut r = idx;
-                for (xi, bi) in x.iter_mut().zip(&b) {
-                    let c = r % k;
-                    r /= k;
-                    *xi = bi.0 + (c as f64 + 0.5) / k as f64 * (bi.1 - bi.0);
-                }
-                if fv.eval(&x) < level {
-                    count += 1;
-                }
-            }
+            let count = grid_count(&fv, level, &b, k);
             (
                 count,
                 total,
