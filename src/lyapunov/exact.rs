@@ -158,7 +158,8 @@ fn components(m: &QMat) -> Vec<Vec<usize>> {
         while let Some(i) = stack.pop() {
             block.push(i);
             for j in 0..n {
-                if !seen[j] && !(m[i][j].is_zero() && m[j][i].is_zero()) {
+                let linked = !m[i][j].is_zero() || !m[j][i].is_zero();
+                if linked && !seen[j] {
                     seen[j] = true;
                     stack.push(j);
                 }
@@ -434,10 +435,10 @@ mod tests {
             }
             if case % 4 == 1 && n > 2 {
                 // Two blocks, interleaved: zero the entries between odd and even indices.
-                for i in 0..n {
-                    for j in 0..n {
+                for (i, row) in m.iter_mut().enumerate() {
+                    for (j, x) in row.iter_mut().enumerate() {
                         if (i + j) % 2 == 1 {
-                            m[i][j] = Q::zero();
+                            *x = Q::zero();
                         }
                     }
                 }
