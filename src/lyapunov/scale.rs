@@ -166,14 +166,51 @@ fn certainly_negative_below(a: &[f64]) -> Option<f64> {
     )
 }
 
-/// Relative width at which the bisection of [`first_nonnegative`] stops (about 38 halvings of
-/// a grid cell): its results only choose powers of two ([`choose`]) and boxes padded by 5 %
+/// The crossing in a bracket `lo < hi` with `p(lo) < 0 <= p(hi)`, to relative width
+/// [`RAY_REL_TOL`]: Illinois steps (false position, halving the value kept twice in a row), a
+/// bisection whenever two steps did not halve the bracket. Returns the upper end (`p >= 0`).
+fn refine(a: &[f64], (mut x0, mut f0): (f64, f64), (mut x1, mut f1): (f64, f64)) -> f64 {
+    let (mut side, mut width_before) = (0i8, f64::INFINITY);
+    let mut steps = 0u32;
+    while x1 - x0 > RAY_REL_TOL * x1 {
+        let width = x1 - x0;
+        let secant = x1 - f1 * width / (f1 - f0);
+        let bisect = steps % 2 == 1 && width > 0.5 * width_before;
+        let m = if !bisect && secant > x0 && secant < x1 {
+            secant
+        } else {
+            0.5 * (x0 + x1)
+        };
+        if steps % 2 == 1 {
+            width_before = width;
+        }
+        steps += 1;
+        let fm = horner(a, m);
+        if fm >= 0.0 {
+            (x1, f1) = (m, fm);
+            if side == 1 {
+                f0 *= 0.5;
+            }
+            side = 1;
+        } else {
+            (x0, f0) = (m, fm);
+            if side == -1 {
+                f1 *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    x1
+}
+
+/// Relative width at which the refinement of [`first_nonnegative`] stops (a grid cell is 4.7 %
+/// wide): its results only choose powers of two ([`choose`]) and boxes padded by 5 %
 /// ([`super::region::bounding_box`]), so 1e-13 is far below anything they can resolve while
 /// staying above the f64 resolution of the root (2.2e-16), where halving would stall.
 pub const RAY_REL_TOL: f64 = 1e-13;
 
 /// The smallest `r` in `(0, r_max]` with `p(r) >= 0` for a univariate `p` negative just above
-/// 0 (`None` if there is none on the log grid), refined by bisection. The grid points below
+/// 0 (`None` if there is none on the log grid), refined in its grid cell ([`refine`]). The grid points below
 /// the radius of [`certainly_negative_below`] are skipped (they cannot be the answer).
 pub fn first_nonnegative(a: &[f64], r_min: f64, r_max: f64) -> Option<f64> {
     const STEPS: usize = 600;
@@ -188,13 +225,9 @@ pub fn first_nonnegative(a: &[f64], r_min: f64, r_max: f64) -> Option<f64> {
     let mut lo = r_min * ratio.powi(skip as i32);
     for _ in skip..STEPS {
         let hi = lo * ratio;
-        if horner(a, hi) >= 0.0 {
-            let (mut a0, mut b0) = (lo, hi);
-            while b0 - a0 > RAY_REL_TOL * b0 {
-                let m = 0.5 * (a0 + b0);
-                if horner(a, m) >= 0.0 { b0 = m } else { a0 = m }
-            }
-            return Some(b0);
+        let f_hi = horner(a, hi);
+        if f_hi >= 0.0 {
+            return Some(refine(a, (lo, horner(a, lo)), (hi, f_hi)));
         }
         lo = hi;
     }
@@ -324,6 +357,26 @@ mod tests {
         assert_eq!(s.v_original(&s.v(&v)), v);
         let rho = Q::new(7.into(), 3.into());
         assert_eq!(s.level_scaled(&s.level_original(&rho)), rho);
+    }
+
+    #[test]
+    fn first_nonnegative_finds_simple_and_flat_crossings() {
+        // r^2 - 2 (simple root sqrt 2) to the named relative width; (r - 1)^3 (flat: false
+        // position alone would crawl) to the width where f64 evaluation of a triple root is
+        // noise, eps^(1/3) = 6e-6; -1 - r^2 has no crossing. Always from the p >= 0 side.
+        let cases: [(&[f64], f64, f64); 2] = [
+            (
+                &[-2.0, 0.0, 1.0],
+                std::f64::consts::SQRT_2,
+                2.0 * RAY_REL_TOL,
+            ),
+            (&[-1.0, 3.0, -3.0, 1.0], 1.0, 1e-5),
+        ];
+        for (a, root, tol) in cases {
+            let r = first_nonnegative(a, 1e-6, 1e6).unwrap();
+            assert!(horner(a, r) >= 0.0 && (r - root).abs() <= tol * root, "{r}");
+        }
+        assert!(first_nonnegative(&[-1.0, 0.0, -1.0], 1e-6, 1e6).is_none());
     }
 
     #[test]
