@@ -187,36 +187,28 @@ fn integer_block(m: &QMat, idx: &[usize]) -> (Vec<Vec<BigInt>>, BigInt) {
     (a, l)
 }
 
-/// `a / b` as `f64` for big integers of any size (`b > 0`), to about 50 bits.
-fn ratio_f64(a: &BigInt, b: &BigInt) -> f64 {
-    let excess = |x: &BigInt| x.bits().saturating_sub(60);
-    let (sa, sb) = (excess(a), excess(b));
-    let (a, b) = (a >> sa, b >> sb);
-    let (af, bf) = (
-        a.to_f64().unwrap_or(f64::NAN),
-        b.to_f64().unwrap_or(f64::NAN),
-    );
-    af / bf * 2f64.powi(sa as i32 - sb as i32)
-}
-
 /// Fraction-free (Bareiss) symmetric elimination of an integer matrix `a` (scaled by `l > 0`
 /// from the rational one). After pivots `k_1..k_t` the working entry `(i, j)` is the minor on
 /// rows `{k_1..k_t, i}` and columns `{k_1..k_t, j}`, which is the Schur complement entry times
 /// the last pivot (positive): signs and zeros are those of [`definiteness`]'s Schur
 /// complements, and the divisions by the previous pivot are exact. The LDL^T pivot of step t is
-/// `a_kk / prev / l`.
+/// `a_kk / (prev l)`; the smallest is found by cross-multiplication and converted once, so
+/// `min_pivot` is the same `f64` as the rational elimination's.
 fn definiteness_integer((mut a, l): (Vec<Vec<BigInt>>, BigInt)) -> Definiteness {
     let mut alive: Vec<usize> = (0..a.len()).collect();
-    let (mut pd, mut min_pivot) = (true, f64::INFINITY);
+    let mut pd = true;
     let mut prev = BigInt::one();
-    let not_psd = |min_pivot: f64| Definiteness {
+    // The smallest pivot so far as (numerator, denominator > 0).
+    let mut smallest: Option<(BigInt, BigInt)> = None;
+    // All pivots met are positive: a matrix found not PSD reports min(that, 0) = 0.
+    let not_psd = || Definiteness {
         positive_definite: false,
         positive_semidefinite: false,
-        min_pivot: min_pivot.min(0.0),
+        min_pivot: 0.0,
     };
     while !alive.is_empty() {
         if alive.iter().any(|&i| a[i][i].is_negative()) {
-            return not_psd(min_pivot);
+            return not_psd();
         }
         let zero_rows: Vec<usize> = alive
             .iter()
@@ -228,11 +220,10 @@ fn definiteness_integer((mut a, l): (Vec<Vec<BigInt>>, BigInt)) -> Definiteness 
                 .iter()
                 .any(|&i| alive.iter().any(|&j| !a[i][j].is_zero()))
             {
-                return not_psd(min_pivot);
+                return not_psd();
             }
             alive.retain(|i| !zero_rows.contains(i));
             pd = false;
-            min_pivot = min_pivot.min(0.0);
             continue;
         }
         // Pivot on the largest diagonal (the same order as the rational elimination: all
@@ -244,14 +235,18 @@ fn definiteness_integer((mut a, l): (Vec<Vec<BigInt>>, BigInt)) -> Definiteness 
             .expect("alive is non-empty");
         alive.remove(pos);
         let piv = a[k][k].clone();
-        min_pivot = min_pivot.min(ratio_f64(&piv, &(&prev * &l)));
+        let den = &prev * &l;
+        if smallest.as_ref().is_none_or(|(n, d)| &piv * d < n * &den) {
+            smallest = Some((piv.clone(), den));
+        }
         bareiss_step(&mut a, &alive, k, &piv, &prev);
         prev = piv;
     }
+    let exact_min = smallest.map_or(f64::INFINITY, |(n, d)| Q::new(n, d).to_f64().unwrap_or(0.0));
     Definiteness {
         positive_definite: pd,
         positive_semidefinite: true,
-        min_pivot,
+        min_pivot: if pd { exact_min } else { exact_min.min(0.0) },
     }
 }
 
@@ -455,11 +450,10 @@ mod tests {
                 "case {case}"
             );
             if slow.positive_semidefinite {
-                // The same pivots in another order of the blocks: the minimum agrees to f64
-                // conversion accuracy (relative 1e-12; the fast one converts via 60-bit shifts).
-                let tol = 1e-12 * slow.min_pivot.abs().max(f64::MIN_POSITIVE);
-                assert!(
-                    (fast.min_pivot - slow.min_pivot).abs() <= tol,
+                // The same pivots (blocks in another order), the same exact conversion.
+                assert_eq!(
+                    fast.min_pivot.to_bits(),
+                    slow.min_pivot.to_bits(),
                     "case {case}: {} vs {}",
                     fast.min_pivot,
                     slow.min_pivot
