@@ -1,6 +1,7 @@
 //! Exact rational arithmetic for validating certificates: rounding floating-point solver
 //! output to short rationals, and deciding positive (semi)definiteness exactly by symmetric
-//! Gaussian elimination (an LDL^T factorization in `BigRational`).
+//! Gaussian elimination (an LDL^T factorization, carried out fraction-free in `BigInt` on each
+//! block of the nonzero pattern scaled to integers).
 //!
 //! Every `f64` is a dyadic rational, so a system matrix given in `f64` converts exactly
 //! ([`exact`]); a solver's answer is rounded to a grid `2^-bits` ([`round_dyadic`]) so that the
