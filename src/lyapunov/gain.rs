@@ -251,6 +251,34 @@ pub fn subdivide(
     hi: &[f64],
     max_depth: usize,
 ) -> crate::Result<Subdivision> {
+    subdivide_with(
+        lo,
+        hi,
+        max_depth,
+        |p| stable_at(fam, p),
+        |l, h| {
+            Ok(matches!(
+                certify_box(fam, l, h)?,
+                LinearOutcome::Certified(_)
+            ))
+        },
+    )
+}
+
+/// The adaptive cover shared by every box certificate: a box whose vertices and centre are all
+/// exactly non-Hurwitz (`stable` false at each) is rejected; one whose vertices and centre are
+/// all Hurwitz is offered to `certify` (one SDP); otherwise, or when not certified, it is halved
+/// along every axis, down to `max_depth` halvings, and left undecided at the finest level.
+///
+/// # Errors
+/// Those of `certify`.
+pub fn subdivide_with(
+    lo: &[f64],
+    hi: &[f64],
+    max_depth: usize,
+    stable: impl Fn(&[f64]) -> bool,
+    mut certify: impl FnMut(&[f64], &[f64]) -> crate::Result<bool>,
+) -> crate::Result<Subdivision> {
     let mut stack = vec![(lo.to_vec(), hi.to_vec(), 0usize)];
     let mut boxes = vec![];
     let mut sdps = 0;
@@ -260,47 +288,44 @@ pub fn subdivide(
         let centre: Vec<f64> = l.iter().zip(&h).map(|(a, b)| 0.5 * (a + b)).collect();
         let mut pts = vertices(&l, &h);
         pts.push(centre.clone());
-        let n_stable = pts.iter().filter(|p| stable_at(fam, p)).count();
-        if n_stable == 0 {
-            boxes.push(RegionBox {
-                lo: l,
-                hi: h,
-                kind: RegionKind::Rejected,
-            });
-            continue;
-        }
-        // A certificate needs every vertex strictly stable; try only then.
-        if n_stable == pts.len() {
+        let n_stable = pts.iter().filter(|p| stable(p)).count();
+        let kind = if n_stable == 0 {
+            Some(RegionKind::Rejected)
+        } else if n_stable == pts.len() {
             sdps += 1;
-            if let LinearOutcome::Certified(_) = certify_box(fam, &l, &h)? {
-                certified += volume(&l, &h);
+            certify(&l, &h)?.then_some(RegionKind::Certified)
+        } else {
+            None
+        };
+        match kind {
+            Some(k) => {
+                if k == RegionKind::Certified {
+                    certified += volume(&l, &h);
+                }
                 boxes.push(RegionBox {
                     lo: l,
                     hi: h,
-                    kind: RegionKind::Certified,
+                    kind: k,
                 });
-                continue;
             }
-        }
-        if depth >= max_depth {
-            boxes.push(RegionBox {
+            None if depth >= max_depth => boxes.push(RegionBox {
                 lo: l,
                 hi: h,
                 kind: RegionKind::Undecided,
-            });
-            continue;
-        }
-        let p = l.len();
-        for mask in 0..1usize << p {
-            let (mut cl, mut ch) = (l.clone(), h.clone());
-            for i in 0..p {
-                if mask >> i & 1 == 1 {
-                    cl[i] = centre[i];
-                } else {
-                    ch[i] = centre[i];
+            }),
+            None => {
+                for mask in 0..1usize << l.len() {
+                    let (mut cl, mut ch) = (l.clone(), h.clone());
+                    for i in 0..l.len() {
+                        if mask >> i & 1 == 1 {
+                            cl[i] = centre[i];
+                        } else {
+                            ch[i] = centre[i];
+                        }
+                    }
+                    stack.push((cl, ch, depth + 1));
                 }
             }
-            stack.push((cl, ch, depth + 1));
         }
     }
     boxes.sort_by(|a, b| a.lo.partial_cmp(&b.lo).unwrap_or(std::cmp::Ordering::Equal));

@@ -14,9 +14,8 @@
 use nalgebra::DMatrix;
 
 use super::exact::{self, QMat};
-use super::gain::{RegionBox, Subdivision, routh_hurwitz, vertices};
+use super::gain::{Subdivision, routh_hurwitz, subdivide_with};
 use super::linear::{LinearOutcome, certify_exact};
-use crate::results::RegionKind;
 
 /// Most vertices of an entry box (2^8: eight entries varying): each is a constraint of one SDP.
 pub const MAX_VERTICES: usize = 256;
@@ -75,9 +74,8 @@ pub fn certify_entry_box(lo: &DMatrix<f64>, hi: &DMatrix<f64>) -> crate::Result<
     ))
 }
 
-/// Cover `[lo, hi]` by boxes as [`super::gain::subdivide`] does, with the interval-vertex
-/// certificate: reject a box whose gain vertices and centre are all exactly non-Hurwitz, try a
-/// certificate when they are all Hurwitz, else halve it along every axis, down to `max_depth`.
+/// Cover `[lo, hi]` by boxes as [`super::gain::subdivide`] does ([`subdivide_with`]), with the
+/// interval-vertex certificate.
 ///
 /// # Errors
 /// As [`certify_entry_box`].
@@ -87,60 +85,14 @@ pub fn subdivide_interval(
     hi: &[f64],
     max_depth: usize,
 ) -> crate::Result<Subdivision> {
-    let volume = |l: &[f64], h: &[f64]| l.iter().zip(h).map(|(a, b)| b - a).product::<f64>();
-    let total = volume(lo, hi);
-    let mut stack = vec![(lo.to_vec(), hi.to_vec(), 0usize)];
-    let (mut boxes, mut sdps, mut certified) = (Vec::new(), 0, 0.0);
-    while let Some((l, h, depth)) = stack.pop() {
-        let centre: Vec<f64> = l.iter().zip(&h).map(|(a, b)| 0.5 * (a + b)).collect();
-        let mut pts = vertices(&l, &h);
-        pts.push(centre.clone());
-        let n_stable = pts.iter().filter(|p| hurwitz_at(fam, p)).count();
-        let kind = if n_stable == 0 {
-            Some(RegionKind::Rejected)
-        } else if n_stable == pts.len()
-            && let Some((a_lo, a_hi)) = fam.enclose(&l, &h)
-        {
-            sdps += 1;
-            certify_entry_box(&a_lo, &a_hi)?.then_some(RegionKind::Certified)
-        } else {
-            None
-        };
-        match kind {
-            Some(k) => {
-                if k == RegionKind::Certified {
-                    certified += volume(&l, &h);
-                }
-                boxes.push(RegionBox {
-                    lo: l,
-                    hi: h,
-                    kind: k,
-                });
-            }
-            None if depth >= max_depth => boxes.push(RegionBox {
-                lo: l,
-                hi: h,
-                kind: RegionKind::Undecided,
-            }),
-            None => {
-                for mask in 0..1usize << l.len() {
-                    let (mut cl, mut ch) = (l.clone(), h.clone());
-                    for i in 0..l.len() {
-                        if mask >> i & 1 == 1 {
-                            cl[i] = centre[i];
-                        } else {
-                            ch[i] = centre[i];
-                        }
-                    }
-                    stack.push((cl, ch, depth + 1));
-                }
-            }
-        }
-    }
-    boxes.sort_by(|a, b| a.lo.partial_cmp(&b.lo).unwrap_or(std::cmp::Ordering::Equal));
-    Ok(Subdivision {
-        boxes,
-        sdps,
-        certified_fraction: certified / total,
-    })
+    subdivide_with(
+        lo,
+        hi,
+        max_depth,
+        |p| hurwitz_at(fam, p),
+        |l, h| match fam.enclose(l, h) {
+            Some((a_lo, a_hi)) => certify_entry_box(&a_lo, &a_hi),
+            None => Ok(false),
+        },
+    )
 }
