@@ -49,11 +49,11 @@ fn one_period(c: &mut Criterion) {
     let p = cl.nominal.clone();
     let period = cl.period_at(&p).unwrap();
     c.bench_function("x4 loop one period eps=0.1 dop853: model-file tape", |b| {
-        let (mut vars, mut regs, mut out) = (Vec::new(), Vec::new(), [0.0; 6]);
+        let (mut regs, mut out) = (Vec::new(), [0.0; 6]);
         b.iter(|| {
             solve_final(
                 |t, x: &SVector<f64, 6>| {
-                    cl.eval_f64(x.as_slice(), t, &p, &mut vars, &mut regs, &mut out);
+                    cl.eval_f64(x.as_slice(), t, &p, &mut regs, &mut out);
                     SVector::<f64, 6>::from_column_slice(&out)
                 },
                 0.0,

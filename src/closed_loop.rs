@@ -147,30 +147,23 @@ impl ClosedLoop {
         self.tape.eval(&self.vars(x, t, p))
     }
 
-    /// `F(x, t; p)` over `f64` into `out`, with caller-owned buffers `vars` and `regs`.
-    pub fn eval_f64(
-        &self,
-        x: &[f64],
-        t: f64,
-        p: &[f64],
-        vars: &mut Vec<f64>,
-        regs: &mut Vec<f64>,
-        out: &mut [f64],
-    ) {
-        vars.clear();
-        vars.extend_from_slice(x);
-        vars.push(t);
-        vars.extend_from_slice(p);
-        self.tape.eval_f64(vars, regs, out);
+    /// `F(x, t; p)` over `f64` into `out`, with a caller-owned register file `regs` (no
+    /// allocation once it has grown; `x`, `t`, `p` go straight into it).
+    pub fn eval_f64(&self, x: &[f64], t: f64, p: &[f64], regs: &mut Vec<f64>, out: &mut [f64]) {
+        self.tape.eval_f64_parts(&[x, &[t], p], regs, out);
+    }
+
+    /// `dF/dx (x, t; p)` over `f64` into `out` (row-major, `n * n`), with a caller-owned
+    /// register file.
+    pub fn jacobian_f64(&self, x: &[f64], t: f64, p: &[f64], regs: &mut Vec<f64>, out: &mut [f64]) {
+        self.jac_tape.eval_f64_parts(&[x, &[t], p], regs, out);
     }
 
     /// The state Jacobian `dF/dx (x, t; p)` from the symbolic derivative.
     pub fn jacobian(&self, x: &[f64], t: f64, p: &[f64]) -> DMatrix<f64> {
         let n = self.n();
         let mut out = vec![0.0; n * n];
-        let mut regs = Vec::new();
-        self.jac_tape
-            .eval_f64(&self.vars(x, t, p), &mut regs, &mut out);
+        self.jacobian_f64(x, t, p, &mut Vec::new(), &mut out);
         DMatrix::from_row_slice(n, n, &out)
     }
 

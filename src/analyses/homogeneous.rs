@@ -82,11 +82,11 @@ fn period_map(cl: &ClosedLoop, p: &[f64], period: f64, x0: &[f64]) -> Result<Vec
     };
     let n = cl.n();
     crate::with_dim!(n, N => {
-        let buf = RefCell::new((Vec::new(), Vec::new(), vec![0.0; N]));
+        let buf = RefCell::new((Vec::new(), vec![0.0; N]));
         let f = |t: f64, x: &SVector<f64, N>| {
             let mut b = buf.borrow_mut();
-            let (vars, regs, o) = &mut *b;
-            cl.eval_f64(x.as_slice(), t, p, vars, regs, o);
+            let (regs, o) = &mut *b;
+            cl.eval_f64(x.as_slice(), t, p, regs, o);
             SVector::<f64, N>::from_column_slice(o)
         };
         crate::sim::poincare::period_map(f, 0.0, period, SVector::<f64, N>::from_column_slice(x0), &opts)

@@ -313,15 +313,11 @@ pub fn floquet_at(cl: &ClosedLoop, p: &[f64]) -> Result<FloquetOutcome, String> 
     let opts = FloquetOptions::default();
     let n = cl.n();
     let report = crate::with_dim!(n, N => {
-        let buf = RefCell::new((Vec::new(), Vec::new(), vec![0.0; N * N]));
+        let buf = RefCell::new((Vec::new(), vec![0.0; N * N]));
         let a = |t: f64| {
             let mut b = buf.borrow_mut();
-            let (vars, regs, out) = &mut *b;
-            vars.clear();
-            vars.extend_from_slice(&cl.x_eq);
-            vars.push(t);
-            vars.extend_from_slice(p);
-            cl.jacobian_tape().eval_f64(vars, regs, out);
+            let (regs, out) = &mut *b;
+            cl.jacobian_f64(&cl.x_eq, t, p, regs, out);
             SMatrix::<f64, N, N>::from_row_slice(out)
         };
         floquet(&a, 0.0, period, &opts).map_err(|e| e.to_string())?
@@ -847,11 +843,11 @@ pub fn simulate(cl: &ClosedLoop, p: &[f64], x0: &[f64]) -> Trajectory {
         ..Default::default()
     };
     let r: Result<(Vec<f64>, Vec<Vec<f64>>), String> = crate::with_dim!(n, N => {
-        let buf = RefCell::new((Vec::new(), Vec::new(), vec![0.0; N]));
+        let buf = RefCell::new((Vec::new(), vec![0.0; N]));
         let f = |t: f64, x: &nalgebra::SVector<f64, N>| {
             let mut b = buf.borrow_mut();
-            let (vars, regs, o) = &mut *b;
-            cl.eval_f64(x.as_slice(), t, p, vars, regs, o);
+            let (regs, o) = &mut *b;
+            cl.eval_f64(x.as_slice(), t, p, regs, o);
             nalgebra::SVector::<f64, N>::from_column_slice(o)
         };
         let x0v = nalgebra::SVector::<f64, N>::from_column_slice(x0);

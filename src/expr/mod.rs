@@ -24,6 +24,7 @@ use std::sync::Arc;
 use crate::scalar::Scalar;
 
 mod latex;
+mod program;
 mod tape;
 
 pub use tape::Tape;

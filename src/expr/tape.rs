@@ -3,11 +3,12 @@
 
 use std::collections::HashMap;
 
+use super::program::Program;
 use super::{CmpOp, Expr, Func, Node};
 use crate::scalar::Scalar;
 
 #[derive(Clone, Copy, Debug)]
-enum Op {
+pub(super) enum Op {
     Const(f64),
     Var(u32),
     Add(u32, u32),
@@ -41,6 +42,8 @@ pub struct Tape {
     ops: Vec<Op>,
     outputs: Vec<u32>,
     n_vars: usize,
+    /// The same operations for the `f64` fast path.
+    prog: Program,
 }
 
 struct Builder {
@@ -137,8 +140,9 @@ impl Tape {
             by_ptr: HashMap::new(),
             n_vars: 0,
         };
-        let outputs = exprs.iter().map(|e| b.build(e)).collect();
+        let outputs: Vec<u32> = exprs.iter().map(|e| b.build(e)).collect();
         Tape {
+            prog: Program::new(&b.ops, &outputs, b.n_vars),
             ops: b.ops,
             outputs,
             n_vars: b.n_vars,
@@ -201,51 +205,25 @@ impl Tape {
     }
 
     /// The fast path for `f64`: evaluate into `out` (length [`Tape::n_outputs`]) with a
-    /// caller-owned register file.
+    /// caller-owned register file (see [`Program`] for how it differs from [`Tape::eval_into`]:
+    /// the same operations on the same values, so the same bits).
     #[inline]
     pub fn eval_f64(&self, vars: &[f64], regs: &mut Vec<f64>, out: &mut [f64]) {
+        self.eval_f64_parts(&[vars], regs, out);
+    }
+
+    /// [`Tape::eval_f64`] with the variables given as consecutive pieces (states, time,
+    /// parameters), copied straight into the register file: no variable vector is built.
+    #[inline]
+    pub fn eval_f64_parts(&self, parts: &[&[f64]], regs: &mut Vec<f64>, out: &mut [f64]) {
+        let given: usize = parts.iter().map(|p| p.len()).sum();
         assert!(
-            vars.len() >= self.n_vars,
-            "tape needs {} variables, got {}",
-            self.n_vars,
-            vars.len()
+            given >= self.n_vars,
+            "tape needs {} variables, got {given}",
+            self.n_vars
         );
-        regs.clear();
-        regs.reserve(self.ops.len());
-        for op in &self.ops {
-            let v = match *op {
-                Op::Const(c) => c,
-                Op::Var(i) => vars[i as usize],
-                Op::Add(a, b) => regs[a as usize] + regs[b as usize],
-                Op::Sub(a, b) => regs[a as usize] - regs[b as usize],
-                Op::Mul(a, b) => regs[a as usize] * regs[b as usize],
-                Op::Div(a, b) => regs[a as usize] / regs[b as usize],
-                Op::Neg(a) => -regs[a as usize],
-                Op::Powi(a, n) => regs[a as usize].powi(n),
-                Op::Pow(a, b) => regs[a as usize].powf(regs[b as usize]),
-                Op::Func(f, a) => f.apply(&regs[a as usize]),
-                Op::Atan2(a, b) => regs[a as usize].atan2(regs[b as usize]),
-                Op::Cmp(op, a, b) => {
-                    if op.holds(regs[a as usize], regs[b as usize]) {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                }
-                Op::If(c, a, b) => {
-                    let v = regs[c as usize];
-                    if v.is_nan() {
-                        f64::NAN
-                    } else if v != 0.0 {
-                        regs[a as usize]
-                    } else {
-                        regs[b as usize]
-                    }
-                }
-            };
-            regs.push(v);
-        }
-        for (o, &i) in out.iter_mut().zip(&self.outputs) {
+        self.prog.eval(parts, regs);
+        for (o, &i) in out.iter_mut().zip(&self.prog.outputs) {
             *o = regs[i as usize];
         }
     }

@@ -847,13 +847,14 @@ impl Ctx<'_> {
 /// the rounding error, as [`Tree::magnitude`] for trees).
 pub(crate) fn expr_residuals(f: &[Expr], point: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let mut regs = Vec::new();
-    let mut out = [0.0];
+    let mut out = Vec::new();
     f.iter()
         .map(|fi| {
             let tape = crate::expr::Tape::compile(std::slice::from_ref(fi));
             let mut vars = point.to_vec();
             vars.resize(tape.n_vars().max(point.len()), 0.0);
-            tape.eval_f64(&vars, &mut regs, &mut out);
+            // the generic path: one register per operation of the tape, nothing else
+            tape.eval_into(&vars, &mut regs, &mut out);
             // Non-finite registers can only come from the untaken branch of an `if` (otherwise
             // the output is not finite either, and fails the check).
             let scale = regs
