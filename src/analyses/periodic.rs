@@ -15,7 +15,7 @@ use crate::config::RunConfig;
 use crate::lyapunov::exact;
 use crate::lyapunov::gain::{self, MultiAffine};
 use crate::results::RegionKind;
-use crate::sim::floquet::{FloquetOptions, floquet};
+use crate::sim::floquet::{FloquetOptions, floquet_joint};
 
 /// Relative tolerance of the closed-loop equilibrium check: that of the model file
 /// ([`crate::model_file::EQUILIBRIUM_REL_TOL`], justified there), applied at every sampled time.
@@ -320,7 +320,8 @@ pub fn floquet_at(cl: &ClosedLoop, p: &[f64]) -> Result<FloquetOutcome, String> 
             cl.jacobian_f64(&cl.x_eq, t, p, regs, out);
             SMatrix::<f64, N, N>::from_row_slice(out)
         };
-        floquet(&a, 0.0, period, &opts).map_err(|e| e.to_string())?
+        const NN: usize = N * N;
+        floquet_joint::<N, NN>(&a, 0.0, period, &opts).map_err(|e| e.to_string())?
     }, _ => return Err(format!("{n} states: the integrating analyses handle at most {MAX_STATES}")));
     let lm: Vec<[f64; 2]> = report
         .log_multipliers

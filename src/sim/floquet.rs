@@ -53,6 +53,63 @@ pub fn naive_monodromy<const N: usize>(
     Ok(transition(a, t0, t0 + period, opts)?.0)
 }
 
+/// The transition matrix over `[ta, tb]` by one integration of the matrix equation
+/// `Phi' = A(t) Phi`, `Phi(ta) = I` (state: the `NN = N * N` entries, column-major): all columns
+/// on one mesh, so `A` is evaluated once per stage instead of once per column and stage. The
+/// error norm is the RMS over all `N^2` entries instead of over each column's `N`, so one
+/// column's RMS error may reach `sqrt(N)` times the tolerance (at most 2.9 for `N <= 8`).
+///
+/// # Errors
+/// As [`super::solve`].
+///
+/// # Panics
+/// If `NN != N * N`.
+pub fn transition_joint<const N: usize, const NN: usize>(
+    a: &impl Fn(f64) -> SMatrix<f64, N, N>,
+    ta: f64,
+    tb: f64,
+    opts: &Options,
+) -> Result<(SMatrix<f64, N, N>, Stats), SimError> {
+    assert_eq!(
+        NN,
+        N * N,
+        "the state of the matrix equation has N^2 entries"
+    );
+    let f = |t: f64, y: &SVector<f64, NN>| {
+        let phi = SMatrix::<f64, N, N>::from_column_slice(y.as_slice());
+        SVector::<f64, NN>::from_column_slice((a(t) * phi).as_slice())
+    };
+    let id = SMatrix::<f64, N, N>::identity();
+    let (y, st) = solve_final(
+        f,
+        ta,
+        SVector::<f64, NN>::from_column_slice(id.as_slice()),
+        tb,
+        opts,
+    )?;
+    Ok((SMatrix::<f64, N, N>::from_column_slice(y.as_slice()), st))
+}
+
+/// The factors over `m` equal sub-intervals of one period, each from `tr(ta, tb)`.
+fn factors_by<const N: usize>(
+    tr: impl Fn(f64, f64) -> Result<(SMatrix<f64, N, N>, Stats), SimError>,
+    t0: f64,
+    period: f64,
+    m: usize,
+) -> Result<(Vec<SMatrix<f64, N, N>>, Stats), SimError> {
+    let m = m.max(1);
+    let mut stats = Stats::default();
+    let mut out = Vec::with_capacity(m);
+    for k in 0..m {
+        let ta = t0 + period * k as f64 / m as f64;
+        let tb = t0 + period * (k + 1) as f64 / m as f64;
+        let (phi, st) = tr(ta, tb)?;
+        stats += st;
+        out.push(phi);
+    }
+    Ok((out, stats))
+}
+
 /// The factors `Phi_1, ..., Phi_m` over `m` equal sub-intervals of one period.
 ///
 /// # Errors
@@ -64,17 +121,7 @@ pub fn monodromy_factors<const N: usize>(
     m: usize,
     opts: &Options,
 ) -> Result<(Vec<SMatrix<f64, N, N>>, Stats), SimError> {
-    let m = m.max(1);
-    let mut stats = Stats::default();
-    let mut out = Vec::with_capacity(m);
-    for k in 0..m {
-        let ta = t0 + period * k as f64 / m as f64;
-        let tb = t0 + period * (k + 1) as f64 / m as f64;
-        let (phi, st) = transition(a, ta, tb, opts)?;
-        stats += st;
-        out.push(phi);
-    }
-    Ok((out, stats))
+    factors_by(|ta, tb| transition(a, ta, tb, opts), t0, period, m)
 }
 
 /// Floquet multipliers as `(log |mu|, arg mu)`, with the checks.
@@ -108,20 +155,71 @@ impl FloquetReport {
     }
 }
 
-/// QR with a non-negative diagonal of R (Householder from nalgebra, signs fixed).
+/// QR with a non-negative diagonal of R: Householder reflections on the stack (`N <= 8`: no
+/// allocation, loops of known length over the columns), then the signs fixed.
 fn qr_pos<const N: usize>(z: SMatrix<f64, N, N>) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
-    let qr = DMatrix::<f64>::from_column_slice(N, N, z.as_slice()).qr();
-    let mut q = SMatrix::<f64, N, N>::from_column_slice(qr.q().as_slice());
-    let mut r = SMatrix::<f64, N, N>::from_column_slice(qr.r().as_slice());
+    // column-major: r[j][i] is entry (i, j)
+    let mut r = z.data.0;
+    let mut q = SMatrix::<f64, N, N>::identity().data.0;
+    for k in 0..N.saturating_sub(1) {
+        reflect_column(&mut r, &mut q, k);
+    }
     for i in 0..N {
-        if r[(i, i)] < 0.0 {
-            for j in 0..N {
-                r[(i, j)] = -r[(i, j)];
-                q[(j, i)] = -q[(j, i)];
+        if r[i][i] < 0.0 {
+            for col in &mut r {
+                col[i] = -col[i];
+            }
+            for x in &mut q[i] {
+                *x = -*x;
             }
         }
     }
-    (q, r)
+    let m = |c: [[f64; N]; N]| SMatrix::<f64, N, N>::from_data(nalgebra::ArrayStorage(c));
+    (m(q), m(r))
+}
+
+/// One Householder step on column-major arrays: `H = I - 2 v v^T` zeroes `r[k][k+1..]`;
+/// `r <- H r`, `q <- q H`.
+fn reflect_column<const N: usize>(r: &mut [[f64; N]; N], q: &mut [[f64; N]; N], k: usize) {
+    let x = &r[k];
+    let norm = x[k..].iter().map(|a| a * a).sum::<f64>().sqrt();
+    if norm == 0.0 {
+        return;
+    }
+    // alpha = -sign(x_k) |x| avoids cancellation in v_k = x_k - alpha
+    let alpha = if x[k] >= 0.0 { -norm } else { norm };
+    let mut v = [0.0; N];
+    v[k..].copy_from_slice(&x[k..]);
+    v[k] -= alpha;
+    let vn = v[k..].iter().map(|a| a * a).sum::<f64>().sqrt();
+    for a in &mut v[k..] {
+        *a /= vn;
+    }
+    for col in &mut r[k + 1..] {
+        let d = 2.0
+            * v[k..]
+                .iter()
+                .zip(&col[k..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>();
+        for (c, vi) in col[k..].iter_mut().zip(&v[k..]) {
+            *c -= d * vi;
+        }
+    }
+    r[k][k] = alpha;
+    r[k][k + 1..].fill(0.0);
+    // q <- q H: row i of q changes by -2 (q_i . v) v^T
+    let mut d = [0.0; N];
+    for (j, col) in q.iter().enumerate().skip(k) {
+        for (di, c) in d.iter_mut().zip(col) {
+            *di += c * v[j];
+        }
+    }
+    for (j, col) in q.iter_mut().enumerate().skip(k) {
+        for (c, di) in col.iter_mut().zip(&d) {
+            *c -= 2.0 * di * v[j];
+        }
+    }
 }
 
 /// Floquet multipliers from the factors, by `sweeps` sweeps of periodic QR iteration (at least
@@ -285,6 +383,24 @@ pub fn floquet<const N: usize>(
     opts: &FloquetOptions,
 ) -> Result<FloquetReport, SimError> {
     let (factors, _) = monodromy_factors(a, t0, period, opts.intervals, &opts.ode)?;
+    let ti = trace_integral(a, t0, period, opts.intervals * 4);
+    Ok(multipliers_from_factors(&factors, opts.sweeps, Some(ti)))
+}
+
+/// [`floquet`] with each factor from one integration of the matrix equation
+/// ([`transition_joint`], `NN = N * N`): the same method, a sixth of the evaluations of `A`
+/// for `N = 6`.
+///
+/// # Errors
+/// As [`super::solve`].
+pub fn floquet_joint<const N: usize, const NN: usize>(
+    a: &impl Fn(f64) -> SMatrix<f64, N, N>,
+    t0: f64,
+    period: f64,
+    opts: &FloquetOptions,
+) -> Result<FloquetReport, SimError> {
+    let tr = |ta, tb| transition_joint::<N, NN>(a, ta, tb, &opts.ode);
+    let (factors, _) = factors_by(tr, t0, period, opts.intervals)?;
     let ti = trace_integral(a, t0, period, opts.intervals * 4);
     Ok(multipliers_from_factors(&factors, opts.sweeps, Some(ti)))
 }
