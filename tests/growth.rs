@@ -193,6 +193,7 @@ fn unconverged_run_is_flagged() {
         min_periods: 8,
         max_periods: 8,
         tol: 1e-300,
+        rel_tol: 0.0,
     };
     let out = growth_rate(linear_map(a), &w, 1.0, &starts(&w, 2, 1), &opts).unwrap();
     assert!(!out.converged);
@@ -246,4 +247,39 @@ fn input_errors_are_typed() {
             period: 1
         })
     ));
+}
+
+/// A relative tolerance stops a large rate no later than the absolute one, converged, with an
+/// estimate within the relative accuracy asked (a few times `rel_tol` of the rate); a negative
+/// or non-finite one is an input error.
+#[test]
+fn relative_tolerance_stops_large_rates_early() {
+    // dominant pair 0.3 e^{+-1.3 i}: rate ln 0.3 = -1.2, log r_j oscillating
+    let a = conjugated(0.3, 1.3, &[0.1]);
+    let w = [1.0; 3];
+    let st = starts(&w, 3, 5);
+    let abs = GrowthOptions::default();
+    let rel = GrowthOptions {
+        rel_tol: 1e-2,
+        ..abs
+    };
+    let full = growth_rate(linear_map(a.clone()), &w, 1.0, &st, &abs).unwrap();
+    let quick = growth_rate(linear_map(a.clone()), &w, 1.0, &st, &rel).unwrap();
+    assert!(
+        quick.converged && quick.periods <= full.periods,
+        "{quick:?} {full:?}"
+    );
+    let want = 0.3f64.ln();
+    assert!(
+        (quick.rate_per_period - want).abs() < 5e-2 * want.abs(),
+        "{quick:?}"
+    );
+    for bad in [-1e-3, f64::NAN] {
+        let o = GrowthOptions {
+            rel_tol: bad,
+            ..abs
+        };
+        let r = growth_rate(linear_map(a.clone()), &w, 1.0, &st, &o);
+        assert!(matches!(r, Err(GrowthError::BadOptions(_))), "{bad}");
+    }
 }

@@ -61,12 +61,28 @@ impl HomogeneousGrowth {
     }
 }
 
-/// Periods and starts: 64 to 1200 periods (600 with `--quick`), 8 starts (4 with `--quick`).
-pub fn growth_options(cfg: &RunConfig) -> (GrowthOptions, usize) {
+/// Relative convergence tolerance of the growth rates of a threshold sweep
+/// ([`crate::analyses::periodic::threshold`]): a cell's iteration also stops when its running
+/// estimates agree to 1 % of the rate (besides [`GROWTH_TOL`] per period). The sweep needs the
+/// sign of each rate: agreement to 1 % is ten times stricter than the [`SIGN_SETTLED`] test
+/// that already accepts an unconverged cell, while the rates near 0 that place the threshold
+/// (`|rate| <= 1e-2`) still converge to [`GROWTH_TOL`], so the bisection takes the same
+/// steps. Large rates far from the threshold, whose running estimates keep oscillating by
+/// about 1e-3 per period for hundreds of periods, then stop after 64 to 200 periods instead of
+/// running to the cap. Their values (the plotted curve) are estimates of that accuracy: on
+/// the paper's loop (models/x4-tv-loop.toml) they lie within 0.085 per period, 9.4 % (at the
+/// smallest eps, where the run to the 1200-period cap did not converge either), of the values
+/// of the full runs, all on the same side of 0 (all below -0.28).
+pub const SWEEP_REL_TOL: f64 = 1e-2;
+
+/// Periods and starts: 64 to 1200 periods (600 with `--quick`), 8 starts (4 with `--quick`);
+/// convergence to [`GROWTH_TOL`] per period, or also to `rel_tol` of the rate.
+pub fn growth_options(cfg: &RunConfig, rel_tol: f64) -> (GrowthOptions, usize) {
     let opts = GrowthOptions {
         min_periods: 64,
         max_periods: cfg.pick(1200, 600),
         tol: GROWTH_TOL,
+        rel_tol,
     };
     (opts, cfg.pick(8, 4))
 }
@@ -96,7 +112,9 @@ fn period_map(cl: &ClosedLoop, p: &[f64], period: f64, x0: &[f64]) -> Result<Vec
 }
 
 /// The asymptotic growth rate of the period map at parameters `p`, in coordinates `z = x - x_e`
-/// with dilation weights `w` (components of weight 0 start at `x_e` and are carried along).
+/// with dilation weights `w` (components of weight 0 start at `x_e` and are carried along),
+/// converged to [`GROWTH_TOL`] (`rel_tol` 0) or also to `rel_tol` of the rate
+/// ([`growth_options`]).
 ///
 /// # Errors
 /// No period, or an integration or input error of the iteration.
@@ -105,12 +123,13 @@ pub fn growth_at(
     p: &[f64],
     w: &[f64],
     cfg: &RunConfig,
+    rel_tol: f64,
 ) -> Result<HomogeneousGrowth, String> {
     let period = cl.period_at(p).ok_or("the loop has no period")?;
     if !(period.is_finite() && period > 0.0) {
         return Err(format!("the period is {period} at these parameters"));
     }
-    let (opts, count) = growth_options(cfg);
+    let (opts, count) = growth_options(cfg, rel_tol);
     let zero_box = vec![0.0; w.len()];
     let starts = growth::sphere_starts(w, &zero_box, count, &mut Rng::new(cfg.seed, GROWTH_STREAM));
     let xe = &cl.x_eq;

@@ -10,6 +10,7 @@ use nalgebra::{DMatrix, SMatrix};
 use num_dual::Dual64;
 use serde::{Deserialize, Serialize};
 
+use crate::analyses::homogeneous::SWEEP_REL_TOL;
 use crate::closed_loop::{ClosedLoop, MAX_STATES};
 use crate::config::RunConfig;
 use crate::lyapunov::exact;
@@ -397,7 +398,7 @@ fn rate(cl: &ClosedLoop, k: usize, v: f64, hw: Option<&[f64]>, cfg: &RunConfig) 
             error: Some(e),
             ..Default::default()
         },
-        (Err(_), Some(w)) => match super::homogeneous::growth_at(cl, &p, w, cfg) {
+        (Err(_), Some(w)) => match super::homogeneous::growth_at(cl, &p, w, cfg, SWEEP_REL_TOL) {
             Ok(g) if g.sign_settled() => RateCell {
                 log_radius: Some(g.rate_per_period),
                 error: None,
@@ -453,8 +454,10 @@ pub fn threshold(cl: &ClosedLoop, cfg: &RunConfig) -> Option<ThresholdOutcome> {
     let homogeneous = cells.iter().any(|c| c.homogeneous);
     if homogeneous {
         out.method = format!(
-            "the loop is not differentiable at x_e, so no Floquet radius: the asymptotic growth rate of its homogeneous period map per period (weights {:?}, degree 0; renormalised iteration, the largest rate over the random starts on the unit sphere of the homogeneous norm, components of weight 0 carried along; a cell counts when the iteration converged or its rate exceeds 10 times the last disagreement of its running estimates), on a grid of `small`; at the first grid point where it is >= -{:.0e} the crossing is bisected ({HOMOGENEOUS_BISECTIONS} steps) against the previous grid point",
+            "the loop is not differentiable at x_e, so no Floquet radius: the asymptotic growth rate of its homogeneous period map per period (weights {:?}, degree 0; renormalised iteration, the largest rate over the random starts on the unit sphere of the homogeneous norm, components of weight 0 carried along; converged when the running estimates agree to {:.0e} per period or to {:.0} % of the rate, whichever is larger; a cell counts when the iteration converged or its rate exceeds 10 times the last disagreement of its running estimates), on a grid of `small`; at the first grid point where it is >= -{:.0e} the crossing is bisected ({HOMOGENEOUS_BISECTIONS} steps) against the previous grid point",
             hw.unwrap_or_default(),
+            super::homogeneous::GROWTH_TOL,
+            100.0 * SWEEP_REL_TOL,
             super::homogeneous::GROWTH_TOL
         );
     }

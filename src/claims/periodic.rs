@@ -318,7 +318,7 @@ fn stable_claim(cl: &ClosedLoop, p: &[f64], h: &an::HomogeneityOutcome, cfg: &Ru
                     "no Floquet multipliers: {why}; and the field is not homogeneous of degree 0 for a dilation (periodic.homogeneous), so the homogeneous Poincare map does not decide either"
                 ),
             ),
-            Some(w) => match hom::growth_at(cl, p, w, cfg) {
+            Some(w) => match hom::growth_at(cl, p, w, cfg, 0.0) {
                 Err(e) => inconclusive(
                     "periodic.stable",
                     st,

@@ -1213,6 +1213,7 @@ fn growth_opts(cfg: &RunConfig) -> GrowthOptions {
         min_periods: 64,
         max_periods: cfg.pick(1200, 600),
         tol: GROWTH_TOL,
+        rel_tol: 0.0,
     }
 }
 

@@ -23,7 +23,8 @@
 //! errs by `O(1/k)`, the Hann mean (zero weight and slope at both ends, two summations by
 //! parts) by `O(1/k^2)`. The run is declared **converged** when the estimate over `[k/2, k)`
 //! and the one over `[3k/8, 3k/4)` (the estimate a quarter of the periods earlier) differ by
-//! at most `tol` per period at two successive checks (made every `k/64` periods).
+//! at most `tol` per period (or `rel_tol` times the magnitude of the estimate, if that is
+//! larger) at two successive checks (made every `k/64` periods).
 //! Several starts are run (in parallel, each independently, so the result does not depend on
 //! the number of threads); the reported rate is the largest over them (the top exponent is what
 //! a generic start sees; a start in an invariant subspace can only see less), with the spread
@@ -46,6 +47,10 @@ pub struct GrowthOptions {
     /// Agreement of the estimates over `[3k/8, 3k/4)` and `[k/2, k)` (per period) that counts
     /// as converged.
     pub tol: f64,
+    /// Relative agreement that also counts as converged: the estimates differ by at most
+    /// `rel_tol` times the magnitude of the rate (0: the absolute `tol` alone decides). For
+    /// callers that need a large rate to a few digits only (its sign, a plotted curve).
+    pub rel_tol: f64,
 }
 
 impl Default for GrowthOptions {
@@ -56,6 +61,7 @@ impl Default for GrowthOptions {
             min_periods: 64,
             max_periods: 4096,
             tol: 1e-4,
+            rel_tol: 0.0,
         }
     }
 }
@@ -156,10 +162,11 @@ fn check_inputs<E>(
     if !(period.is_finite() && period > 0.0) {
         return Err(GrowthError::BadPeriod(period));
     }
-    if !(opts.tol.is_finite() && opts.tol > 0.0) || opts.min_periods < 8 {
+    let rel_ok = opts.rel_tol.is_finite() && opts.rel_tol >= 0.0;
+    if !(opts.tol.is_finite() && opts.tol > 0.0 && rel_ok) || opts.min_periods < 8 {
         return Err(GrowthError::BadOptions(format!(
-            "tol = {} (must be > 0), min_periods = {} (must be >= 8)",
-            opts.tol, opts.min_periods
+            "tol = {} (must be > 0), rel_tol = {} (must be >= 0), min_periods = {} (must be >= 8)",
+            opts.tol, opts.rel_tol, opts.min_periods
         )));
     }
     if opts.max_periods < opts.min_periods {
@@ -240,10 +247,11 @@ where
         x = dilate(weights, 1.0 / r, &y);
         // the check costs O(k): made every k/64 periods, so the whole run stays O(k)
         if k >= opts.min_periods && (k % (k / 64).max(1) == 0 || k == opts.max_periods) {
-            gap = (hann_mean(&logs, 3 * k / 8, 3 * k / 4) - hann_mean(&logs, k / 2, k)).abs();
+            let rate = hann_mean(&logs, k / 2, k);
+            gap = (hann_mean(&logs, 3 * k / 8, 3 * k / 4) - rate).abs();
             // two successive checks must agree, so that a transient crossing the estimate
             // once does not stop the run
-            if gap <= opts.tol {
+            if gap <= opts.tol.max(opts.rel_tol * rate.abs()) {
                 if agreed {
                     converged = true;
                     break;
