@@ -205,7 +205,7 @@ impl Tape {
     }
 
     /// The fast path for `f64`: evaluate into `out` (length [`Tape::n_outputs`]) with a
-    /// caller-owned register file (see [`Program`] for how it differs from [`Tape::eval_into`]:
+    /// caller-owned register file (see `program.rs` for how it differs from [`Tape::eval_into`]:
     /// the same operations on the same values, so the same bits).
     #[inline]
     pub fn eval_f64(&self, vars: &[f64], regs: &mut Vec<f64>, out: &mut [f64]) {
