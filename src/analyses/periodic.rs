@@ -10,12 +10,13 @@ use nalgebra::{DMatrix, SMatrix};
 use num_dual::Dual64;
 use serde::{Deserialize, Serialize};
 
+use crate::analyses::homogeneous::SWEEP_REL_TOL;
 use crate::closed_loop::{ClosedLoop, MAX_STATES};
 use crate::config::RunConfig;
 use crate::lyapunov::exact;
 use crate::lyapunov::gain::{self, MultiAffine};
 use crate::results::RegionKind;
-use crate::sim::floquet::{FloquetOptions, floquet};
+use crate::sim::floquet::{FloquetOptions, floquet_joint};
 
 /// Relative tolerance of the closed-loop equilibrium check: that of the model file
 /// ([`crate::model_file::EQUILIBRIUM_REL_TOL`], justified there), applied at every sampled time.
@@ -313,18 +314,15 @@ pub fn floquet_at(cl: &ClosedLoop, p: &[f64]) -> Result<FloquetOutcome, String> 
     let opts = FloquetOptions::default();
     let n = cl.n();
     let report = crate::with_dim!(n, N => {
-        let buf = RefCell::new((Vec::new(), Vec::new(), vec![0.0; N * N]));
+        let buf = RefCell::new((Vec::new(), vec![0.0; N * N]));
         let a = |t: f64| {
             let mut b = buf.borrow_mut();
-            let (vars, regs, out) = &mut *b;
-            vars.clear();
-            vars.extend_from_slice(&cl.x_eq);
-            vars.push(t);
-            vars.extend_from_slice(p);
-            cl.jacobian_tape().eval_f64(vars, regs, out);
+            let (regs, out) = &mut *b;
+            cl.jacobian_f64(&cl.x_eq, t, p, regs, out);
             SMatrix::<f64, N, N>::from_row_slice(out)
         };
-        floquet(&a, 0.0, period, &opts).map_err(|e| e.to_string())?
+        const NN: usize = N * N;
+        floquet_joint::<N, NN>(&a, 0.0, period, &opts).map_err(|e| e.to_string())?
     }, _ => return Err(format!("{n} states: the integrating analyses handle at most {MAX_STATES}")));
     let lm: Vec<[f64; 2]> = report
         .log_multipliers
@@ -400,7 +398,7 @@ fn rate(cl: &ClosedLoop, k: usize, v: f64, hw: Option<&[f64]>, cfg: &RunConfig) 
             error: Some(e),
             ..Default::default()
         },
-        (Err(_), Some(w)) => match super::homogeneous::growth_at(cl, &p, w, cfg) {
+        (Err(_), Some(w)) => match super::homogeneous::growth_at(cl, &p, w, cfg, SWEEP_REL_TOL) {
             Ok(g) if g.sign_settled() => RateCell {
                 log_radius: Some(g.rate_per_period),
                 error: None,
@@ -456,8 +454,10 @@ pub fn threshold(cl: &ClosedLoop, cfg: &RunConfig) -> Option<ThresholdOutcome> {
     let homogeneous = cells.iter().any(|c| c.homogeneous);
     if homogeneous {
         out.method = format!(
-            "the loop is not differentiable at x_e, so no Floquet radius: the asymptotic growth rate of its homogeneous period map per period (weights {:?}, degree 0; renormalised iteration, the largest rate over the random starts on the unit sphere of the homogeneous norm, components of weight 0 carried along; a cell counts when the iteration converged or its rate exceeds 10 times the last disagreement of its running estimates), on a grid of `small`; at the first grid point where it is >= -{:.0e} the crossing is bisected ({HOMOGENEOUS_BISECTIONS} steps) against the previous grid point",
+            "the loop is not differentiable at x_e, so no Floquet radius: the asymptotic growth rate of its homogeneous period map per period (weights {:?}, degree 0; renormalised iteration, the largest rate over the random starts on the unit sphere of the homogeneous norm, components of weight 0 carried along; converged when the running estimates agree to {:.0e} per period or to {:.0} % of the rate, whichever is larger; a cell counts when the iteration converged or its rate exceeds 10 times the last disagreement of its running estimates), on a grid of `small`; at the first grid point where it is >= -{:.0e} the crossing is bisected ({HOMOGENEOUS_BISECTIONS} steps) against the previous grid point",
             hw.unwrap_or_default(),
+            super::homogeneous::GROWTH_TOL,
+            100.0 * SWEEP_REL_TOL,
             super::homogeneous::GROWTH_TOL
         );
     }
@@ -860,11 +860,11 @@ pub fn simulate(cl: &ClosedLoop, p: &[f64], x0: &[f64]) -> Trajectory {
         ..Default::default()
     };
     let r: Result<(Vec<f64>, Vec<Vec<f64>>), String> = crate::with_dim!(n, N => {
-        let buf = RefCell::new((Vec::new(), Vec::new(), vec![0.0; N]));
+        let buf = RefCell::new((Vec::new(), vec![0.0; N]));
         let f = |t: f64, x: &nalgebra::SVector<f64, N>| {
             let mut b = buf.borrow_mut();
-            let (vars, regs, o) = &mut *b;
-            cl.eval_f64(x.as_slice(), t, p, vars, regs, o);
+            let (regs, o) = &mut *b;
+            cl.eval_f64(x.as_slice(), t, p, regs, o);
             nalgebra::SVector::<f64, N>::from_column_slice(o)
         };
         let x0v = nalgebra::SVector::<f64, N>::from_column_slice(x0);

@@ -25,6 +25,7 @@ use crate::scalar::Scalar;
 
 pub mod interval;
 mod latex;
+mod program;
 mod tape;
 
 pub use tape::Tape;
