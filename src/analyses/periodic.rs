@@ -301,6 +301,20 @@ pub struct FloquetOutcome {
     pub off_block: f64,
 }
 
+/// The periodic QR counts as converged when the transformation `C = Q_0^T Q_m` is block diagonal
+/// to this (entries of an orthogonal matrix, at most 1) and the multipliers satisfy Liouville's
+/// identity `sum log|mu| = int_0^T tr A` to this (log units). A converged iteration leaves both
+/// at rounding level (~1e-12); 1e-6 is far above that and far below any error that could move a
+/// multiplier across the unit-circle tolerance unnoticed.
+pub const FLOQUET_CONVERGED_TOL: f64 = 1e-6;
+
+impl FloquetOutcome {
+    /// Did the periodic QR converge ([`FLOQUET_CONVERGED_TOL`])? A NaN defect (no check) is not.
+    pub fn converged(&self) -> bool {
+        self.off_block <= FLOQUET_CONVERGED_TOL && self.liouville_defect <= FLOQUET_CONVERGED_TOL
+    }
+}
+
 /// Floquet multipliers of `x' = dF/dx(x_e, t) x` (robust monodromy of [`crate::sim::floquet`]).
 ///
 /// # Errors
@@ -390,8 +404,15 @@ fn log_space(lo: f64, hi: f64, k: usize) -> Vec<f64> {
 fn rate(cl: &ClosedLoop, k: usize, v: f64, hw: Option<&[f64]>, cfg: &RunConfig) -> RateCell {
     let p = cl.params_with(k, v);
     match (floquet_at(cl, &p), hw) {
-        (Ok(f), _) => RateCell {
+        (Ok(f), _) if f.converged() => RateCell {
             log_radius: Some(f.log_spectral_radius),
+            ..Default::default()
+        },
+        (Ok(f), _) => RateCell {
+            error: Some(format!(
+                "the periodic QR did not converge (off-block {:.1e}, Liouville defect {:.1e})",
+                f.off_block, f.liouville_defect
+            )),
             ..Default::default()
         },
         (Err(e), None) => RateCell {
@@ -618,7 +639,9 @@ pub fn gain_region(
     let id = format!("gain-region/{}", names.join("-"));
     let cells: Vec<GainCell> = crate::sweep::map_cells(cfg, &id, pts.len(), |i| {
         if family == GainFamily::Periodic {
-            let r = floquet_at(cl, &params_at(&pts[i])).ok();
+            let r = floquet_at(cl, &params_at(&pts[i]))
+                .ok()
+                .filter(FloquetOutcome::converged);
             return GainCell {
                 value: r.as_ref().map(|f| f.log_spectral_radius),
                 stable: r.map(|f| f.log_spectral_radius < -UNIT_CIRCLE_TOL),

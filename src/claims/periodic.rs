@@ -416,7 +416,18 @@ fn growth_claim(
 
 fn floquet_claim(st: String, f: &FloquetOutcome, linear: bool) -> Claim {
     let l = f.log_spectral_radius;
-    let (verdict, why) = if l < -UNIT_CIRCLE_TOL {
+    let converged = f.converged();
+    let (verdict, why) = if !converged {
+        (
+            Verdict::Inconclusive,
+            format!(
+                "the periodic QR iteration did not converge (off-block {:.1e}, Liouville defect {:.1e}, both must be <= {:.0e}; multipliers of nearly equal size converge slowly), so the multipliers are not established: more sweeps or a direct eigen-decomposition of the monodromy would decide it",
+                f.off_block,
+                f.liouville_defect,
+                an::FLOQUET_CONVERGED_TOL
+            ),
+        )
+    } else if l < -UNIT_CIRCLE_TOL {
         (Verdict::Holds, "every Floquet multiplier lies strictly inside the unit circle: the linearization is exponentially stable, hence x_e is locally exponentially stable".to_string())
     } else if l > UNIT_CIRCLE_TOL {
         (Verdict::Fails, "a Floquet multiplier lies outside the unit circle: the linearization has a growing solution, and x_e is unstable (Lyapunov's first method for periodic systems)".to_string())
@@ -440,6 +451,8 @@ fn floquet_claim(st: String, f: &FloquetOutcome, linear: bool) -> Claim {
             "floquet_multipliers": f.multipliers,
             "log_multipliers": f.log_multipliers,
             "liouville_defect": f.liouville_defect,
+            "off_block": f.off_block,
+            "converged": converged,
             "period": f.period,
         }),
         vec![para(format!(
