@@ -122,7 +122,7 @@ pub struct Definiteness {
 /// The matrix is first split into the blocks of its nonzero pattern (connected components:
 /// after a symmetric permutation it is block diagonal, and it is PSD/PD iff every block is);
 /// each block is scaled by the lcm of its denominators to integers and eliminated
-/// fraction-free ([`definiteness_integer`]), so no rational is ever normalised.
+/// fraction-free (`definiteness_integer`), so no rational is ever normalised.
 pub fn definiteness(m: &QMat) -> Definiteness {
     let mut out = Definiteness {
         positive_definite: true,

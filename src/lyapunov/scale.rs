@@ -210,8 +210,8 @@ fn refine(a: &[f64], (mut x0, mut f0): (f64, f64), (mut x1, mut f1): (f64, f64))
 pub const RAY_REL_TOL: f64 = 1e-13;
 
 /// The smallest `r` in `(0, r_max]` with `p(r) >= 0` for a univariate `p` negative just above
-/// 0 (`None` if there is none on the log grid), refined in its grid cell ([`refine`]). The grid points below
-/// the radius of [`certainly_negative_below`] are skipped (they cannot be the answer).
+/// 0 (`None` if there is none on the log grid), refined in its grid cell (`refine`). The grid points below
+/// the radius of `certainly_negative_below` are skipped (they cannot be the answer).
 pub fn first_nonnegative(a: &[f64], r_min: f64, r_max: f64) -> Option<f64> {
     const STEPS: usize = 600;
     let ratio = (r_max / r_min).powf(1.0 / STEPS as f64);
