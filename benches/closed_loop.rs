@@ -9,7 +9,6 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::SVector;
 use nlcheck::analyses::periodic::floquet_at;
 use nlcheck::closed_loop::ClosedLoop;
-use nlcheck::expr::{Expr, Func};
 use nlcheck::model_file::load;
 use nlcheck::models::x4_flyer::{X4Params, tv_law::TvLaw};
 use nlcheck::sim::{Method, Options, solve_final};
@@ -67,37 +66,8 @@ fn one_period(c: &mut Criterion) {
 }
 
 /// Three coupled damped Mathieu oscillators (6 states, smooth, period 2 pi).
-fn six_state_loop() -> ClosedLoop {
-    let t = Expr::var(6);
-    let cos = |e: Expr| Expr::func(Func::Cos, e);
-    let mut f = Vec::new();
-    for k in 0..3 {
-        let (x, v) = (Expr::var(2 * k), Expr::var(2 * k + 1));
-        let other = Expr::var((2 * k + 2) % 6);
-        f.push(v.clone());
-        let stiff = Expr::add(
-            Expr::cst(0.5 + 0.2 * k as f64),
-            Expr::mul(Expr::cst(0.3), cos(t.clone())),
-        );
-        f.push(Expr::sub(
-            Expr::sub(Expr::mul(Expr::cst(-0.1), v), Expr::mul(stiff, x)),
-            Expr::mul(Expr::cst(0.05), other),
-        ));
-    }
-    let mut cl = ClosedLoop::new(
-        "mathieu3",
-        (0..6).map(|i| format!("x{i}")).collect(),
-        vec![],
-        vec![],
-        f,
-        vec![0.0; 6],
-    );
-    cl.period = Some(Expr::cst(2.0 * std::f64::consts::PI));
-    cl
-}
-
 fn floquet(c: &mut Criterion) {
-    let cl = six_state_loop();
+    let cl = nlcheck::closed_loop::coupled_mathieu3();
     c.bench_function("floquet multipliers 6-state periodic loop", |b| {
         b.iter(|| floquet_at(black_box(&cl), &[]).unwrap())
     });

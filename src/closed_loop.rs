@@ -241,3 +241,36 @@ macro_rules! with_dim {
         }
     };
 }
+
+/// Three damped, coupled Mathieu oscillators, `x_k'' = -0.1 x_k' - (0.5 + 0.2 k + 0.3 cos t) x_k -
+/// 0.05 x_(k+1)` (period `2 pi`, no parameters): the 6-state periodic loop of the Floquet bench
+/// and tests (`tr A = -0.3`, so Liouville gives `sum log|mu| = -0.6 pi`; its multipliers are of
+/// nearly equal size).
+pub fn coupled_mathieu3() -> ClosedLoop {
+    use crate::expr::Func;
+    let t = Expr::var(6);
+    let mut f = Vec::new();
+    for k in 0..3 {
+        let (x, v) = (Expr::var(2 * k), Expr::var(2 * k + 1));
+        let other = Expr::var((2 * k + 2) % 6);
+        f.push(v.clone());
+        let stiff = Expr::add(
+            Expr::cst(0.5 + 0.2 * k as f64),
+            Expr::mul(Expr::cst(0.3), Expr::func(Func::Cos, t.clone())),
+        );
+        f.push(Expr::sub(
+            Expr::sub(Expr::mul(Expr::cst(-0.1), v), Expr::mul(stiff, x)),
+            Expr::mul(Expr::cst(0.05), other),
+        ));
+    }
+    let mut cl = ClosedLoop::new(
+        "mathieu3",
+        (0..6).map(|i| format!("x{i}")).collect(),
+        vec![],
+        vec![],
+        f,
+        vec![0.0; 6],
+    );
+    cl.period = Some(Expr::cst(2.0 * std::f64::consts::PI));
+    cl
+}

@@ -395,33 +395,7 @@ proptest! {
 /// the hand-derived trace, not the code's own integral).
 #[test]
 fn floquet_convergence_is_checked_against_liouville() {
-    let t = Expr::var(6);
-    let mut f = Vec::new();
-    for k in 0..3 {
-        let (x, v) = (Expr::var(2 * k), Expr::var(2 * k + 1));
-        let other = Expr::var((2 * k + 2) % 6);
-        f.push(v.clone());
-        let stiff = Expr::add(
-            Expr::cst(0.5 + 0.2 * k as f64),
-            Expr::mul(
-                Expr::cst(0.3),
-                Expr::func(nlcheck::expr::Func::Cos, t.clone()),
-            ),
-        );
-        f.push(Expr::sub(
-            Expr::sub(Expr::mul(Expr::cst(-0.1), v), Expr::mul(stiff, x)),
-            Expr::mul(Expr::cst(0.05), other),
-        ));
-    }
-    let mut cl = ClosedLoop::new(
-        "mathieu3",
-        (0..6).map(|i| format!("x{i}")).collect(),
-        vec![],
-        vec![],
-        f,
-        vec![0.0; 6],
-    );
-    cl.period = Some(Expr::cst(2.0 * PI));
+    let cl = nlcheck::closed_loop::coupled_mathieu3();
     let fl = floquet_at(&cl, &[]).unwrap();
     let sum: f64 = fl.multipliers.iter().map(|z| z[0].hypot(z[1]).ln()).sum();
     let defect = (sum + 0.3 * 2.0 * PI).abs();

@@ -229,12 +229,7 @@ fn definiteness_integer((mut a, l): (Vec<Vec<BigInt>>, BigInt)) -> Definiteness 
         }
         // Pivot on the largest diagonal (the same order as the rational elimination: all
         // working diagonals carry the same positive factor).
-        let (pos, &k) = alive
-            .iter()
-            .enumerate()
-            .max_by(|x, y| a[*x.1][*x.1].cmp(&a[*y.1][*y.1]))
-            .expect("alive is non-empty");
-        alive.remove(pos);
+        let k = pop_largest_diagonal(&mut alive, &a);
         let piv = a[k][k].clone();
         let den = &prev * &l;
         if smallest.as_ref().is_none_or(|(n, d)| &piv * d < n * &den) {
@@ -268,6 +263,18 @@ fn bareiss_step(a: &mut [Vec<BigInt>], alive: &[usize], k: usize, piv: &BigInt, 
             a[j][i] = x;
         }
     }
+}
+
+/// Remove from `alive` (non-empty) the index with the largest diagonal entry of `a`, and return
+/// it: the pivot order of both eliminations.
+fn pop_largest_diagonal<T: Ord>(alive: &mut Vec<usize>, a: &[Vec<T>]) -> usize {
+    let (pos, &k) = alive
+        .iter()
+        .enumerate()
+        .max_by(|x, y| a[*x.1][*x.1].cmp(&a[*y.1][*y.1]))
+        .expect("alive is non-empty");
+    alive.remove(pos);
+    k
 }
 
 #[cfg(test)]
@@ -316,12 +323,7 @@ mod tests {
             }
             // Pivot on the largest diagonal (any positive one would do; the largest keeps the
             // numbers tame).
-            let (pos, &k) = alive
-                .iter()
-                .enumerate()
-                .max_by(|x, y| a[*x.1][*x.1].cmp(&a[*y.1][*y.1]))
-                .expect("alive is non-empty");
-            alive.remove(pos);
+            let k = pop_largest_diagonal(&mut alive, &a);
             let piv = a[k][k].clone();
             min_pivot = min_pivot.min(piv.to_f64().unwrap_or(0.0));
             let row: Vec<Q> = alive.iter().map(|&j| a[k][j].clone()).collect();
