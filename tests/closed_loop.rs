@@ -412,3 +412,35 @@ fn floquet_convergence_is_checked_against_liouville() {
         );
     }
 }
+
+/// Multipliers of nearly equal modulus (a case the property test found: exp(-0.603) and
+/// exp(-1.005), ratio 0.67 per QR sweep): the periodic QR must run until converged, not stop at a
+/// fixed number of sweeps, and then match exp(T eig A) to 1e-10.
+#[test]
+fn close_moduli_converge_to_the_exact_multipliers() {
+    let e = [
+        -1.3747757276851744,
+        -0.3424587109325783,
+        0.4403906735948321,
+        0.0,
+    ];
+    let m = DMatrix::from_row_slice(2, 2, &e);
+    let a: DMatrix<f64> = &m - DMatrix::<f64>::identity(2, 2) * (m.norm() + 0.1);
+    let tp = 0.3541797439561246;
+    let cl = linear_loop(
+        2,
+        |_| {
+            (0..2)
+                .map(|i| (0..2).map(|j| Expr::cst(a[(i, j)])).collect())
+                .collect()
+        },
+        tp,
+    );
+    let f = floquet_at(&cl, &[]).unwrap();
+    assert!(f.converged(), "off-block {}", f.off_block);
+    let mut want: Vec<f64> = a.complex_eigenvalues().iter().map(|z| tp * z.re).collect();
+    want.sort_by(|x, y| y.total_cmp(x));
+    for (g, w) in sorted_logs(&f.log_multipliers).iter().zip(&want) {
+        assert!((g - w).abs() < 1e-10 * (1.0 + w.abs()), "{g} vs {w}");
+    }
+}

@@ -303,10 +303,12 @@ pub struct FloquetOutcome {
 
 /// The periodic QR counts as converged when the transformation `C = Q_0^T Q_m` is block diagonal
 /// to this (entries of an orthogonal matrix, at most 1) and the multipliers satisfy Liouville's
-/// identity `sum log|mu| = int_0^T tr A` to this (log units). A converged iteration leaves both
-/// at rounding level (~1e-12); 1e-6 is far above that and far below any error that could move a
-/// multiplier across the unit-circle tolerance unnoticed.
-pub const FLOQUET_CONVERGED_TOL: f64 = 1e-6;
+/// identity `sum log|mu| = int_0^T tr A` to this (log units). The iteration runs until the
+/// block part is below `sim::floquet::SWEEP_CONVERGED` (1e-13), and the integration is at rtol
+/// 1e-12, so a converged result leaves both near 1e-12; an unconverged block part of size `d`
+/// moves the multipliers by about `d`, so 1e-9 keeps them well inside the unit-circle tolerance
+/// (1e-7) and the tests' 1e-8.
+pub const FLOQUET_CONVERGED_TOL: f64 = 1e-9;
 
 impl FloquetOutcome {
     /// Did the periodic QR converge ([`FLOQUET_CONVERGED_TOL`])? A NaN defect (no check) is not.

@@ -222,31 +222,19 @@ fn reflect_column<const N: usize>(r: &mut [[f64; N]; N], q: &mut [[f64; N]; N], 
     }
 }
 
-/// Floquet multipliers from the factors, by `sweeps` sweeps of periodic QR iteration (at least
-/// 1; a few dozen make the blocks converge when the moduli are distinct). `trace_integral` is
-/// `int tr A` for the Liouville check, if known.
-pub fn multipliers_from_factors<const N: usize>(
-    factors: &[SMatrix<f64, N, N>],
-    sweeps: usize,
-    trace_integral: Option<f64>,
-) -> FloquetReport {
-    let sweeps = sweeps.max(1);
-    let mut q = SMatrix::<f64, N, N>::identity();
-    let mut rs: Vec<SMatrix<f64, N, N>> = Vec::with_capacity(factors.len());
-    let mut q_start = q;
-    for s in 0..sweeps {
-        q_start = q;
-        let keep = s + 1 == sweeps;
-        for phi in factors {
-            let (qn, r) = qr_pos(phi * q);
-            q = qn;
-            if keep {
-                rs.push(r);
-            }
-        }
-    }
-    let c = q_start.transpose() * q;
-    // blocks: 2x2 where the subdiagonal of C is not negligible
+/// The periodic QR stops once the transformation of a sweep is block diagonal to this: the
+/// multipliers then carry an error of the same order, far below every tolerance they meet.
+pub const SWEEP_CONVERGED: f64 = 1e-13;
+
+/// It also stops when the off-block part shrinks by less than this factor per sweep (measured
+/// over [`RATE_WINDOW`] sweeps): convergence would take hundreds of sweeps (multipliers of nearly
+/// equal modulus), and the report says it did not converge.
+pub const SLOW_RATE: f64 = 0.95;
+const RATE_WINDOW: usize = 5;
+
+/// Blocks (1x1, or 2x2 where the subdiagonal of `C` is a genuine rotation) and the largest entry
+/// of `C` outside them.
+fn blocks_of<const N: usize>(c: &SMatrix<f64, N, N>) -> (Vec<(usize, usize)>, f64) {
     const BLOCK_TOL: f64 = 1e-6; // a rotation angle above this is a genuine 2x2 block
     let mut blocks = Vec::new();
     let mut i = 0;
@@ -268,6 +256,43 @@ pub fn multipliers_from_factors<const N: usize>(
             if !inside {
                 off_block = off_block.max(c[(r, col)].abs());
             }
+        }
+    }
+    (blocks, off_block)
+}
+
+/// Floquet multipliers from the factors, by periodic QR iteration: at most `sweeps` sweeps (at
+/// least 1), stopping early when converged ([`SWEEP_CONVERGED`]) or too slow to converge
+/// ([`SLOW_RATE`]). `trace_integral` is `int tr A` for the Liouville check, if known.
+pub fn multipliers_from_factors<const N: usize>(
+    factors: &[SMatrix<f64, N, N>],
+    sweeps: usize,
+    trace_integral: Option<f64>,
+) -> FloquetReport {
+    let max_sweeps = sweeps.max(1);
+    let mut q = SMatrix::<f64, N, N>::identity();
+    let mut rs: Vec<SMatrix<f64, N, N>> = Vec::with_capacity(factors.len());
+    let mut history: Vec<f64> = Vec::new();
+    let (mut c, mut blocks, mut off_block) = (q, Vec::new(), f64::INFINITY);
+    let mut sweeps = 0;
+    while sweeps < max_sweeps {
+        let q_start = q;
+        rs.clear();
+        for phi in factors {
+            let (qn, r) = qr_pos(phi * q);
+            q = qn;
+            rs.push(r);
+        }
+        sweeps += 1;
+        c = q_start.transpose() * q;
+        (blocks, off_block) = blocks_of(&c);
+        history.push(off_block);
+        let slow = history.len() > RATE_WINDOW && {
+            let old = history[history.len() - 1 - RATE_WINDOW];
+            old > 0.0 && (off_block / old).powf(1.0 / RATE_WINDOW as f64) > SLOW_RATE
+        };
+        if off_block <= SWEEP_CONVERGED || slow {
+            break;
         }
     }
     let mut mults = Vec::new();
@@ -351,7 +376,7 @@ pub fn trace_integral<const N: usize>(
 pub struct FloquetOptions {
     /// Sub-intervals per period.
     pub intervals: usize,
-    /// Periodic QR sweeps.
+    /// Most periodic QR sweeps ([`multipliers_from_factors`] stops earlier when converged).
     pub sweeps: usize,
     pub ode: Options,
 }
@@ -360,7 +385,7 @@ impl Default for FloquetOptions {
     fn default() -> Self {
         FloquetOptions {
             intervals: 32,
-            sweeps: 40,
+            sweeps: 400,
             ode: Options {
                 method: Method::Dop853,
                 rtol: 1e-12,
