@@ -227,7 +227,7 @@ fn reflect_column<const N: usize>(r: &mut [[f64; N]; N], q: &mut [[f64; N]; N], 
 pub const SWEEP_CONVERGED: f64 = 1e-13;
 
 /// It also stops when the off-block part shrinks by less than this factor per sweep (measured
-/// over [`RATE_WINDOW`] sweeps): convergence would take hundreds of sweeps (multipliers of nearly
+/// over `RATE_WINDOW` = 5 sweeps): convergence would take hundreds of sweeps (multipliers of nearly
 /// equal modulus), and the report says it did not converge.
 pub const SLOW_RATE: f64 = 0.95;
 const RATE_WINDOW: usize = 5;
