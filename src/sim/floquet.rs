@@ -232,6 +232,11 @@ pub const SWEEP_CONVERGED: f64 = 1e-13;
 pub const SLOW_RATE: f64 = 0.95;
 const RATE_WINDOW: usize = 5;
 
+/// Sweeps always run before the convergence test: in the first sweeps the transformation `C`
+/// can look block diagonal by accident (a large rotation is read as a 2x2 block), and 40 sweeps
+/// settle the block structure whenever the moduli are well separated.
+pub const MIN_SWEEPS: usize = 40;
+
 /// Blocks (1x1, or 2x2 where the subdiagonal of `C` is a genuine rotation) and the largest entry
 /// of `C` outside them.
 fn blocks_of<const N: usize>(c: &SMatrix<f64, N, N>) -> (Vec<(usize, usize)>, f64) {
@@ -262,8 +267,8 @@ fn blocks_of<const N: usize>(c: &SMatrix<f64, N, N>) -> (Vec<(usize, usize)>, f6
 }
 
 /// Floquet multipliers from the factors, by periodic QR iteration: at most `sweeps` sweeps (at
-/// least 1), stopping early when converged ([`SWEEP_CONVERGED`]) or too slow to converge
-/// ([`SLOW_RATE`]). `trace_integral` is `int tr A` for the Liouville check, if known.
+/// least 1), stopping after [`MIN_SWEEPS`] when converged ([`SWEEP_CONVERGED`]) or too slow to
+/// converge ([`SLOW_RATE`]). `trace_integral` is `int tr A` for the Liouville check, if known.
 pub fn multipliers_from_factors<const N: usize>(
     factors: &[SMatrix<f64, N, N>],
     sweeps: usize,
@@ -291,7 +296,7 @@ pub fn multipliers_from_factors<const N: usize>(
             let old = history[history.len() - 1 - RATE_WINDOW];
             old > 0.0 && (off_block / old).powf(1.0 / RATE_WINDOW as f64) > SLOW_RATE
         };
-        if off_block <= SWEEP_CONVERGED || slow {
+        if sweeps >= MIN_SWEEPS && (off_block <= SWEEP_CONVERGED || slow) {
             break;
         }
     }
