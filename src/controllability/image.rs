@@ -43,6 +43,7 @@
 
 use nalgebra::DMatrix;
 
+use super::brockett::range_complement;
 use super::linear::{RANK_RTOL, rank_test};
 use super::quadratic::{Definite, definite_combination, sorted_eigenvalues};
 use crate::expr::{Expr, Tape};
@@ -107,11 +108,12 @@ pub fn used_vars(f: &[Expr], nz: usize) -> Vec<usize> {
 /// Test 1 (module docs). `f` are the scaled dynamics as expressions in `x ++ u`, `z_e` the
 /// scaled equilibrium, `n` the number of states; inputs are tried first, then states.
 pub fn linear_structure(f: &[Expr], z_e: &[f64], n: usize) -> Option<LinearStructure> {
-    let nz = z_e.len();
-    let order = used_vars(f, nz)
-        .into_iter()
-        .filter(|&v| v >= n)
-        .chain(used_vars(f, nz).into_iter().filter(|&v| v < n));
+    let used = used_vars(f, z_e.len());
+    let order = used
+        .iter()
+        .filter(|&&v| v >= n)
+        .chain(used.iter().filter(|&&v| v < n))
+        .copied();
     let mut vars: Vec<usize> = Vec::new();
     let mut columns: Vec<Vec<Expr>> = Vec::new();
     for v in order {
@@ -138,44 +140,66 @@ pub fn linear_structure(f: &[Expr], z_e: &[f64], n: usize) -> Option<LinearStruc
     })
 }
 
-/// An orthonormal basis (columns) of the kernel of `j` (`n x k`), by the SVD of `j` padded with
-/// zero rows to at least `k x k`.
+/// An orthonormal basis (columns) of the kernel of `j` (`n x k`): the complement of the range
+/// of `j^T` ([`range_complement`], the same rank cut as every other decision here).
 fn kernel(j: &DMatrix<f64>) -> DMatrix<f64> {
-    let (n, k) = j.shape();
-    let mut jp = DMatrix::zeros(n.max(k), k);
-    jp.rows_mut(0, n).copy_from(j);
-    let svd = jp.svd(false, true);
-    let vt = svd.v_t.expect("requested V^T");
-    let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
-    let cols: Vec<nalgebra::DVector<f64>> = (0..k)
-        .filter(|&i| smax == 0.0 || svd.singular_values[i] <= RANK_RTOL * smax)
-        .map(|i| vt.row(i).transpose())
+    let cols: Vec<nalgebra::DVector<f64>> = range_complement(&j.transpose())
+        .into_iter()
+        .map(nalgebra::DVector::from_vec)
         .collect();
     if cols.is_empty() {
-        return DMatrix::zeros(k, 0);
+        return DMatrix::zeros(j.ncols(), 0);
     }
     DMatrix::from_columns(&cols)
 }
 
-/// Test 2 (module docs). `f`, `z_e` as in [`linear_structure`]; `complement` an orthonormal
-/// basis of the left kernel of `DF(z_e)` (scaled).
-pub fn second_order(f: &[Expr], z_e: &[f64], complement: &[Vec<f64>]) -> Option<SecondOrder> {
-    let used = used_vars(f, z_e.len());
-    if used.is_empty() || complement.is_empty() {
+/// What both higher-order tests need at `z_e`, computed once: the variables `F` depends on, the
+/// symbolic gradients over them, the (finite) Jacobian `J` and an orthonormal basis `K` of its
+/// kernel.
+pub struct Local {
+    used: Vec<usize>,
+    grads: Vec<Vec<Expr>>,
+    j: DMatrix<f64>,
+    k: DMatrix<f64>,
+}
+
+impl Local {
+    /// `None` when `F` depends on no variable, `J` is not finite, or its kernel is trivial.
+    pub fn at(f: &[Expr], z_e: &[f64]) -> Option<Local> {
+        let used = used_vars(f, z_e.len());
+        if used.is_empty() {
+            return None;
+        }
+        let grads: Vec<Vec<Expr>> = f
+            .iter()
+            .map(|e| used.iter().map(|&v| e.diff(v)).collect())
+            .collect();
+        let j = DMatrix::from_fn(f.len(), used.len(), |i, a| grads[i][a].eval(z_e));
+        if j.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let k = kernel(&j);
+        (k.ncols() > 0).then_some(Local { used, grads, j, k })
+    }
+}
+
+/// Test 2 (module docs). `f`, `z_e` as in [`linear_structure`], `local` their [`Local`];
+/// `complement` an orthonormal basis of the left kernel of `DF(z_e)` (scaled).
+pub fn second_order(
+    f: &[Expr],
+    z_e: &[f64],
+    local: &Local,
+    complement: &[Vec<f64>],
+) -> Option<SecondOrder> {
+    let Local { used, grads, k, .. } = local;
+    if complement.is_empty() {
         return None;
     }
-    let grads: Vec<Vec<Expr>> = f
-        .iter()
-        .map(|e| used.iter().map(|&v| e.diff(v)).collect())
-        .collect();
-    let j = DMatrix::from_fn(f.len(), used.len(), |i, a| grads[i][a].eval(z_e));
-    let k = kernel(&j);
     let hess: Vec<DMatrix<f64>> = grads
         .iter()
         .map(|g| DMatrix::from_fn(used.len(), used.len(), |a, b| g[a].diff(used[b]).eval(z_e)))
         .collect();
-    let all = || j.iter().chain(hess.iter().flat_map(|h| h.iter()));
-    if k.ncols() == 0 || all().any(|v| !v.is_finite()) {
+    if hess.iter().flat_map(|h| h.iter()).any(|v| !v.is_finite()) {
         return None;
     }
     let scale = hess
@@ -194,7 +218,7 @@ pub fn second_order(f: &[Expr], z_e: &[f64], complement: &[Vec<f64>]) -> Option<
                 .fold(DMatrix::zeros(used.len(), used.len()), |acc, (h, ci)| {
                     acc + h * *ci
                 });
-            k.transpose() * h * &k / scale
+            k.transpose() * h * k / scale
         })
         .collect();
     let certificate = |d: Definite, kind| {
@@ -272,24 +296,21 @@ pub struct OddOrder {
     pub covector: Vec<f64>,
 }
 
-/// Test 3 (module docs): corank 1 only.
-pub fn odd_order(f: &[Expr], z_e: &[f64], complement: &[Vec<f64>]) -> Option<OddOrder> {
-    let used = used_vars(f, z_e.len());
+/// Test 3 (module docs): corank 1 only. `local` is the [`Local`] of `f` at `z_e`.
+pub fn odd_order(
+    f: &[Expr],
+    z_e: &[f64],
+    local: &Local,
+    complement: &[Vec<f64>],
+) -> Option<OddOrder> {
+    let Local { used, j, k, .. } = local;
     let [c] = complement else { return None };
-    if used.is_empty() {
-        return None;
-    }
-    let j = DMatrix::from_fn(f.len(), used.len(), |i, a| f[i].diff(used[a]).eval(z_e));
-    if j.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
     let scale = j.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-    let k = kernel(&j);
     let w = kernel(&k.transpose());
-    if k.ncols() == 0 || scale == 0.0 {
+    if scale == 0.0 {
         return None;
     }
-    let jw_pinv = (&j * &w).pseudo_inverse(RANK_RTOL).ok()?;
+    let jw_pinv = (j * &w).pseudo_inverse(RANK_RTOL).ok()?;
     let tape = Tape::compile(f);
     let mut rng = crate::rng::Rng::new(SECOND_ORDER_SEED, k.ncols() as u64);
     let dirs = (0..k.ncols())
@@ -303,7 +324,7 @@ pub fn odd_order(f: &[Expr], z_e: &[f64], complement: &[Vec<f64>]) -> Option<Odd
         let xi: Vec<f64> = (0..used.len())
             .map(|a| (0..k.ncols()).map(|q| k[(a, q)] * d[q]).sum())
             .collect();
-        let g = along_curve(&tape, z_e, &used, &xi, &w, &jw_pinv, c)?;
+        let g = along_curve(&tape, z_e, used, &xi, &w, &jw_pinv, c)?;
         let lead = (1..=JET_ORDER).find(|&q| g.coeff(q).abs() > JET_RTOL * scale);
         if let Some(q) = lead.filter(|q| q % 2 == 1) {
             let mut direction = vec![0.0; z_e.len()];

@@ -814,18 +814,25 @@ pub fn decide_brockett<D: Dynamics + ?Sized>(
     let mut s = brockett::search(&sc, &z_e, dirs, opts, seed);
     brockett::search_to_model(&mut s, &sc);
     let rank = linear.jacobian.rank;
+    let local = image::Local::at(&f_sym, &z_e);
     out.decision = if let Some(l) = image::linear_structure(&f_sym, &z_e, n)
         .filter(|l| l.rank == rank && !complement_scaled.is_empty())
     {
         out.uncovered = Some(positive_zero(sc.direction_to_model(&complement_scaled[0])));
         BrockettDecision::Linear(l)
-    } else if let Some(q) = image::second_order(&f_sym, &z_e, &complement_scaled) {
+    } else if let Some(q) = local
+        .as_ref()
+        .and_then(|l| image::second_order(&f_sym, &z_e, l, &complement_scaled))
+    {
         if q.kind == image::SecondOrderKind::Definite {
             out.uncovered = Some(positive_zero(sc.direction_to_model(&q.covector)));
         }
         out.covector = Some(positive_zero(sc.complement_to_model(&q.covector)));
         BrockettDecision::SecondOrder(q)
-    } else if let Some(q) = image::odd_order(&f_sym, &z_e, &complement_scaled) {
+    } else if let Some(q) = local
+        .as_ref()
+        .and_then(|l| image::odd_order(&f_sym, &z_e, l, &complement_scaled))
+    {
         out.covector = Some(positive_zero(sc.complement_to_model(&q.covector)));
         BrockettDecision::OddOrder(q)
     } else if s.witness.is_some() {
