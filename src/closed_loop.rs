@@ -188,6 +188,15 @@ impl ClosedLoop {
         p
     }
 
+    /// The nominal parameters with the gains of `[gains]` set to `k` (in their order).
+    pub fn params_with_gains(&self, k: &[f64]) -> Vec<f64> {
+        let mut p = self.nominal.clone();
+        for (g, v) in self.gains.iter().zip(k) {
+            p[g.param] = *v;
+        }
+        p
+    }
+
     /// The tape of the Jacobian (row-major), variables `(x, t, p)`.
     pub fn jacobian_tape(&self) -> &Tape {
         &self.jac_tape

@@ -15,17 +15,6 @@ pub struct LoopFamily<'a> {
     pub cl: &'a ClosedLoop,
 }
 
-impl LoopFamily<'_> {
-    /// The parameters with the gains set to `k`.
-    fn params(&self, k: &[f64]) -> Vec<f64> {
-        let mut p = self.cl.nominal.clone();
-        for (g, v) in self.cl.gains.iter().zip(k) {
-            p[g.param] = *v;
-        }
-        p
-    }
-}
-
 impl IntervalFamily for LoopFamily<'_> {
     fn enclose(&self, lo: &[f64], hi: &[f64]) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
         let cl = self.cl;
@@ -52,7 +41,9 @@ impl IntervalFamily for LoopFamily<'_> {
     }
 
     fn at(&self, k: &[f64]) -> Option<DMatrix<f64>> {
-        let a = self.cl.jacobian(&self.cl.x_eq, 0.0, &self.params(k));
+        let a = self
+            .cl
+            .jacobian(&self.cl.x_eq, 0.0, &self.cl.params_with_gains(k));
         a.iter().all(|v| v.is_finite()).then_some(a)
     }
 }

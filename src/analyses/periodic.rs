@@ -623,13 +623,7 @@ pub fn gain_region(
         .map(|i| low[i] > 0.0 && high[i] / low[i] >= 20.0)
         .collect();
     let pts = grid_points(&axes);
-    let params_at = |k: &[f64]| {
-        let mut p = cl.nominal.clone();
-        for (g, v) in cl.gains.iter().zip(k) {
-            p[g.param] = *v;
-        }
-        p
-    };
+    let params_at = |k: &[f64]| cl.params_with_gains(k);
     let matrix = |k: &[f64]| -> Option<DMatrix<f64>> {
         let p = params_at(k);
         match family {

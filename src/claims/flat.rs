@@ -375,6 +375,13 @@ fn reference_analysis(o: &ReferenceOutcome, sec: &FlatSections) -> Analysis {
 
 fn reference_figures(o: &ReferenceOutcome, sys: &System, sec: &FlatSections) -> Vec<Figure> {
     let names = &sec.flat.names;
+    // the singular times, marked on every plot against time
+    let singular_lines = || -> Vec<(f64, String)> {
+        o.singular_times
+            .iter()
+            .map(|s| (s.t, "singular".into()))
+            .collect()
+    };
     let sing_idx: Vec<usize> = o
         .singular_times
         .iter()
@@ -418,11 +425,7 @@ fn reference_figures(o: &ReferenceOutcome, sys: &System, sec: &FlatSections) -> 
                     .collect(),
                 style: SeriesStyle::Line,
             }],
-            vlines: o
-                .singular_times
-                .iter()
-                .map(|s| (s.t, "singular".into()))
-                .collect(),
+            vlines: singular_lines(),
             ..Default::default()
         }
     };
@@ -445,11 +448,7 @@ fn reference_figures(o: &ReferenceOutcome, sys: &System, sec: &FlatSections) -> 
                 style: SeriesStyle::Line,
             })
             .collect(),
-        vlines: o
-            .singular_times
-            .iter()
-            .map(|s| (s.t, "singular".into()))
-            .collect(),
+        vlines: singular_lines(),
         ..Default::default()
     };
     vec![

@@ -517,15 +517,12 @@ impl Prolongation {
                     iterations: it,
                 });
             }
-            let js = |jv: &[f64]| {
-                DMatrix::from_fn(d, d, |i, k| {
-                    jv[i * d + k] * self.row_scale[i] * self.col_scale[k]
-                })
-            };
+            let j = DMatrix::from_row_slice(d, d, &jv);
             let rhs = DVector::from_fn(d, |i, _| (jet[i] - fz[i]) * self.row_scale[i]);
-            let step = match js(&jv).lu().solve(&rhs) {
+            let js = || scaled(&j, &self.row_scale, &self.col_scale);
+            let step = match js().lu().solve(&rhs) {
                 Some(s) if s.iter().all(|v| v.is_finite()) => s,
-                _ => js(&jv)
+                _ => js()
                     .svd(true, true)
                     .solve(&rhs, RANK_REL_TOL)
                     .unwrap_or_else(|_| DVector::zeros(d)),

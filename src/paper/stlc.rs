@@ -51,9 +51,9 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     controllability::check_equilibrium_of(&sys, &x_e, &u_e)?;
     let lt = controllability::linear_test(&sys, &x_e, &u_e);
     let opts = controllability::brockett_options(cfg);
-    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let owned = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let b = controllability::decide_brockett(&sys, &x_e, &u_e, &lt, &opts, cfg.seed)
-        .with_names(&names(&AUGMENTED_STATES), &names(&AUGMENTED_INPUTS));
+        .with_names(&owned(&AUGMENTED_STATES), &owned(&AUGMENTED_INPUTS));
     let z_e: Vec<f64> = x_e.iter().chain(&u_e).copied().collect();
     let targets: Vec<Vec<f64>> = WITNESS_EPS
         .iter()
