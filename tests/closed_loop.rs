@@ -357,6 +357,42 @@ fn x4_loop_from_the_file_equals_the_rust_law() {
     assert!(an::differentiable_at_eq(&cl, &cl.nominal).is_err());
 }
 
+/// The paper's loop as a `ClosedLoop` built in Rust (law (5) over expressions, d/dt by symbolic
+/// differentiation) against the same law with d/dt by AD, and against the shipped file, at
+/// other gains and eps too (the parameters stay variables), including rho = 0 exactly.
+#[test]
+fn x4_loop_from_rust_expressions_equals_the_ad_law_and_the_file() {
+    use nlcheck::models::x4_flyer::X4Params;
+    use nlcheck::models::x4_flyer::tv_law::TvLaw;
+    let file = model("x4-tv-loop");
+    let pts: [[f64; 6]; 4] = [
+        [0.3, -0.2, 0.5, 0.1, 0.4, -0.3],
+        [-1.0, 0.7, 0.2, -0.4, -0.2, 1.1],
+        [0.0, 0.0, 0.0, 0.0, 0.3, 0.2],
+        [1e-3, 0.0, -2e-3, 1e-3, 0.0, 0.0],
+    ];
+    for (k1, k2, eps) in [(2.0, 2.0, 0.1), (0.5, 3.0, 0.37)] {
+        let law = TvLaw { params: X4Params::default(), k1, k2, eps };
+        let cl = law.closed_loop_system();
+        assert_eq!(cl.params, ["k1", "k2", "eps"]);
+        let pf = [2.0, k1, k2, eps]; // the file's (m, k1, k2, eps)
+        assert_eq!(file.params, ["m", "k1", "k2", "eps"]);
+        assert_eq!(cl.period_at(&cl.nominal), Some(2.0 * std::f64::consts::PI * eps));
+        for x in pts {
+            for t in [0.0, 0.037, 0.2, 1.3] {
+                let f = cl.eval(&x, t, &cl.nominal);
+                let g = file.eval(&x, t, &pf);
+                let r = law.closed_loop(t, &SMatrix::<f64, 6, 1>::from_column_slice(&x));
+                for i in 0..6 {
+                    let tol = 1e-12 * (1.0 + r[i].abs());
+                    assert!((f[i] - r[i]).abs() <= tol, "{x:?} {t} [{i}]: {} vs AD {}", f[i], r[i]);
+                    assert!((f[i] - g[i]).abs() <= tol, "{x:?} {t} [{i}]: {} vs file {}", f[i], g[i]);
+                }
+            }
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(12))]
 

@@ -416,10 +416,23 @@ impl Expr {
     /// Substitute `Var(v) -> value` for every pair given (constants folded on the way).
     pub fn substitute(&self, subs: &[(usize, Expr)]) -> Expr {
         let mut memo = HashMap::new();
-        self.subst_memo(subs, &mut memo)
+        self.subst_memo(subs, false, &mut memo)
     }
 
-    fn subst_memo(&self, subs: &[(usize, Expr)], memo: &mut HashMap<usize, Expr>) -> Expr {
+    /// [`Expr::substitute`] on the region where every condition of the expression holds:
+    /// each `if(c, a, b)` becomes `a` (for a field with a convention on a lower-dimensional
+    /// set written as `if(.., regular, convention)`, the regular branch).
+    pub fn substitute_where_conditions_hold(&self, subs: &[(usize, Expr)]) -> Expr {
+        let mut memo = HashMap::new();
+        self.subst_memo(subs, true, &mut memo)
+    }
+
+    fn subst_memo(
+        &self,
+        subs: &[(usize, Expr)],
+        then_only: bool,
+        memo: &mut HashMap<usize, Expr>,
+    ) -> Expr {
         if let Some(r) = memo.get(&self.id()) {
             return r.clone();
         }
@@ -430,22 +443,23 @@ impl Expr {
                 .find(|(v, _)| v == i)
                 .map(|(_, e)| e.clone())
                 .unwrap_or_else(|| self.clone()),
-            Node::Add(a, b) => Expr::add(a.subst_memo(subs, memo), b.subst_memo(subs, memo)),
-            Node::Sub(a, b) => Expr::sub(a.subst_memo(subs, memo), b.subst_memo(subs, memo)),
-            Node::Mul(a, b) => Expr::mul(a.subst_memo(subs, memo), b.subst_memo(subs, memo)),
-            Node::Div(a, b) => Expr::div(a.subst_memo(subs, memo), b.subst_memo(subs, memo)),
-            Node::Pow(a, b) => Expr::pow(a.subst_memo(subs, memo), b.subst_memo(subs, memo)),
-            Node::Atan2(a, b) => Expr::atan2(a.subst_memo(subs, memo), b.subst_memo(subs, memo)),
-            Node::Neg(a) => Expr::neg(a.subst_memo(subs, memo)),
-            Node::Powi(a, n) => Expr::powi(a.subst_memo(subs, memo), *n),
-            Node::Func(f, a) => Expr::func(*f, a.subst_memo(subs, memo)),
+            Node::Add(a, b) => Expr::add(a.subst_memo(subs, then_only, memo), b.subst_memo(subs, then_only, memo)),
+            Node::Sub(a, b) => Expr::sub(a.subst_memo(subs, then_only, memo), b.subst_memo(subs, then_only, memo)),
+            Node::Mul(a, b) => Expr::mul(a.subst_memo(subs, then_only, memo), b.subst_memo(subs, then_only, memo)),
+            Node::Div(a, b) => Expr::div(a.subst_memo(subs, then_only, memo), b.subst_memo(subs, then_only, memo)),
+            Node::Pow(a, b) => Expr::pow(a.subst_memo(subs, then_only, memo), b.subst_memo(subs, then_only, memo)),
+            Node::Atan2(a, b) => Expr::atan2(a.subst_memo(subs, then_only, memo), b.subst_memo(subs, then_only, memo)),
+            Node::Neg(a) => Expr::neg(a.subst_memo(subs, then_only, memo)),
+            Node::Powi(a, n) => Expr::powi(a.subst_memo(subs, then_only, memo), *n),
+            Node::Func(f, a) => Expr::func(*f, a.subst_memo(subs, then_only, memo)),
             Node::Cmp(op, a, b) => {
-                Expr::cmp(*op, a.subst_memo(subs, memo), b.subst_memo(subs, memo))
+                Expr::cmp(*op, a.subst_memo(subs, then_only, memo), b.subst_memo(subs, then_only, memo))
             }
+            Node::If(_, a, _) if then_only => a.subst_memo(subs, then_only, memo),
             Node::If(c, a, b) => Expr::if_(
-                c.subst_memo(subs, memo),
-                a.subst_memo(subs, memo),
-                b.subst_memo(subs, memo),
+                c.subst_memo(subs, then_only, memo),
+                a.subst_memo(subs, then_only, memo),
+                b.subst_memo(subs, then_only, memo),
             ),
         };
         memo.insert(self.id(), r.clone());

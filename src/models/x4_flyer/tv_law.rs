@@ -45,7 +45,8 @@ use nalgebra::SVector;
 use num_dual::{Dual, DualNum};
 
 use super::{X4Params, augmented};
-use crate::expr::Expr;
+use crate::closed_loop::ClosedLoop;
+use crate::expr::{CmpOp, Expr};
 use crate::scalar::Scalar;
 
 /// The three constants of (5), `alpha_d = A m rho s - K m (y + y1)`,
@@ -102,8 +103,9 @@ impl TvLaw {
 
     /// `(alpha_d, beta_d)` of the law with constants `c` at the position-velocity
     /// `p = (x, x1, y, y1)` and phase `s` (any scalar: numbers, duals, expressions). The one
-    /// place where the law is written. See the module docs for `rho = 0` (an expression whose
-    /// value is not a constant takes the `rho > 0` branch).
+    /// place where the law is written. See the module docs for `rho = 0` (written with
+    /// [`Scalar::compare`] and [`Scalar::select`]: an expression keeps both branches as
+    /// `if(rho^2 > 0, ..)`, as the model file `models/x4-tv-loop.toml` does).
     pub fn desired_at_phase<S: Scalar>(&self, c: &LawConstants, p: &[S; 4], s: S) -> (S, S) {
         let m = self.params.mass_kg;
         let [x, x1, y, y1] = p.clone();
@@ -111,15 +113,17 @@ impl TvLaw {
             + x1.clone() * x1.clone()
             + y.clone() * y.clone()
             + y1.clone() * y1.clone();
-        let sy = y + y1;
-        if rho2.value() <= 0.0 {
-            // Convention at rho = 0 (module docs): rho = 0, beta_d = 0, with zero derivatives.
-            return (sy * S::cst(-c.feedback * m), S::cst(0.0));
-        }
-        let rho = rho2.sqrt();
+        // the convention at rho = 0 (module docs) as a branch of the expression, so that the
+        // symbolic closed loop ([`TvLaw::closed_loop_system`]) carries it too
+        let positive = S::compare(CmpOp::Gt, &rho2, &S::cst(0.0));
+        let rho = S::select(&positive, rho2.sqrt(), S::cst(0.0));
         let alpha_d =
-            rho.clone() * s.clone() * S::cst(c.amplitude * m) - sy * S::cst(c.feedback * m);
-        let beta_d = -(s * (x + x1)) * S::cst(c.beta_gain) / rho;
+            rho.clone() * s.clone() * S::cst(c.amplitude * m) - (y + y1) * S::cst(c.feedback * m);
+        let beta_d = S::select(
+            &positive,
+            -(s * (x + x1)) * S::cst(c.beta_gain) / rho,
+            S::cst(0.0),
+        );
         (alpha_d, beta_d)
     }
 
@@ -163,6 +167,43 @@ impl TvLaw {
         let u = self.control(t, &xa);
         let f = augmented(&self.params, &xa[..], &u[..]);
         SVector::<T, 6>::from_iterator(f)
+    }
+
+    /// The full closed loop (3)+(5) as a [`ClosedLoop`] (states `(x, x1, y, y1, alpha, beta)`,
+    /// time `t`, parameters `(k1, k2, eps)` at this law's values), for the generic analyses of
+    /// [`crate::analyses::periodic`]. The same law [`TvLaw::desired_at_phase`] over [`Expr`];
+    /// `d/dt alpha_d`, `d/dt beta_d` are total derivatives along the flow of (3) by symbolic
+    /// differentiation (where [`TvLaw::closed_loop`] takes them by AD: two methods, compared
+    /// in the tests). Period `2 pi eps`, `small = eps` over `[0.05, 1]` (the interval of the
+    /// paper's threshold sweep), dilation weights `(1, 1, 1, 1, 1, 0)` (beta_d is of degree 0).
+    pub fn closed_loop_system(&self) -> ClosedLoop {
+        let x = Expr::vars(0, 6);
+        let (t, k1, k2, eps) = (Expr::var(6), Expr::var(7), Expr::var(8), Expr::var(9));
+        let p: [Expr; 4] = std::array::from_fn(|i| x[i].clone());
+        let (ad, bd) = self.desired_at_phase(&LawConstants::LAW_5, &p, (t / eps.clone()).sin());
+        // the velocity of (x, x1, y, y1) under (3) does not depend on the inputs
+        let zero = [Expr::zero(), Expr::zero()];
+        let f0 = augmented(&self.params, &x, &zero);
+        let der = |e: &Expr| {
+            (0..4).fold(e.diff(6), |acc, i| acc + e.diff(i) * f0[i].clone())
+        };
+        let u = -(k1 * (x[4].clone() - ad.clone())) + der(&ad);
+        let psi = -(k2 * (x[5].clone() - bd.clone())) + der(&bd);
+        let field = augmented(&self.params, &x, &[u, psi]);
+        let names = ["x", "x1", "y", "y1", "alpha", "beta"];
+        let mut cl = ClosedLoop::new(
+            "x4 closed loop (3)+(5)",
+            names.iter().map(|s| s.to_string()).collect(),
+            vec!["k1".into(), "k2".into(), "eps".into()],
+            vec![self.k1, self.k2, self.eps],
+            field,
+            vec![0.0; 6],
+        );
+        cl.period = Some(Expr::cst(2.0 * std::f64::consts::PI) * eps);
+        cl.small = Some(2);
+        cl.range = Some((0.05, 1.0));
+        cl.weights = Some(vec![1.0, 1.0, 1.0, 1.0, 1.0, 0.0]);
+        cl
     }
 
     /// The exact reduced loop: (3) with `alpha = alpha_d`, `beta = beta_d` (true sin, cos).
@@ -218,7 +259,10 @@ impl TvLaw {
     /// [`Expr`] at the state `(x, x1, y, y1, alpha, beta)`, to first order in `beta` at
     /// `beta = 0` by symbolic differentiation when `small_angle`, then `alpha := alpha_d`,
     /// `beta := beta_d` of the law with constants `c` substituted. Variables of the result:
-    /// `0..4` = `(x, x1, y, y1)`, [`PHASE_VAR`] = the phase `s = sin(t/eps)`.
+    /// `0..4` = `(x, x1, y, y1)`, [`PHASE_VAR`] = the phase `s = sin(t/eps)`. On `rho > 0`:
+    /// the convention at `rho = 0` is dropped
+    /// ([`Expr::substitute_where_conditions_hold`]), so that the phase coefficients and their
+    /// canonical forms are those of the regular part.
     pub fn reduced_symbolic(&self, c: &LawConstants, small_angle: bool) -> Vec<Expr> {
         let xs = Expr::vars(0, 6);
         let zero = [Expr::zero(), Expr::zero()];
@@ -226,6 +270,10 @@ impl TvLaw {
         let beta0 = [(5, Expr::zero())];
         let p: [Expr; 4] = std::array::from_fn(Expr::var);
         let (ad, bd) = self.desired_at_phase(c, &p, Expr::var(PHASE_VAR));
+        let (ad, bd) = (
+            ad.substitute_where_conditions_hold(&[]),
+            bd.substitute_where_conditions_hold(&[]),
+        );
         f[..4]
             .iter()
             .map(|fi| {
