@@ -19,6 +19,7 @@ use crate::closed_loop::{ClosedLoop, MAX_STATES};
 use crate::config::RunConfig;
 use crate::rng::Rng;
 use crate::sim::growth::{self, GrowthOptions};
+use crate::sim::poincare::{Dilation, contraction, sphere_points};
 
 /// Agreement of the running estimates that counts as converged, per period: the same as the
 /// paper's growth iteration (a rate of 0.01 per period is resolved to 1 %).
@@ -157,4 +158,131 @@ pub fn degree_zero_weights(h: &HomogeneityOutcome) -> Option<&[f64]> {
     let d = h.degree?;
     let degree_zero = d.abs() <= HOMOGENEITY_TOL;
     (h.max_residual <= HOMOGENEITY_TOL && degree_zero && w.iter().any(|&v| v > 0.0)).then_some(w)
+}
+
+/// Time covered by the `N` periods of a finite-horizon contraction test (at least
+/// [`CONTRACTION_MIN_PERIODS`]): long enough that the transients of the loop's fast parts
+/// (tracking errors of rate 1 or more per unit of time decay by `e^{-10}`) are gone and the
+/// worst ratio reflects the contraction of the period map itself.
+pub const CONTRACTION_HORIZON: f64 = 10.0;
+/// Fewest periods of a contraction test.
+pub const CONTRACTION_MIN_PERIODS: usize = 4;
+/// RNG stream of the Halton shift of the contraction test's sphere points.
+const CONTRACTION_STREAM: u64 = 0x636f_6e74;
+
+/// A finite-horizon lower bound of the threshold: the largest `small` in `range` at which
+/// `|P^N z|_w < |z|_w` at every point of a Halton sample of the unit sphere of the homogeneous
+/// norm, by bisection (it assumes, as any bisection does, that contraction holds below one
+/// value and fails above). Components of weight 0 are not scaled by the dilation: they are
+/// sampled uniformly in `[-b_i, b_i]` about `x_e`, `b_i` the largest `|x_i - x_e,i|` reached over
+/// one period at the nominal parameters from random starts on the sphere (the range that the
+/// loop itself drives them over). Sampled, so an estimate of the bound, not a certificate.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ContractionBound {
+    pub bound: Option<f64>,
+    /// The last bisection bracket (contracting, not contracting).
+    pub bracket: Option<[f64; 2]>,
+    pub points: usize,
+    /// Half-widths of the sampled box of the weight-0 components (0 for the scaled ones).
+    pub zero_box: Vec<f64>,
+    pub horizon: f64,
+    /// The worst ratio `|P^N z|_w / |z|_w` at the values tried, in order.
+    pub tried: Vec<[f64; 2]>,
+    /// Why there is no bound.
+    pub reason: Option<String>,
+}
+
+/// The half-widths of the weight-0 components' box ([`ContractionBound`]).
+fn zero_component_box(cl: &ClosedLoop, w: &[f64], cfg: &RunConfig) -> Result<Vec<f64>, String> {
+    let period = cl.period_at(&cl.nominal).ok_or("the loop has no period")?;
+    let zero_box = vec![0.0; w.len()];
+    let starts = growth::sphere_starts(w, &zero_box, cfg.pick(8, 4), &mut Rng::new(cfg.seed, GROWTH_STREAM));
+    let mut b = vec![0.0f64; w.len()];
+    for z in &starts {
+        let x0: Vec<f64> = z.iter().zip(&cl.x_eq).map(|(a, e)| a + e).collect();
+        let tr = super::periodic::simulate_for(cl, &cl.nominal, &x0, period);
+        if let Some(e) = tr.error {
+            return Err(e);
+        }
+        for x in &tr.x {
+            for i in (0..w.len()).filter(|&i| w[i] <= 0.0) {
+                b[i] = b[i].max((x[i] - cl.x_eq[i]).abs());
+            }
+        }
+    }
+    Ok(b)
+}
+
+/// The worst ratio over `N` periods at parameters `p` ([`ContractionBound`]).
+fn worst_ratio(cl: &ClosedLoop, p: &[f64], w: &[f64], zero_box: &[f64], n_pts: usize, seed: u64) -> Result<f64, String> {
+    let period = cl.period_at(p).ok_or("the loop has no period")?;
+    let periods = ((CONTRACTION_HORIZON / period).ceil() as usize).max(CONTRACTION_MIN_PERIODS);
+    let opts = crate::sim::Options {
+        method: crate::sim::Method::Dop853,
+        rtol: 1e-9,
+        atol: 1e-12,
+        dense: false,
+        ..Default::default()
+    };
+    let n = cl.n();
+    let mut rng = Rng::new(seed, CONTRACTION_STREAM);
+    let shift: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
+    crate::with_dim!(n, N => {
+        let dil = Dilation::<N> { weights: std::array::from_fn(|i| w[i]) };
+        let zb: [f64; N] = std::array::from_fn(|i| zero_box[i]);
+        let xe = SVector::<f64, N>::from_column_slice(&cl.x_eq);
+        let pts = sphere_points(&dil, n_pts, &zb, &shift);
+        let make = || {
+            let mut regs = Vec::new();
+            let mut o = vec![0.0; N];
+            move |t: f64, z: &SVector<f64, N>| {
+                let x = z + xe;
+                cl.eval_f64(x.as_slice(), t, p, &mut regs, &mut o);
+                SVector::<f64, N>::from_column_slice(&o)
+            }
+        };
+        contraction(make, 0.0, period, periods, &dil, &pts, &opts)
+            .map(|r| r.worst_ratio)
+            .map_err(|e| e.to_string())
+    }, _ => Err(format!("{n} states: the integrating analyses handle at most {MAX_STATES}")))
+}
+
+/// See [`ContractionBound`]: parameter `k` (the `small` of the loop) bisected in `range`
+/// (12 steps, 6 with `--quick`) on `cfg.pick(96, 16)` sphere points.
+pub fn contraction_bound(
+    cl: &ClosedLoop,
+    k: usize,
+    range: (f64, f64),
+    w: &[f64],
+    cfg: &RunConfig,
+) -> ContractionBound {
+    let n_pts = cfg.pick(96, 16);
+    let mut out = ContractionBound {
+        points: n_pts,
+        horizon: CONTRACTION_HORIZON,
+        ..Default::default()
+    };
+    let zero_box = match zero_component_box(cl, w, cfg) {
+        Ok(b) => b,
+        Err(e) => {
+            out.reason = Some(e);
+            return out;
+        }
+    };
+    let tried = RefCell::new(Vec::new());
+    let contracts = |v: f64| -> Result<bool, String> {
+        let r = worst_ratio(cl, &cl.params_with(k, v), w, &zero_box, n_pts, cfg.seed)?;
+        tried.borrow_mut().push([v, r]);
+        Ok(r < 1.0)
+    };
+    match crate::averaging::bisect_threshold(range.0, range.1, cfg.pick(12, 6), contracts) {
+        Ok(Ok((a, width))) => {
+            out.bound = Some(a);
+            out.bracket = Some([a, a + width]);
+        }
+        Ok(Err(e)) | Err(e) => out.reason = Some(e),
+    }
+    out.zero_box = zero_box;
+    out.tried = tried.into_inner();
+    out
 }

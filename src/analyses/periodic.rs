@@ -381,8 +381,13 @@ pub struct ThresholdOutcome {
     pub eps0_estimate: Option<f64>,
     /// The final bisection bracket.
     pub bracket: Option<[f64; 2]>,
-    /// A finite-horizon argument's bound (none computed here).
+    /// The largest `small` below which a finite-horizon argument shows contraction
+    /// ([`super::homogeneous::contraction_bound`], for loops analysed by their homogeneous
+    /// period map; `None` for Floquet radii, which decide the threshold themselves).
     pub lower_bound: Option<f64>,
+    /// How the lower bound was found, with its bracket and sample.
+    #[serde(default)]
+    pub lower_bound_detail: Option<super::homogeneous::ContractionBound>,
     pub method: String,
 }
 
@@ -512,6 +517,11 @@ pub fn threshold(cl: &ClosedLoop, cfg: &RunConfig) -> Option<ThresholdOutcome> {
             out.bracket = Some([a, b]);
         }
         _ => {}
+    }
+    if let (true, Some(w)) = (homogeneous, hw) {
+        let b = super::homogeneous::contraction_bound(cl, k, (lo, hi), w, cfg);
+        out.lower_bound = b.bound;
+        out.lower_bound_detail = Some(b);
     }
     out.grid = grid;
     out.cells = cells;
@@ -865,7 +875,11 @@ pub struct Trajectory {
 
 /// Simulate from `x0` over [`SIMULATED_PERIODS`] periods (DOP853, rtol 1e-9, atol 1e-12).
 pub fn simulate(cl: &ClosedLoop, p: &[f64], x0: &[f64]) -> Trajectory {
-    let t1 = SIMULATED_PERIODS * cl.period_at(p).unwrap_or(1.0);
+    simulate_for(cl, p, x0, SIMULATED_PERIODS * cl.period_at(p).unwrap_or(1.0))
+}
+
+/// Simulate from `x0` over `[0, t1]` (DOP853, rtol 1e-9, atol 1e-12).
+pub fn simulate_for(cl: &ClosedLoop, p: &[f64], x0: &[f64], t1: f64) -> Trajectory {
     let opts = crate::sim::Options {
         method: crate::sim::Method::Dop853,
         rtol: 1e-9,

@@ -526,10 +526,38 @@ fn threshold_analysis(t: &ThresholdOutcome) -> Analysis {
             "eps0_estimate": t.eps0_estimate,
             "bracket": t.bracket,
             "lower_bound": t.lower_bound,
+            "lower_bound_detail": t.lower_bound_detail,
             "method": t.method,
             "growth_rate_curve": curve,
         }),
-        details: vec![para(summary), para(format!("Method: {}.", t.method))],
+        details: vec![
+            para(summary),
+            para(format!("Method: {}.", t.method)),
+            para(lower_bound_text(t)),
+        ],
+    }
+}
+
+/// The finite-horizon lower bound in words, from its computed detail.
+fn lower_bound_text(t: &ThresholdOutcome) -> String {
+    let Some(d) = &t.lower_bound_detail else {
+        return "No finite-horizon lower bound: the Floquet radius decides the threshold.".into();
+    };
+    match d.bound {
+        Some(b) => format!(
+            "Finite-horizon lower bound: {} = {} (bracket [{}, {}]): below it the worst ratio |P^N z| / |z| over {} Halton points of the unit sphere (components of weight 0 uniform in [-b, b], b = {} from one period of the loop) is below 1, N periods covering {} time units. Sampled: an estimate of the bound.",
+            t.small,
+            num(b),
+            num(d.bracket.map_or(b, |r| r[0])),
+            num(d.bracket.map_or(b, |r| r[1])),
+            d.points,
+            d.zero_box.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", "),
+            num(d.horizon)
+        ),
+        None => format!(
+            "No finite-horizon lower bound: {}.",
+            d.reason.as_deref().unwrap_or("not computed")
+        ),
     }
 }
 
@@ -726,6 +754,9 @@ fn threshold_figure(cl: &ClosedLoop, t: &ThresholdOutcome) -> Figure {
     let mut vlines = Vec::new();
     if let Some(e) = t.eps0_estimate {
         vlines.push((e, format!("{} = {}", t.small, num(e))));
+    }
+    if let Some(b) = t.lower_bound {
+        vlines.push((b, format!("lower bound {}", num(b))));
     }
     Figure {
         name: format!("{}-threshold", slug(cl)),
