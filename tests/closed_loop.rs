@@ -372,12 +372,20 @@ fn x4_loop_from_rust_expressions_equals_the_ad_law_and_the_file() {
         [1e-3, 0.0, -2e-3, 1e-3, 0.0, 0.0],
     ];
     for (k1, k2, eps) in [(2.0, 2.0, 0.1), (0.5, 3.0, 0.37)] {
-        let law = TvLaw { params: X4Params::default(), k1, k2, eps };
+        let law = TvLaw {
+            params: X4Params::default(),
+            k1,
+            k2,
+            eps,
+        };
         let cl = law.closed_loop_system();
         assert_eq!(cl.params, ["k1", "k2", "eps"]);
         let pf = [2.0, k1, k2, eps]; // the file's (m, k1, k2, eps)
         assert_eq!(file.params, ["m", "k1", "k2", "eps"]);
-        assert_eq!(cl.period_at(&cl.nominal), Some(2.0 * std::f64::consts::PI * eps));
+        assert_eq!(
+            cl.period_at(&cl.nominal),
+            Some(2.0 * std::f64::consts::PI * eps)
+        );
         for x in pts {
             for t in [0.0, 0.037, 0.2, 1.3] {
                 let f = cl.eval(&x, t, &cl.nominal);
@@ -385,8 +393,18 @@ fn x4_loop_from_rust_expressions_equals_the_ad_law_and_the_file() {
                 let r = law.closed_loop(t, &SMatrix::<f64, 6, 1>::from_column_slice(&x));
                 for i in 0..6 {
                     let tol = 1e-12 * (1.0 + r[i].abs());
-                    assert!((f[i] - r[i]).abs() <= tol, "{x:?} {t} [{i}]: {} vs AD {}", f[i], r[i]);
-                    assert!((f[i] - g[i]).abs() <= tol, "{x:?} {t} [{i}]: {} vs file {}", f[i], g[i]);
+                    assert!(
+                        (f[i] - r[i]).abs() <= tol,
+                        "{x:?} {t} [{i}]: {} vs AD {}",
+                        f[i],
+                        r[i]
+                    );
+                    assert!(
+                        (f[i] - g[i]).abs() <= tol,
+                        "{x:?} {t} [{i}]: {} vs file {}",
+                        f[i],
+                        g[i]
+                    );
                 }
             }
         }

@@ -193,10 +193,18 @@ pub struct ContractionBound {
 }
 
 /// The half-widths of the weight-0 components' box ([`ContractionBound`]).
-fn zero_component_box(cl: &ClosedLoop, w: &[f64], cfg: &RunConfig) -> Result<Vec<f64>, String> {
+///
+/// # Errors
+/// No period or an integration failure.
+pub fn zero_component_box(cl: &ClosedLoop, w: &[f64], cfg: &RunConfig) -> Result<Vec<f64>, String> {
     let period = cl.period_at(&cl.nominal).ok_or("the loop has no period")?;
     let zero_box = vec![0.0; w.len()];
-    let starts = growth::sphere_starts(w, &zero_box, cfg.pick(8, 4), &mut Rng::new(cfg.seed, GROWTH_STREAM));
+    let starts = growth::sphere_starts(
+        w,
+        &zero_box,
+        cfg.pick(8, 4),
+        &mut Rng::new(cfg.seed, GROWTH_STREAM),
+    );
     let mut b = vec![0.0f64; w.len()];
     for z in &starts {
         let x0: Vec<f64> = z.iter().zip(&cl.x_eq).map(|(a, e)| a + e).collect();
@@ -213,10 +221,36 @@ fn zero_component_box(cl: &ClosedLoop, w: &[f64], cfg: &RunConfig) -> Result<Vec
     Ok(b)
 }
 
-/// The worst ratio over `N` periods at parameters `p` ([`ContractionBound`]).
-fn worst_ratio(cl: &ClosedLoop, p: &[f64], w: &[f64], zero_box: &[f64], n_pts: usize, seed: u64) -> Result<f64, String> {
+/// A finite-horizon contraction test at one parameter point.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Contraction {
+    /// `max |P^N z|_w / |z|_w` over the sphere points.
+    pub worst_ratio: f64,
+    /// `worst_ratio^(1/N)`.
+    pub factor_per_period: f64,
+    /// The sphere point (in `z = x - x_e`) attaining it.
+    pub worst_point: Vec<f64>,
+    pub periods: usize,
+}
+
+/// The worst ratio over `N` periods (covering `horizon` time units, at least
+/// [`CONTRACTION_MIN_PERIODS`]) at parameters `p`, over `n_pts` Halton points of the unit
+/// sphere of the weights `w` (components of weight 0 uniform in `[-zero_box_i, zero_box_i]`),
+/// the Halton sequence shifted by the run's seed.
+///
+/// # Errors
+/// No period, too many states, or an integration failure.
+pub fn worst_ratio(
+    cl: &ClosedLoop,
+    p: &[f64],
+    w: &[f64],
+    zero_box: &[f64],
+    n_pts: usize,
+    seed: u64,
+    horizon: f64,
+) -> Result<Contraction, String> {
     let period = cl.period_at(p).ok_or("the loop has no period")?;
-    let periods = ((CONTRACTION_HORIZON / period).ceil() as usize).max(CONTRACTION_MIN_PERIODS);
+    let periods = ((horizon / period).ceil() as usize).max(CONTRACTION_MIN_PERIODS);
     let opts = crate::sim::Options {
         method: crate::sim::Method::Dop853,
         rtol: 1e-9,
@@ -242,7 +276,12 @@ fn worst_ratio(cl: &ClosedLoop, p: &[f64], w: &[f64], zero_box: &[f64], n_pts: u
             }
         };
         contraction(make, 0.0, period, periods, &dil, &pts, &opts)
-            .map(|r| r.worst_ratio)
+            .map(|r| Contraction {
+                worst_ratio: r.worst_ratio,
+                factor_per_period: r.factor_per_period,
+                worst_point: r.worst_point,
+                periods,
+            })
             .map_err(|e| e.to_string())
     }, _ => Err(format!("{n} states: the integrating analyses handle at most {MAX_STATES}")))
 }
@@ -271,7 +310,16 @@ pub fn contraction_bound(
     };
     let tried = RefCell::new(Vec::new());
     let contracts = |v: f64| -> Result<bool, String> {
-        let r = worst_ratio(cl, &cl.params_with(k, v), w, &zero_box, n_pts, cfg.seed)?;
+        let r = worst_ratio(
+            cl,
+            &cl.params_with(k, v),
+            w,
+            &zero_box,
+            n_pts,
+            cfg.seed,
+            CONTRACTION_HORIZON,
+        )?
+        .worst_ratio;
         tried.borrow_mut().push([v, r]);
         Ok(r < 1.0)
     };

@@ -875,7 +875,12 @@ pub struct Trajectory {
 
 /// Simulate from `x0` over [`SIMULATED_PERIODS`] periods (DOP853, rtol 1e-9, atol 1e-12).
 pub fn simulate(cl: &ClosedLoop, p: &[f64], x0: &[f64]) -> Trajectory {
-    simulate_for(cl, p, x0, SIMULATED_PERIODS * cl.period_at(p).unwrap_or(1.0))
+    simulate_for(
+        cl,
+        p,
+        x0,
+        SIMULATED_PERIODS * cl.period_at(p).unwrap_or(1.0),
+    )
 }
 
 /// Simulate from `x0` over `[0, t1]` (DOP853, rtol 1e-9, atol 1e-12).

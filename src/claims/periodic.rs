@@ -551,7 +551,11 @@ fn lower_bound_text(t: &ThresholdOutcome) -> String {
             num(d.bracket.map_or(b, |r| r[0])),
             num(d.bracket.map_or(b, |r| r[1])),
             d.points,
-            d.zero_box.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", "),
+            d.zero_box
+                .iter()
+                .map(|v| num(*v))
+                .collect::<Vec<_>>()
+                .join(", "),
             num(d.horizon)
         ),
         None => format!(

@@ -15,10 +15,13 @@ use serde_json::{Value, json};
 
 use crate::results::pretty::p;
 
-use crate::averaging::phase::{Laurent, phase_coefficients};
-use crate::averaging::{
-    self, check_decomposition, find_weights, homogeneity_degree, hurwitz_report,
+use crate::analyses::homogeneous::{
+    self, Contraction, ContractionBound, GROWTH_TOL, HomogeneousGrowth,
 };
+use crate::analyses::periodic::{self as an, RateCell, ThresholdOutcome};
+use crate::averaging::phase::{Laurent, phase_coefficients};
+use crate::averaging::{self, check_decomposition, homogeneity_degree, hurwitz_report};
+use crate::closed_loop::ClosedLoop;
 use crate::config::RunConfig;
 use crate::expr::{Expr, Tape};
 use crate::models::x4_flyer::tv_law::{LawConstants, PHASE_VAR, TvLaw};
@@ -28,8 +31,6 @@ use crate::results::{
     Verdict, display, math, para, text,
 };
 use crate::rng::Rng;
-use crate::sim::growth::{self, GrowthOptions, GrowthOutcome};
-use crate::sim::poincare::{Dilation, contraction, sphere_points};
 use crate::sim::{Method, Options, solve};
 
 /// What the paper prints in Sec. 4, transcribed as hypotheses (never used as an oracle).
@@ -110,9 +111,6 @@ const HURWITZ_MARGIN: f64 = 1e-9;
 /// `min(k1, k2)` decay by `e^{-k T_H}`; `T_H = 10 s` covers the slowest sampled gain 0.25 by a
 /// factor 12), and at least 4 periods.
 const HORIZON_S: f64 = 10.0;
-/// Box of the weight-0 component `beta` on the sphere: `|beta_d| <= 2 sqrt 2 < 3` so every
-/// state after one period has `beta` in this box up to the decaying error.
-const BETA_BOX: f64 = 3.0;
 /// A component counts as converged when its largest value over the last period is below this
 /// fraction of the initial size (the other components contracted by far more).
 const CONVERGED_FRACTION: f64 = 1e-2;
@@ -771,36 +769,16 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
             degrees.push(r.degree);
         }
     }
-    // the true-sin reduced loop and the full loop: weights found by search
-    let mut rng6 = Rng::new(cfg.seed, 65);
-    let full_states: Vec<SVector<f64, 6>> = (0..cfg.pick(24, 8))
-        .map(|_| {
-            SVector::<f64, 6>::from_fn(|i, _| {
-                rng6.range(-1.0, 1.0) * if i == 5 { 3.0 } else { 1.0 }
-            })
-        })
-        .collect();
+    // the full loop and the true-sin reduced loop: weights searched by the generic
+    // periodic.homogeneous (no weights given)
+    let searched = |mut c: ClosedLoop| {
+        c.weights = None;
+        let h = an::homogeneity(&c, &c.nominal, cfg.seed);
+        (homogeneous::degree_zero_weights(&h).map(<[f64]>::to_vec), h)
+    };
+    let (found6, h6) = searched(full_loop());
+    let (found_true, h_true) = searched(reduced_loop(false));
     let t_full = 0.37 * l.period();
-    let found6 = find_weights(
-        |x| l.closed_loop(t_full, x),
-        &[0.0, 1.0, 2.0],
-        1.0,
-        0.0,
-        &full_states,
-        &[0.1, 3.0],
-        FLOOR,
-        HOMOG_TOL,
-    );
-    let found_true = find_weights(
-        |x| l.reduced_true(t_full, x),
-        &[0.0, 1.0, 2.0],
-        1.0,
-        0.0,
-        &states[..states.len().min(24)],
-        &[0.1, 3.0],
-        FLOOR,
-        HOMOG_TOL,
-    );
     // the printed decomposition field (with 2/rho) is not homogeneous of degree 0
     let printed_field = |x: &SVector<f64, 4>| {
         let tau = t_full / l.eps;
@@ -824,8 +802,8 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
         format!(
             "The field of (7) derived from (3) and (5) (tv.decomposition): h_i(delta_lambda X, t) compared with lambda^(0 + 1) h_i(X, t) at {} states in [-2,2]^4, {} times and lambda in {}; \
              the degree is estimated from log ratios (median) and the residual checked at it (tolerance {HOMOG_TOL:e}). \
-             Weights of the full 6-state loop and of the exact (true sin/cos) reduced loop are found by searching \
-             {{0,1,2}}^n with the x weight 1.",
+             Weights of the full 6-state loop (3)+(5) and of the exact (true sin/cos) reduced loop are searched over \
+             {{0,1,2}}^n by the generic periodic.homogeneous analysis (degree 0 required).",
             states.len(),
             times.len(),
             p(&lambdas)
@@ -833,8 +811,10 @@ fn homogeneous(cfg: &RunConfig) -> Claim {
         json!({
             "states": states.len(), "times": times.len(), "lambdas": lambdas,
             "degrees_found": fins(&degrees), "max_residual": fin(worst),
-            "full_loop_weights_found": found6.iter().map(|w| json!(w.to_vec())).collect::<Vec<_>>(),
-            "true_reduced_weights_found": found_true.iter().map(|w| json!(w.to_vec())).collect::<Vec<_>>(),
+            "full_loop_weights_found": found6,
+            "full_loop_homogeneity": h6,
+            "true_reduced_weights_found": found_true,
+            "true_reduced_homogeneity": h_true,
             "printed_field_degree": pr.as_ref().map(|r| fin(r.degree)).unwrap_or(Value::Null),
             "printed_field_spread": pr.as_ref().map(|r| fin(r.spread)).unwrap_or(Value::Null),
             "printed_field_residual": pr.as_ref().map(|r| fin(r.max_residual)).unwrap_or(Value::Null),
@@ -988,10 +968,27 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
         }
         Ok(j)
     };
+    // the generic averaged.hurwitz analysis on the reduced loop (7): the Jacobian of the
+    // average at the origin (the loop is not differentiable there, so evaluated around it)
+    let generic = an::averaged(&reduced_loop(true), &[EPS]);
+    let Ok(avg) = &generic else {
+        let why = generic.err().unwrap_or_default();
+        return Ok(claim(
+            "tv.averaged-hurwitz",
+            "Sec. 4",
+            "The origin of the averaged system (9) is exponentially stable.",
+            Verdict::Inconclusive,
+            format!(
+                "The generic averaged.hurwitz analysis of the reduced loop (7) found no Jacobian of the average: {why}."
+            ),
+            json!({ "error": why }),
+        ));
+    };
+    let a1 = DMatrix::from_fn(4, 4, |i, j| avg.spectrum.a[i][j]);
+    // second method: the Jacobian of the average by AD at a random state (equal iff linear)
     let mut rng = Rng::new(cfg.seed, 67);
-    let xs = random_pos(&mut rng, 2);
-    let a1 = avg_jac(&xs[0])?;
-    let a2 = avg_jac(&xs[1])?;
+    let xs = random_pos(&mut rng, 1);
+    let a2 = avg_jac(&xs[0])?;
     let lin_defect = (&a1 - &a2).amax();
     let rep = hurwitz_report(&a1, HURWITZ_MARGIN);
     let a9 = DMatrix::from_fn(4, 4, |i, j| {
@@ -999,7 +996,8 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
         printed::eq9(&e)[i]
     });
     let vs9 = (&a1 - &a9).amax();
-    let verdict = if !rep.consistent() || lin_defect > 1e-9 {
+    let verdict = if !rep.consistent() || lin_defect > 1e-9 || avg.spectrum.hurwitz != rep.hurwitz()
+    {
         Verdict::Inconclusive
     } else if rep.hurwitz() {
         Verdict::Holds
@@ -1032,13 +1030,18 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
         "Sec. 4",
         "The origin of the averaged system (9) is exponentially stable.",
         verdict,
-        "The matrix of the computed average of (7) (derived from (3) and (5)) by AD (checked linear: equal Jacobians at two states), then three \
-         independent tests: eigenvalues (Schur), Routh-Hurwitz minors of the characteristic polynomial (Faddeev-LeVerrier), \
-         and the Lyapunov equation A^T P + P A = -I (Kronecker LU) with its residual and lambda_min(P)."
-            .into(),
+        format!(
+            "The matrix of the average of (7) (derived from (3) and (5)) at the origin by the generic averaged.hurwitz analysis \
+             ({}; {} trapezoidal nodes, change with twice the nodes {:.1e}), compared with the Jacobian of the average by AD at a \
+             random state (equal iff the average is linear), then three independent tests: eigenvalues (Schur), Routh-Hurwitz \
+             minors of the characteristic polynomial (Faddeev-LeVerrier, and exactly in the generic analysis), and the Lyapunov \
+             equation A^T P + P A = -I (Kronecker LU) with its residual and lambda_min(P).",
+            avg.how, avg.nodes, avg.quadrature_change
+        ),
         json!({
             "A": (0..4).map(|i| json!((0..4).map(|j| a1[(i, j)]).collect::<Vec<_>>())).collect::<Vec<_>>(),
             "linearity_defect": fin(lin_defect),
+            "generic_averaged": avg,
             "max_abs_diff_vs_eq9": fin(vs9),
             "eigenvalues": rep.eigenvalues.iter().map(|z| json!([fin(z.0), fin(z.1)])).collect::<Vec<_>>(),
             "max_real_part": fin(rep.max_real_part),
@@ -1081,62 +1084,74 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
 
 // ---------------------------------------------------------------------------------------------
 
-const W_FULL: [f64; 6] = [1.0, 1.0, 1.0, 1.0, 1.0, 0.0];
-
-fn full_sphere(cfg: &RunConfig, n: usize, stream: u64) -> Vec<SVector<f64, 6>> {
-    let mut rng = Rng::new(cfg.seed, stream);
-    let shift: Vec<f64> = (0..6).map(|_| rng.uniform()).collect();
-    sphere_points(
-        &Dilation { weights: W_FULL },
-        n,
-        &[0.0, 0.0, 0.0, 0.0, 0.0, BETA_BOX],
-        &shift,
-    )
+/// The full loop (3)+(5) as a [`ClosedLoop`] (parameters `(k1, k2, eps)`, nominal
+/// `(K1, K2, EPS)`): every simulation of this section runs on it, and the generic analyses of
+/// [`crate::analyses::periodic`] and [`crate::analyses::homogeneous`] take it as they take the
+/// loop of a model file (`models/x4-tv-loop.toml` is the same loop; a test compares them).
+fn full_loop() -> ClosedLoop {
+    law(K1, K2, EPS).closed_loop_system()
 }
 
-/// Worst contraction factor per period of the full loop for one law (None if an integration failed).
-fn full_factor(
-    l: &TvLaw,
-    pts: &[SVector<f64, 6>],
-) -> Option<crate::sim::poincare::ContractionReport> {
-    let dil = Dilation { weights: W_FULL };
-    contraction(
-        || |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
-        0.0,
-        l.period(),
-        periods_for(l.eps, l.k1.min(l.k2)),
-        &dil,
-        pts,
-        &opts(),
-    )
-    .ok()
-}
-
-fn reduced_factor(l: &TvLaw, pts: &[SVector<f64, 4>], small_angle: bool) -> Option<f64> {
-    let dil = Dilation { weights: [1.0; 4] };
-    let n = periods_for(l.eps, l.k1.min(l.k2));
-    let r = if small_angle {
-        contraction(
-            || |t, x: &SVector<f64, 4>| l.reduced_small_angle(t, x),
-            0.0,
-            l.period(),
-            n,
-            &dil,
-            pts,
-            &opts(),
-        )
+/// A reduced loop (alpha = alpha_d, beta = beta_d: the small-angle (7), or with the true sin,
+/// cos of (3)) as a 4-state [`ClosedLoop`] with parameter `eps`: the phase variable of
+/// [`TvLaw::reduced_symbolic`] becomes `sin(t/eps)`.
+fn reduced_loop(small_angle: bool) -> ClosedLoop {
+    let e = law(K1, K2, EPS).reduced_symbolic(&LawConstants::LAW_5, small_angle);
+    // in a 4-state loop Var(4) is time and Var(5) the parameter eps (simultaneous substitution)
+    let s = crate::scalar::Scalar::sin(&(Expr::var(4) / Expr::var(5)));
+    let field = e
+        .iter()
+        .map(|f| f.substitute(&[(PHASE_VAR, s.clone())]))
+        .collect();
+    let name = if small_angle {
+        "reduced loop (7)"
     } else {
-        contraction(
-            || |t, x: &SVector<f64, 4>| l.reduced_true(t, x),
-            0.0,
-            l.period(),
-            n,
-            &dil,
-            pts,
-            &opts(),
-        )
+        "exact reduced loop"
     };
-    r.ok().map(|r| r.factor_per_period)
+    let mut cl = ClosedLoop::new(
+        name,
+        POS.iter().map(|s| s.to_string()).collect(),
+        vec!["eps".into()],
+        vec![EPS],
+        field,
+        vec![0.0; 4],
+    );
+    cl.period = Some(Expr::cst(2.0 * std::f64::consts::PI) * Expr::var(5));
+    cl.small = Some(0);
+    cl.weights = Some(vec![1.0; 4]);
+    cl
+}
+
+/// Time covered by a contraction test at gains with smallest `k_min` (see [`periods_for`]).
+fn horizon(k_min: f64) -> f64 {
+    HORIZON_S.max(10.0 / k_min)
+}
+
+/// The worst contraction of `cl` at parameters `p` over `n_pts` Halton points of its unit
+/// sphere (weights of the loop, weight-0 components in `[-zb, zb]`), by the generic test
+/// [`homogeneous::worst_ratio`].
+fn factor(
+    cl: &ClosedLoop,
+    p: &[f64],
+    zb: &[f64],
+    n_pts: usize,
+    seed: u64,
+    k_min: f64,
+) -> Option<Contraction> {
+    let w = cl.weights.as_deref()?;
+    homogeneous::worst_ratio(cl, p, w, zb, n_pts, seed, horizon(k_min)).ok()
+}
+
+/// The field of `cl` at parameters `p` over `f64` (for the integrators).
+fn field<'a>(
+    cl: &'a ClosedLoop,
+    p: &'a [f64],
+) -> impl FnMut(f64, &SVector<f64, 6>) -> SVector<f64, 6> + 'a {
+    let (mut regs, mut o) = (Vec::new(), [0.0; 6]);
+    move |t, x| {
+        cl.eval_f64(x.as_slice(), t, p, &mut regs, &mut o);
+        SVector::<f64, 6>::from(o)
+    }
 }
 
 /// What one long simulation shows over its last period (the per-component convergence check,
@@ -1152,15 +1167,10 @@ struct LastPeriod {
     strobe: Vec<f64>,
 }
 
-fn last_period(l: &TvLaw, x0: SVector<f64, 6>, periods: usize) -> crate::Result<LastPeriod> {
+fn last_period(cl: &ClosedLoop, x0: SVector<f64, 6>, periods: usize) -> crate::Result<LastPeriod> {
+    let l = law(K1, K2, EPS);
     let t1 = l.period() * periods as f64;
-    let sol = solve(
-        |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
-        0.0,
-        x0,
-        t1,
-        &opts(),
-    )?;
+    let sol = solve(field(cl, &cl.nominal), 0.0, x0, t1, &opts())?;
     let mut out = LastPeriod {
         amp: vec![0.0; 6],
         inputs: [0.0; 2],
@@ -1171,6 +1181,7 @@ fn last_period(l: &TvLaw, x0: SVector<f64, 6>, periods: usize) -> crate::Result<
         let t = (t1 - l.period() + l.period() * k as f64 / 200.0).min(t1);
         let x = sol.at(t)?;
         let xa: [f64; 6] = x.into();
+        // the inputs and beta_d of the law (5), by its AD form
         let u = l.control(t, &xa);
         let d = l.desired_with_rates(t, &xa);
         for i in 0..6 {
@@ -1201,168 +1212,83 @@ fn beta_d_degree0_residual(l: &TvLaw, cfg: &RunConfig, lambdas: &[f64]) -> (f64,
     (worst, states.len())
 }
 
-/// Convergence tolerance of the renormalised iteration, per period: rates near the threshold
-/// are a few 1e-3 per period at the bracket ends of the bisection, so 1e-4 resolves their sign.
-const GROWTH_TOL: f64 = 1e-4;
-
-/// Options of the growth-rate iteration: at least 64 periods (the transient of the sphere
-/// dynamics); the cap covers the slowest
-/// convergence met on the eps grid (near the threshold the sphere dynamics aligns slowly).
-fn growth_opts(cfg: &RunConfig) -> GrowthOptions {
-    GrowthOptions {
-        min_periods: 64,
-        max_periods: cfg.pick(1200, 600),
-        tol: GROWTH_TOL,
-        rel_tol: 0.0,
-    }
+/// The growth rate per unit of time of a threshold cell (its rate per period over the period
+/// `2 pi eps`).
+fn rate_per_time(eps: f64, c: &RateCell) -> Option<f64> {
+    c.log_radius.map(|r| r / (2.0 * std::f64::consts::PI * eps))
 }
 
-/// Starts of the growth iteration: random points on the unit sphere of (x, x1, y, y1, alpha),
-/// beta uniform in `[-BETA_BOX, BETA_BOX]`, from the run's seed.
-fn growth_starts(cfg: &RunConfig, n: usize, stream: u64) -> Vec<Vec<f64>> {
-    let mut zero_box = [0.0; 6];
-    zero_box[5] = BETA_BOX;
-    growth::sphere_starts(&W_FULL, &zero_box, n, &mut Rng::new(cfg.seed, stream))
+/// The generic analyses of the full loop that `tv.stabilizes` rests on.
+struct Generic {
+    cl: ClosedLoop,
+    /// `periodic.threshold` (growth rate of the homogeneous period map, its finite-horizon
+    /// lower bound).
+    thr: Option<ThresholdOutcome>,
+    /// The dilation weights found (`periodic.homogeneous`, degree 0).
+    weights: Option<Vec<f64>>,
+    /// The growth rate at the nominal `(K1, K2, EPS)`, converged to its tolerance.
+    nominal: Option<Result<HomogeneousGrowth, String>>,
 }
 
-/// The asymptotic growth rate of the period map of the full loop (3)+(5) on the components of
-/// positive weight (x, x1, y, y1, alpha), by renormalised iteration.
-fn full_growth(
-    l: &TvLaw,
-    starts: &[Vec<f64>],
-    gopts: &GrowthOptions,
-) -> Result<GrowthOutcome, String> {
-    let o = opts();
-    let map = |x: &[f64]| {
-        crate::sim::poincare::period_map(
-            |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
-            0.0,
-            l.period(),
-            SVector::<f64, 6>::from_column_slice(x),
-            &o,
-        )
-        .map(|(y, _)| y.as_slice().to_vec())
-    };
-    growth::growth_rate(map, &W_FULL, l.period(), starts, gopts).map_err(|e| e.to_string())
-}
-
-/// One cell of the growth-rate scan over eps (a sweep cell: serialisable, with a default).
-#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
-struct GrowthCell {
-    rate_per_period: Option<f64>,
-    rate_per_time: Option<f64>,
-    spread: Option<f64>,
-    periods: usize,
-    converged: bool,
-    error: Option<String>,
-}
-
-impl GrowthCell {
-    fn of(r: &Result<GrowthOutcome, String>) -> Self {
-        match r {
-            Ok(g) => GrowthCell {
-                rate_per_period: g.rate_per_period.is_finite().then_some(g.rate_per_period),
-                rate_per_time: g.rate_per_time.is_finite().then_some(g.rate_per_time),
-                spread: g.spread.is_finite().then_some(g.spread),
-                periods: g.periods,
-                converged: g.converged,
-                error: None,
-            },
-            Err(e) => GrowthCell {
-                error: Some(e.clone()),
-                ..Default::default()
-            },
+impl Generic {
+    fn new(cfg: &RunConfig) -> Self {
+        let cl = full_loop();
+        let h = an::homogeneity(&cl, &cl.nominal, cfg.seed);
+        let weights = homogeneous::degree_zero_weights(&h).map(<[f64]>::to_vec);
+        let thr = an::threshold(&cl, cfg);
+        let nominal = weights
+            .as_ref()
+            .map(|w| homogeneous::growth_at(&cl, &cl.nominal, w, cfg, 0.0));
+        Generic {
+            cl,
+            thr,
+            weights,
+            nominal,
         }
     }
-    /// `Some(true)` when the rate is negative, `None` when it was not computed.
-    fn decays(&self) -> Option<bool> {
-        self.rate_per_period.map(|r| r < 0.0)
-    }
-    fn json(&self) -> Value {
-        json!({
-            "rate_per_period": self.rate_per_period.map(fin),
-            "rate_per_time": self.rate_per_time.map(fin),
-            "spread": self.spread.map(fin),
-            "periods": self.periods,
-            "converged": self.converged,
-            "error": self.error,
-        })
-    }
-}
-
-/// The threshold eps0 of the asymptotic growth rate: the first sign change (negative to
-/// non-negative) of the rate on `eps_grid`, refined by bisection on the sign of the rate.
-#[derive(Clone, Debug, Default)]
-struct GrowthThreshold {
-    /// The rates on the grid.
-    scan: Vec<GrowthCell>,
-    /// `(eps, cell)` at the ends of the final bracket: rate < 0 at the first, >= 0 at the second.
-    bracket: Option<((f64, GrowthCell), (f64, GrowthCell))>,
-    /// The zero of the secant through the bracket ends.
-    estimate: Option<f64>,
-    steps: usize,
-    /// Why there is no estimate.
-    reason: Option<String>,
-}
-
-fn growth_threshold(cfg: &RunConfig, eps_grid: &[f64], starts: &[Vec<f64>]) -> GrowthThreshold {
-    let gopts = growth_opts(cfg);
-    let cell = |e: f64| GrowthCell::of(&full_growth(&law(K1, K2, e), starts, &gopts));
-    let scan: Vec<GrowthCell> =
-        crate::sweep::map_cells(cfg, "tv.stabilizes/growth-vs-eps", eps_grid.len(), |i| {
-            cell(eps_grid[i])
-        });
-    let mut out = GrowthThreshold {
-        scan: scan.clone(),
-        ..Default::default()
-    };
-    let first = (1..scan.len())
-        .find(|&i| scan[i - 1].decays() == Some(true) && scan[i].decays() == Some(false));
-    let Some(i) = first else {
-        out.reason = Some(match scan.first().and_then(GrowthCell::decays) {
-            Some(true) if scan.iter().all(|c| c.decays() == Some(true)) => format!(
-                "the rate stays negative on the whole grid up to eps = {}",
-                eps_grid.last().copied().unwrap_or(f64::NAN)
-            ),
-            Some(false) => format!("the rate is already >= 0 at eps = {}", eps_grid[0]),
-            _ => "the rate could not be computed on the grid (integration failure)".into(),
-        });
-        return out;
-    };
-    let (mut a, mut ca) = (eps_grid[i - 1], scan[i - 1].clone());
-    let (mut b, mut cb) = (eps_grid[i], scan[i].clone());
-    for _ in 0..cfg.pick(8, 5) {
-        let mid = 0.5 * (a + b);
-        let cm = cell(mid);
-        out.steps += 1;
-        match cm.decays() {
-            Some(true) => (a, ca) = (mid, cm),
-            Some(false) => (b, cb) = (mid, cm),
-            None => {
-                out.reason = Some(format!("the rate could not be computed at eps = {mid}"));
-                break;
-            }
+    /// The loop and the box of its weight-0 components only (no threshold sweep).
+    fn new_without_sweep(cfg: &RunConfig) -> Self {
+        let cl = full_loop();
+        let h = an::homogeneity(&cl, &cl.nominal, cfg.seed);
+        let weights = homogeneous::degree_zero_weights(&h).map(<[f64]>::to_vec);
+        Generic {
+            cl,
+            thr: None,
+            weights,
+            nominal: None,
         }
     }
-    if let (Some(ra), Some(rb)) = (ca.rate_per_time, cb.rate_per_time) {
-        // secant of the rate per unit time (continuous in eps) through the bracket ends
-        out.estimate = Some(if rb > ra {
-            a + (b - a) * (-ra) / (rb - ra)
-        } else {
-            b
-        });
+    fn bound(&self) -> Option<&ContractionBound> {
+        self.thr.as_ref()?.lower_bound_detail.as_ref()
     }
-    out.bracket = Some(((a, ca), (b, cb)));
-    out
+    /// The box of the weight-0 components: the lower bound's, else computed the same way
+    /// ([`homogeneous::zero_component_box`]); zero without weights.
+    fn zero_box(&self, cfg: &RunConfig) -> Vec<f64> {
+        if let Some(b) = self.bound().filter(|b| b.zero_box.len() == 6) {
+            return b.zero_box.clone();
+        }
+        self.weights
+            .as_ref()
+            .and_then(|w| homogeneous::zero_component_box(&self.cl, w, cfg).ok())
+            .unwrap_or_else(|| vec![0.0; 6])
+    }
+    fn nominal_rate(&self) -> Option<&HomogeneousGrowth> {
+        self.nominal
+            .as_ref()?
+            .as_ref()
+            .ok()
+            .filter(|g| g.sign_settled())
+    }
 }
 
 fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
+    let g = Generic::new(cfg);
+    let cl = &g.cl;
+    let red = [reduced_loop(false), reduced_loop(true)];
     let n_pts = cfg.pick(96, 16);
-    let pts = full_sphere(cfg, n_pts, 68);
-    let mut rng = Rng::new(cfg.seed, 69);
-    let shift4: Vec<f64> = (0..4).map(|_| rng.uniform()).collect();
-    let pts4 = sphere_points(&Dilation { weights: [1.0; 4] }, n_pts, &[0.0; 4], &shift4);
-    // contraction against eps at the nominal gains
+    let zb = g.zero_box(cfg);
+    let k_min = K1.min(K2);
+    // contraction against eps at the nominal gains: the full loop and the two reduced loops
     let eps_grid: Vec<f64> = if cfg.quick {
         vec![0.05, 0.1, 0.2, 0.4, 0.8]
     } else {
@@ -1375,62 +1301,69 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
         "tv.stabilizes/contraction-vs-eps",
         eps_grid.len(),
         |i| {
-            let l = law(K1, K2, eps_grid[i]);
+            let e = eps_grid[i];
+            let f = |c: &ClosedLoop, p: &[f64], zb: &[f64]| {
+                factor(c, p, zb, n_pts, cfg.seed, k_min).map(|r| r.factor_per_period)
+            };
             (
-                full_factor(&l, &pts).map(|r| r.factor_per_period),
-                reduced_factor(&l, &pts4, false),
-                reduced_factor(&l, &pts4, true),
+                f(cl, &[K1, K2, e], &zb),
+                f(&red[0], &[e], &[0.0; 4]),
+                f(&red[1], &[e], &[0.0; 4]),
             )
         },
     );
     let full: Vec<Option<f64>> = cells.iter().map(|c| c.0).collect();
     let red_true: Vec<Option<f64>> = cells.iter().map(|c| c.1).collect();
     let red_small: Vec<Option<f64>> = cells.iter().map(|c| c.2).collect();
-    // finite-horizon lower bound: bisection on the N-period contraction of the full loop
-    let contracts = |e: f64| -> Result<bool, crate::Error> {
-        Ok(full_factor(&law(K1, K2, e), &pts).is_some_and(|r| r.worst_ratio < 1.0))
-    };
-    let (lo, hi) = (0.02, 2.0);
-    let bis = averaging::bisect_threshold(lo, hi, cfg.pick(12, 6), contracts)?;
-    let nominal = full_factor(&law(K1, K2, EPS), &pts);
+    let eps0 = g.thr.as_ref().and_then(|t| t.eps0_estimate);
+    let eps0_lower = g.bound().and_then(|b| b.bound);
+    let nominal = factor(cl, &cl.nominal, &zb, n_pts, cfg.seed, k_min);
     // independent check of the bound: a 4 times denser, differently shifted sphere sample just
     // below and above it (5 % margins)
-    let dense_pts = full_sphere(cfg, 4 * n_pts, 71);
-    let bound_check = bis.as_ref().ok().map(|&(e, _)| {
-        let below = full_factor(&law(K1, K2, 0.95 * e), &dense_pts).map(|r| r.factor_per_period);
-        let above = full_factor(&law(K1, K2, 1.05 * e), &dense_pts).map(|r| r.factor_per_period);
-        (below, above)
+    let bound_check = eps0_lower.map(|e| {
+        let at = |v: f64| {
+            factor(
+                cl,
+                &[K1, K2, v],
+                &zb,
+                4 * n_pts,
+                cfg.seed ^ 0x0de5_e000,
+                k_min,
+            )
+            .map(|r| r.factor_per_period)
+        };
+        (at(0.95 * e), at(1.05 * e))
     });
-    let eps0_lower = bis.as_ref().ok().map(|p| p.0);
-    // eps0 itself: where the asymptotic growth rate of the period map reaches 0
-    let n_starts = cfg.pick(6, 3);
-    let starts = growth_starts(cfg, n_starts, 73);
-    let thr = growth_threshold(cfg, &eps_grid, &starts);
-    let eps0 = thr.estimate;
-    let growth_nominal =
-        GrowthCell::of(&full_growth(&law(K1, K2, EPS), &starts, &growth_opts(cfg)));
     // per-component check from a small initial state at the nominal eps
-    let l = law(K1, K2, EPS);
     let x0 = SVector::<f64, 6>::new(1e-3, 0.0, -1e-3, 0.0, 0.0, 0.0);
-    let periods = periods_for(EPS, K1.min(K2)) * 2;
-    let last = last_period(&l, x0, periods)?;
+    let periods = periods_for(EPS, k_min) * 2;
+    let last = last_period(cl, x0, periods)?;
     let amp = last.amp.clone();
     // the same from a 1000 times smaller initial state (the weight-0 component is not scaled
     // by the dilation; its amplitude shows whether it shrinks with the state)
-    let last_small = last_period(&l, x0 * 1e-3, periods)?;
+    let last_small = last_period(cl, x0 * 1e-3, periods)?;
     let lambdas = [1e-3, 1e3];
-    let (beta_d_residual, beta_d_samples) = beta_d_degree0_residual(&l, cfg, &lambdas);
+    let (beta_d_residual, beta_d_samples) =
+        beta_d_degree0_residual(&law(K1, K2, EPS), cfg, &lambdas);
     // the gains' role: factor per period at eps nominal for k1 = k2 = k
     let gain_ks = [0.1, 0.25, 1.0, 4.0, 16.0];
     let gain_scan: Vec<Option<f64>> =
         crate::sweep::map_cells(cfg, "tv.stabilizes/gain-scan", gain_ks.len(), |i| {
-            full_factor(&law(gain_ks[i], gain_ks[i], EPS), &pts).map(|r| r.factor_per_period)
+            let k = gain_ks[i];
+            factor(cl, &[k, k, EPS], &zb, n_pts, cfg.seed, k).map(|r| r.factor_per_period)
         });
     let all_gains_contract = gain_scan.iter().all(|g| g.is_some_and(|f| f < 1.0));
-    let size0 = Dilation { weights: W_FULL }.norm(&x0);
+    let w = g.weights.clone().unwrap_or_default();
+    let size0 = x0
+        .iter()
+        .zip(&w)
+        .filter(|(_, w)| **w > 0.0)
+        .map(|(x, w)| x.abs().powf(2.0 / w))
+        .sum::<f64>()
+        .sqrt();
     let converged: Vec<bool> = (0..6)
         .map(|i| {
-            if W_FULL[i] > 0.0 {
+            if w.get(i).is_some_and(|&w| w > 0.0) {
                 amp[i] < CONVERGED_FRACTION * size0
             } else {
                 amp[i] < CONVERGED_FRACTION
@@ -1440,7 +1373,7 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     let not_converging: Vec<&str> = (0..6).filter(|&i| !converged[i]).map(|i| FULL[i]).collect();
     // two methods on the positive-weight part at the nominal eps: the asymptotic rate and the
     // finite-horizon contraction; they must agree
-    let by_rate = growth_nominal.decays();
+    let by_rate = g.nominal_rate().map(|r| r.rate_per_period < 0.0);
     let by_contraction = nominal.as_ref().map(|r| r.worst_ratio < 1.0);
     let pos_stable = match (by_rate, by_contraction) {
         (Some(a), Some(b)) if a == b => Some(a),
@@ -1454,9 +1387,8 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
         _ => Verdict::Inconclusive,
     };
     let nominal_factor = nominal.as_ref().map(|r| r.factor_per_period);
-    let bracket_json = thr.bracket.as_ref().map(|((a, ca), (b, cb))| {
-        json!({"decaying": {"eps": a, "growth": ca.json()}, "not_decaying": {"eps": b, "growth": cb.json()}})
-    });
+    let nominal_rate = g.nominal_rate().map(|r| r.rate_per_time);
+    let (gopts, n_starts) = homogeneous::growth_options(cfg, 0.0);
     let mut c = claim(
         "tv.stabilizes",
         "Sec. 4, Prop. 2",
@@ -1464,41 +1396,48 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
          locally exponentially stabilizes system (3).",
         verdict,
         format!(
-            "The full closed loop (3)+(5) is homogeneous of degree 0 for the weights (1,1,1,1,1,0) (tv.homogeneous), so its \
-             period map P commutes with the dilation. eps0: the asymptotic growth rate of P on (x, x1, y, y1, alpha) by \
-             renormalised iteration (P, then back to the unit sphere, log of the homogeneous norm accumulated, {n_starts} \
-             random starts, converged when the means over the last two quarters agree to {GROWTH_TOL:e} per period, at most \
-             {} periods), scanned on the eps grid and refined by bisection on its sign. Lower bound: the worst ratio \
-             |P^N X| / |X| over {n_pts} Halton points on the sphere (beta uniform in [-{BETA_BOX}, {BETA_BOX}]), N periods \
-             covering {HORIZON_S} s (at least 4), bisection in [{lo}, {hi}]. DOP853 rtol {RTOL:e} atol {ATOL:e}; k1 = {K1}, \
-             k2 = {K2}. Every component is then checked over the whole last of {periods} periods from \
-             X0 = (1e-3, 0, -1e-3, 0, 0, 0) at eps = {EPS}, not only at the stroboscopic times.",
-            growth_opts(cfg).max_periods
+            "The full closed loop (3)+(5), built as a closed-loop system from model (3) and law (5) (the same loop as \
+             models/x4-tv-loop.toml), goes through the generic analyses that a model file's loop gets. periodic.homogeneous \
+             finds it homogeneous of degree 0 for the weights {} (tv.homogeneous), so its period map P commutes with the \
+             dilation and there are no Floquet multipliers (it is not differentiable at 0). eps0 (periodic.threshold): {}. \
+             Lower bound: {}. At eps = {EPS}: the growth rate converged to {GROWTH_TOL:e} per period ({n_starts} starts, at \
+             most {} periods) and, as a second method, the worst ratio |P^N X| / |X| over {n_pts} Halton points on the \
+             sphere (the weight-0 beta uniform in the lower bound's box), N periods covering max({HORIZON_S} s, 10 / \
+             min(k1, k2)); the two must agree. k1 = {K1}, k2 = {K2}. Every component is then checked over the whole last of \
+             {periods} periods from X0 = (1e-3, 0, -1e-3, 0, 0, 0) at eps = {EPS}, not only at the stroboscopic times.",
+            p(&g.weights),
+            g.thr.as_ref().map_or("not computed", |t| t.method.as_str()),
+            g.bound().map_or("not computed".to_string(), |b| format!(
+                "the largest eps at which N periods covering {} time units contract every one of {} sphere points (beta in [-{}, {}], the range that one period drives it through), bisected",
+                b.horizon, b.points, p(&b.zero_box[5]), p(&b.zero_box[5])
+            )),
+            gopts.max_periods
         ),
         json!({
             "eps0_estimate": eps0.map(fin).unwrap_or(Value::Null),
-            "eps0_bracket": bracket_json,
-            "eps0_bisection_steps": thr.steps,
-            "eps0_reason_none": thr.reason,
+            "eps0_bracket": g.thr.as_ref().and_then(|t| t.bracket),
+            "eps0_reason_none": g.thr.as_ref().and_then(|t| t.cells.iter().find_map(|c| c.error.clone())),
+            "threshold_method": g.thr.as_ref().map(|t| t.method.clone()),
+            "growth_scan_eps": g.thr.as_ref().map(|t| t.grid.clone()),
+            "growth_scan_rate_per_period": g.thr.as_ref().map(|t| t.cells.iter().map(|c| c.log_radius.map(fin)).collect::<Vec<_>>()),
             "growth_starts": n_starts,
             "growth_tol_per_period": GROWTH_TOL,
-            "growth_max_periods": growth_opts(cfg).max_periods,
-            "growth_scan": thr.scan.iter().map(GrowthCell::json).collect::<Vec<_>>(),
-            "growth_rate_per_time_scan": thr.scan.iter().map(|c| c.rate_per_time.map(fin)).collect::<Vec<_>>(),
-            "growth_nominal": growth_nominal.json(),
+            "growth_max_periods": gopts.max_periods,
+            "growth_nominal": g.nominal.as_ref().map(|r| match r { Ok(g) => json!(g), Err(e) => json!({"error": e}) }),
+            "weights_found": g.weights,
         }),
     );
     let more = json!({
             "eps0_lower_bound": eps0_lower.map(fin).unwrap_or(Value::Null),
-            "eps0_lower_bound_bracket": bis.as_ref().ok().map(|p| fin(p.1)).unwrap_or(Value::Null),
+            "eps0_lower_bound_detail": g.bound(),
             "eps0_lower_bound_check_dense_sphere_points": 4 * n_pts,
             "eps0_lower_bound_check_factor_at_0.95": bound_check.and_then(|c| c.0).map(fin).unwrap_or(Value::Null),
             "eps0_lower_bound_check_factor_at_1.05": bound_check.and_then(|c| c.1).map(fin).unwrap_or(Value::Null),
             "k1": K1, "k2": K2, "eps_nominal": EPS,
-            "sphere_points": n_pts, "beta_box": BETA_BOX, "horizon_s": HORIZON_S,
+            "sphere_points": n_pts, "zero_box": zb, "horizon_s": horizon(k_min),
             "factor_per_period_nominal": nominal_factor.map(fin).unwrap_or(Value::Null),
             "worst_point_nominal": nominal.as_ref().map(|r| fins(&r.worst_point)).unwrap_or(Value::Null),
-            "periods_nominal": periods_for(EPS, K1.min(K2)),
+            "periods_nominal": nominal.as_ref().map(|r| r.periods),
             "eps_grid": eps_grid,
             "factor_full": full.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
             "factor_reduced_true": red_true.iter().map(|v| v.map(fin).unwrap_or(Value::Null)).collect::<Vec<_>>(),
@@ -1516,7 +1455,6 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             "all_sampled_gains_contract": all_gains_contract,
             "initial_size": size0,
             "components_not_converging": not_converging,
-            "bisection_error": bis.as_ref().err().cloned().unwrap_or_default(),
     });
     if let (Some(ev), Value::Object(m)) = (c.evidence.as_object_mut(), more) {
         ev.extend(m);
@@ -1526,7 +1464,7 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             eps0,
             eps0_lower,
             nominal_factor,
-            nominal_rate: growth_nominal.rate_per_time,
+            nominal_rate,
             not_converging: &not_converging,
             last: &last,
             last_small: &last_small,
@@ -1537,14 +1475,21 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             all_gains_contract,
         }));
     }
-    let figs = stabilizes_figures(&eps_grid, &full, &red_true, &red_small, &thr, eps0_lower);
+    let figs = stabilizes_figures(
+        &eps_grid,
+        &full,
+        &red_true,
+        &red_small,
+        g.thr.as_ref(),
+        eps0_lower,
+    );
     c.details = vec![
         para(format!(
             "eps0 (asymptotic growth rate of the period map reaching 0): {}; finite-horizon lower bound {}. Growth rate at \
              eps = {EPS}: {} per second; worst factor per period over N periods there: {}, worst sphere point {}.",
             p(&eps0),
             p(&eps0_lower),
-            p(&growth_nominal.rate_per_time),
+            p(&nominal_rate),
             p(&nominal_factor),
             p(&nominal.as_ref().map(|r| r.worst_point.clone()))
         )),
@@ -1657,7 +1602,7 @@ fn stabilizes_figures(
     full: &[Option<f64>],
     red_true: &[Option<f64>],
     red_small: &[Option<f64>],
-    thr: &GrowthThreshold,
+    thr: Option<&ThresholdOutcome>,
     eps0_lower: Option<f64>,
 ) -> Vec<Figure> {
     let series = |label: &str, v: &[Option<f64>], style| Series {
@@ -1698,23 +1643,20 @@ fn stabilizes_figures(
             equal_aspect: false,
         }),
     };
-    let mut rates: Vec<(f64, f64)> = eps_grid
-        .iter()
-        .zip(&thr.scan)
-        .filter_map(|(&e, c)| c.rate_per_time.map(|r| (e, r)))
-        .collect();
-    if let Some(((a, ca), (b, cb))) = &thr.bracket {
-        rates.extend(ca.rate_per_time.map(|r| (*a, r)));
-        rates.extend(cb.rate_per_time.map(|r| (*b, r)));
-    }
-    rates.sort_by(|x, y| x.0.total_cmp(&y.0));
-    rates.dedup_by(|x, y| x.0.total_cmp(&y.0).is_eq());
+    // the threshold sweep's own grid, with the bisection's last bracket as its zero marker
+    let rates: Vec<(f64, f64)> = thr.map_or_else(Vec::new, |t| {
+        t.grid
+            .iter()
+            .zip(&t.cells)
+            .filter_map(|(&e, c)| rate_per_time(e, c).map(|r| (e, r)))
+            .collect()
+    });
     let growth = Figure {
         name: "tv-growth-vs-eps".into(),
         caption: format!(
             "Asymptotic growth rate per second of the period map of the full loop (3)+(5) on (x, x1, y, y1, alpha) against \
-             eps (k1 = k2 = {K1}), by renormalised iteration (largest over the starts; the bisection points included). \
-             Below 0: exponential stability of those components; eps0 where it reaches 0."
+             eps (k1 = k2 = {K1}), by renormalised iteration (largest over the starts), on the grid of the generic \
+             periodic.threshold sweep. Below 0: exponential stability of those components; eps0 where it reaches 0 (bisected)."
         ),
         plot: Plot::Lines(LinePlot {
             title: "Asymptotic growth rate".into(),
@@ -1733,7 +1675,7 @@ fn stabilizes_figures(
                 },
             ],
             vlines: thr
-                .estimate
+                .and_then(|t| t.eps0_estimate)
                 .map(|e| vec![(e, "eps0".to_string())])
                 .unwrap_or_default(),
             log_y: false,
@@ -1747,7 +1689,8 @@ fn stabilizes_figures(
 
 fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
     let n_pts = cfg.pick(48, 6);
-    let pts = full_sphere(cfg, n_pts, 70);
+    let g = Generic::new_without_sweep(cfg);
+    let zb = g.zero_box(cfg);
     let ks: Vec<f64> = if cfg.quick {
         vec![0.25, 1.0, 4.0]
     } else {
@@ -1761,7 +1704,7 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
         ]
     };
     let eps_fixed = 0.4;
-    // jobs: (k1, k2, eps, point) for both planes, flattened for the parallel map
+    // jobs: (k1, k2, eps) for both planes, flattened for the parallel map
     let mut cells: Vec<(f64, f64, f64)> = vec![];
     for &e in &eps_grid {
         for &k in &ks {
@@ -1774,31 +1717,20 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
             cells.push((k1, k2, eps_fixed));
         }
     }
-    let dil = Dilation { weights: W_FULL };
-    let o = opts();
     // one sweep cell per grid cell: the worst ratio over the sphere points, as a factor per
     // period (None when an integration fails, then shown as infinite: not contracting)
     let factors: Vec<Option<f64>> =
         crate::sweep::map_cells(cfg, "gain-region.tv/grids", cells.len(), |c| {
             let (k1, k2, e) = cells[c];
-            let l = law(k1, k2, e);
-            let n = periods_for(e, k1.min(k2));
-            let worst = pts
-                .iter()
-                .map(|x0| {
-                    crate::sim::poincare::iterate_map(
-                        |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
-                        0.0,
-                        l.period(),
-                        n,
-                        *x0,
-                        &o,
-                    )
-                    .ok()
-                    .map(|(x, _)| dil.norm(&x) / dil.norm(x0))
-                })
-                .try_fold(0.0, |w: f64, r| r.map(|r| w.max(r)))?;
-            Some(worst.powf(1.0 / n as f64))
+            factor(
+                &g.cl,
+                &[k1, k2, e],
+                &zb,
+                n_pts,
+                cfg.seed ^ 0x6a1e,
+                k1.min(k2),
+            )
+            .map(|r| r.factor_per_period)
         });
     let factors: Vec<f64> = factors
         .into_iter()
@@ -1883,7 +1815,8 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
         ),
         evidence: json!({
             "k_grid": ks, "eps_grid": eps_grid, "eps_fixed": eps_fixed,
-            "sphere_points": n_pts, "sphere": "Halton points on the unit sphere of (x, x1, y, y1, alpha), beta uniform in [-3, 3]",
+            "sphere_points": n_pts, "sphere": "Halton points on the unit sphere of (x, x1, y, y1, alpha), beta uniform in [-b, b] (zero_box)",
+            "zero_box": zb,
             "periods_rule": "N covers max(10 s, 10 / min(k1, k2)) and at least 4 periods",
             "factor_k_eps": z1.iter().map(|r| fins(r)).collect::<Vec<_>>(),
             "factor_k1_k2": z2.iter().map(|r| fins(r)).collect::<Vec<_>>(),
@@ -1905,15 +1838,10 @@ fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
 
 fn figures_3_4() -> crate::Result<Vec<Figure>> {
     let l = law(K1, K2, EPS);
+    let cl = full_loop();
     let x0 = SVector::<f64, 6>::new(1.0, 0.0, 1.0, 0.0, 0.0, 0.0);
     let t1 = 15.0;
-    let sol = solve(
-        |t, x: &SVector<f64, 6>| l.closed_loop(t, x),
-        0.0,
-        x0,
-        t1,
-        &opts(),
-    )?;
+    let sol = solve(field(&cl, &cl.nominal), 0.0, x0, t1, &opts())?;
     let samples = sol.sample(3001)?;
     let comp = |i: usize| -> Vec<(f64, f64)> { samples.iter().map(|(t, x)| (*t, x[i])).collect() };
     let inputs: Vec<(f64, [f64; 2])> = samples

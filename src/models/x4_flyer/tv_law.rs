@@ -184,9 +184,7 @@ impl TvLaw {
         // the velocity of (x, x1, y, y1) under (3) does not depend on the inputs
         let zero = [Expr::zero(), Expr::zero()];
         let f0 = augmented(&self.params, &x, &zero);
-        let der = |e: &Expr| {
-            (0..4).fold(e.diff(6), |acc, i| acc + e.diff(i) * f0[i].clone())
-        };
+        let der = |e: &Expr| (0..4).fold(e.diff(6), |acc, i| acc + e.diff(i) * f0[i].clone());
         let u = -(k1 * (x[4].clone() - ad.clone())) + der(&ad);
         let psi = -(k2 * (x[5].clone() - bd.clone())) + der(&bd);
         let field = augmented(&self.params, &x, &[u, psi]);
