@@ -498,3 +498,47 @@ fn close_moduli_converge_to_the_exact_multipliers() {
         assert!((g - w).abs() < 1e-10 * (1.0 + w.abs()), "{g} vs {w}");
     }
 }
+
+/// The paper's loop as the shipped file and as built in Rust go through the same threshold
+/// analysis to the same eps0 and finite-horizon lower bound (the paper run takes both from
+/// the Rust loop, a model-file run from the file).
+#[test]
+fn x4_loop_threshold_is_the_same_from_the_file_and_from_rust() {
+    use nlcheck::models::x4_flyer::X4Params;
+    use nlcheck::models::x4_flyer::tv_law::TvLaw;
+    let cfg = quick();
+    let file = model("x4-tv-loop");
+    let rust = TvLaw {
+        params: X4Params::default(),
+        k1: 2.0,
+        k2: 2.0,
+        eps: 0.1,
+    }
+    .closed_loop_system();
+    let a = an::threshold(&file, &cfg).expect("the file has small and range");
+    let b = an::threshold(&rust, &cfg).expect("the Rust loop has small and range");
+    let (ea, eb) = (
+        a.eps0_estimate.expect("eps0 in range"),
+        b.eps0_estimate.expect("eps0 in range"),
+    );
+    assert!((ea - eb).abs() <= 1e-6 * ea, "eps0: file {ea}, Rust {eb}");
+    let (la, lb) = (
+        a.lower_bound.expect("a lower bound"),
+        b.lower_bound.expect("a lower bound"),
+    );
+    assert!(
+        (la - lb).abs() <= 1e-6 * la,
+        "lower bound: file {la}, Rust {lb}"
+    );
+    // the finite-horizon bound lies below the asymptotic threshold
+    assert!(la < ea, "lower bound {la} vs eps0 {ea}");
+    // beta (weight 0) gets the box it sweeps in one period. By hand from (5): the starts have
+    // beta = 0 = beta_d(t = 0) (sin 0 = 0), and e = beta - beta_d obeys e' = -k2 e, so beta =
+    // beta_d exactly and |beta| <= 2 |x + x1| / rho <= 2 sqrt 2
+    let zb = &a.lower_bound_detail.as_ref().expect("detail").zero_box;
+    assert!(zb[..5].iter().all(|&v| v == 0.0), "{zb:?}");
+    assert!(
+        zb[5] > 0.5 && zb[5] <= 2.0 * 2f64.sqrt() * (1.0 + 1e-6),
+        "{zb:?}"
+    );
+}
