@@ -63,15 +63,12 @@ fn symbolic_reduced_loops_agree_with_dual_ones() {
 fn lyap_closed_loop_is_the_law_of_tv_law() {
     // paper::lyap's (7) at phase tau equals the law's small-angle loop at s = sin(tau), and
     // by hand: y1' = A rho s - K (y + y1), x1' = (A rho s - K(y+y1)) (-B s (x + x1) / rho)
-    let c = LawConstants {
-        amplitude: 3.0,
-        feedback: 1.5,
-        beta_gain: 0.5,
-    };
     let p = X4Params::default();
     let st = [0.3, -0.4, 1.2, 0.0];
     let tau = 0.7f64;
-    let h = nlcheck::paper::lyap::closed_loop_7(&p, &c, &st, tau);
+    // parameters (eps, A, K, B); with eps = 1 the phase is t
+    let cl = nlcheck::paper::lyap::averaged_loop(&p);
+    let h = cl.eval(&st, tau, &[1.0, 3.0, 1.5, 0.5]);
     let rho = 0.5f64.hypot(1.2);
     let s = tau.sin();
     let y1dot = 3.0 * rho * s - 1.5 * 1.2;

@@ -583,6 +583,10 @@ pub struct GainRegionOutcome {
     pub certified_fraction: f64,
     pub certified: bool,
     pub method: String,
+    /// For two gains and a multi-affine family: points of the exact stability boundary
+    /// (bisected on Routh-Hurwitz along lines of the gain box).
+    #[serde(default)]
+    pub boundary: Vec<[f64; 2]>,
 }
 
 fn grid_points(axes: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -700,6 +704,14 @@ pub fn gain_region(
         let depth = cfg.pick(5, 3);
         let sub = gain::subdivide(&fam, &low, &high, depth)?;
         push_boxes(&mut out, &names, &sub);
+        if d == 2 {
+            let lines = cfg.pick(64, 16);
+            out.boundary =
+                gain::boundary_points(&fam, [low[0], low[1]], [high[0], high[1]], lines, 30)
+                    .into_iter()
+                    .map(|(a, b)| [a, b])
+                    .collect();
+        }
         out.method = format!(
             "{what} is multi-affine in the gains (its interpolant from the 2^{d} vertices of the gain box reproduces it at all {} grid points, relative residual {residual:.1e}); a box is certified by one quadratic Lyapunov matrix P validated exactly (rational arithmetic) at every vertex of the box, which covers the whole box because the Lyapunov derivative is multi-affine in the gains; boxes are halved up to {depth} times; the grid is decided exactly by Routh-Hurwitz",
             pts.len()

@@ -3,17 +3,18 @@
 //! made parameters: the exact stability region of the averaged system and the boxes certified
 //! by SDP).
 //!
-//! The averaged system is derived here from the model, not copied from (9): the closed loop (7)
-//! is the model (3) ([`crate::models::x4_flyer::augmented`]) with `alpha = alpha_d`, to first
-//! order in `beta` at `beta = 0` (the small-angle step from (3) to (6); the first-order term is
-//! taken by a dual number), with `beta = beta_d`, the law being the one written in
-//! [`crate::models::x4_flyer::tv_law`] (with its constants made parameters). It is averaged over one period of `t/eps` by
-//! the trapezoidal rule, and its matrix is read off at the unit vectors; linearity is checked at
-//! random states.
+//! Both run on one closed loop, [`averaged_loop`]: the reduced loop (7) derived from model (3)
+//! and law (5) ([`crate::models::x4_flyer::tv_law::TvLaw::reduced_loop`]: `alpha = alpha_d`, to
+//! first order in `beta` at 0, `beta = beta_d`) with the law's constants as parameters. The
+//! averaged matrix comes from the generic `averaged.hurwitz` analysis
+//! ([`crate::analyses::periodic::averaged`]), the region from the generic `gain-region` analysis
+//! of an averaged loop; what is printed, (9), is only compared.
 
+use crate::analyses::periodic::{self as an, GainFamily};
+use crate::closed_loop::ClosedLoop;
 use crate::config::RunConfig;
-use crate::lyapunov::gain::{self, MultiAffine};
 use crate::lyapunov::linear::{self, QuadraticCertificate};
+use crate::model_file::GainRange;
 use crate::models::x4_flyer::X4Params;
 use crate::models::x4_flyer::tv_law::TvLaw;
 use crate::results::{
@@ -21,7 +22,7 @@ use crate::results::{
     math, para, text,
 };
 use crate::rng::Rng;
-use nalgebra::{DMatrix, SVector};
+use nalgebra::DMatrix;
 use serde_json::json;
 
 /// What the paper prints.
@@ -43,67 +44,73 @@ pub mod printed {
 /// Constants of the generalized law: `(A, K, B)` as in [`printed`] (the law's own type).
 pub use crate::models::x4_flyer::tv_law::LawConstants;
 
-/// Trapezoidal nodes per period. The integrand is a trigonometric polynomial in `t/eps` of
-/// degree 2 (products of `sin`), for which the rule with N > 2 nodes is exact; 64 leaves a wide
-/// margin and costs nothing.
-const AVERAGING_NODES: usize = 64;
-
-/// The closed loop (7) at state `(x, x1, y, y1)` and phase `tau = t/eps`: the law (5) with
-/// constants `c`, written once in [`TvLaw`], substituted into model (3) to first order in beta
-/// ([`TvLaw::reduced_small_angle_at_phase`]). The gains `k1`, `k2` do not enter the reduced loop
-/// and `eps` only through the phase, which is given here.
-pub fn closed_loop_7(p: &X4Params, c: &LawConstants, s: &[f64; 4], tau: f64) -> [f64; 4] {
+/// The reduced loop (7) with the constants `(A, K, B)` of law (5) as parameters
+/// ([`TvLaw::reduced_loop`], small angle) and gains `A`, `B` over `[-3, 5]` each (`K` stays 2):
+/// the loop the generic `averaged.hurwitz` and `gain-region` analyses take. `eps` does not
+/// enter the average (the field depends on time only through `t/eps`).
+pub fn averaged_loop(p: &X4Params) -> ClosedLoop {
     let law = TvLaw {
         params: *p,
         k1: 0.0,
         k2: 0.0,
         eps: 1.0,
     };
-    let h =
-        law.reduced_small_angle_at_phase(c, &SVector::<f64, 4>::from_column_slice(s), tau.sin());
-    [h[0], h[1], h[2], h[3]]
+    let mut cl = law.reduced_loop(true);
+    let (lo, hi) = GAIN_BOX;
+    cl.gains = ["A", "B"]
+        .iter()
+        .zip([1, 3])
+        .map(|(n, param)| GainRange {
+            name: n.to_string(),
+            param,
+            low: lo,
+            high: hi,
+        })
+        .collect();
+    cl
 }
 
-/// The average over one period of [`closed_loop_7`].
-pub fn averaged_field(p: &X4Params, c: &LawConstants, s: &[f64; 4]) -> [f64; 4] {
-    let mut acc = [0.0; 4];
-    for k in 0..AVERAGING_NODES {
-        let tau = 2.0 * std::f64::consts::PI * k as f64 / AVERAGING_NODES as f64;
-        let h = closed_loop_7(p, c, s, tau);
-        for i in 0..4 {
-            acc[i] += h[i] / AVERAGING_NODES as f64;
+/// The range of each of the gains `A`, `B` of `gain-region.averaged`.
+const GAIN_BOX: (f64, f64) = (-3.0, 5.0);
+
+/// The average over one period of the loop's field at `x` (trapezoidal rule, `nodes` nodes).
+fn averaged_field(cl: &ClosedLoop, p: &[f64], x: &[f64], nodes: usize) -> Vec<f64> {
+    let period = cl.period_at(p).unwrap_or(f64::NAN);
+    let (mut regs, mut out) = (Vec::new(), vec![0.0; cl.n()]);
+    let mut acc = vec![0.0; cl.n()];
+    for k in 0..nodes {
+        cl.eval_f64(x, period * k as f64 / nodes as f64, p, &mut regs, &mut out);
+        for (a, o) in acc.iter_mut().zip(&out) {
+            *a += o / nodes as f64;
         }
     }
     acc
 }
 
-/// The matrix of the averaged field (columns: the field at the unit vectors), and the largest
-/// relative deviation `|f(X) - A X| / |X|` at `samples` random states (0 for a linear field).
+/// The matrix of the average at the origin by the generic `averaged.hurwitz` analysis, and
+/// the largest deviation `|f(X) - A X|` of the averaged field at `samples` random unit states
+/// (0 for a linear field up to rounding).
+///
+/// # Errors
+/// The generic analysis found no Jacobian of the average.
 pub fn averaged_matrix(
-    p: &X4Params,
-    c: &LawConstants,
+    cl: &ClosedLoop,
+    p: &[f64],
     rng: &mut Rng,
     samples: usize,
-) -> (DMatrix<f64>, f64) {
-    let mut a = DMatrix::zeros(4, 4);
-    for j in 0..4 {
-        let mut e = [0.0; 4];
-        e[j] = 1.0;
-        let col = averaged_field(p, c, &e);
-        for i in 0..4 {
-            a[(i, j)] = col[i];
-        }
-    }
+) -> crate::Result<(DMatrix<f64>, f64)> {
+    let avg = an::averaged(cl, p).map_err(crate::Error::Internal)?;
+    let n = cl.n();
+    let a = DMatrix::from_fn(n, n, |i, j| avg.spectrum.a[i][j]);
     let mut worst: f64 = 0.0;
     for _ in 0..samples {
-        let v = rng.unit_vector(4);
-        let s = [v[0], v[1], v[2], v[3]];
-        let f = averaged_field(p, c, &s);
-        let ax = &a * nalgebra::DVector::from_column_slice(&s);
-        let dev = (0..4).map(|i| (f[i] - ax[i]).abs()).fold(0.0, f64::max);
+        let v = rng.unit_vector(n);
+        let f = averaged_field(cl, p, &v, avg.nodes);
+        let ax = &a * nalgebra::DVector::from_column_slice(&v);
+        let dev = (0..n).map(|i| (f[i] - ax[i]).abs()).fold(0.0, f64::max);
         worst = worst.max(dev);
     }
-    (a, worst)
+    Ok((a, worst))
 }
 
 /// Linearity of the averaged field: deviations up to a few hundred ulps of the O(10) entries
@@ -150,16 +157,16 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let p = X4Params::default();
     let mut rng = Rng::new(cfg.seed, 0x1a9_0001);
     part.analyses.push(averaged_certificate(&p, cfg, &mut rng)?);
-    let (an, fig) = gain_region(&p, cfg, &mut rng)?;
-    part.analyses.push(an);
+    let (a, fig) = gain_region(&p, cfg)?;
+    part.analyses.push(a);
     part.figures.push(fig);
     Ok(part)
 }
 
 fn averaged_certificate(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::Result<Analysis> {
-    let c = LawConstants::LAW_5;
+    let cl = averaged_loop(p);
     let samples = cfg.pick(200, 20);
-    let (a, lin_dev) = averaged_matrix(p, &c, rng, samples);
+    let (a, lin_dev) = averaged_matrix(&cl, &cl.nominal, rng, samples)?;
     let a9 = DMatrix::from_fn(4, 4, |i, j| printed::AVERAGED_9[i][j]);
     let dev_9 = (&a - &a9).amax();
     let eig = a.complex_eigenvalues();
@@ -189,7 +196,8 @@ fn averaged_certificate(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::
         para(
             "The averaged system is derived from model (3): alpha = alpha_d, beta to first order at 0 \
              (the step from (3) to (6)), beta = beta_d, averaged over one period of t/eps \
-             (trapezoidal rule, exact for this trigonometric polynomial). Its matrix:",
+             (trapezoidal rule, exact for this trigonometric polynomial) by the generic \
+             averaged.hurwitz analysis of that closed loop. Its matrix:",
         ),
         display(format!("\\bar A = {}", matrix_latex(&a))),
         Block::Para(vec![
@@ -256,87 +264,65 @@ fn averaged_certificate(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::
     })
 }
 
-fn gain_region(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::Result<(Analysis, Figure)> {
-    let feedback = printed::FEEDBACK;
-    let matrix_at = |k: &[f64]| {
-        let c = LawConstants {
-            amplitude: k[0],
-            feedback,
-            beta_gain: k[1],
+fn gain_region(p: &X4Params, cfg: &RunConfig) -> crate::Result<(Analysis, Figure)> {
+    let cl = averaged_loop(p);
+    let g = an::gain_region(&cl, GainFamily::Averaged, cfg)?
+        .ok_or_else(|| crate::Error::Internal("the averaged loop has gains".into()))?;
+    let feedback = cl.nominal[2];
+    let (lo, hi) = GAIN_BOX;
+    let kind_boxes =
+        |v: &[an::GainBox], kind: RegionKind| -> Vec<(f64, f64, f64, f64, RegionKind)> {
+            v.iter()
+                .map(|b| (b.low["A"], b.high["A"], b.low["B"], b.high["B"], kind))
+                .collect()
         };
-        // no linearity samples are drawn (0 of them): the generator is never used
-        let mut unused = Rng::new(cfg.seed, 0x1a9_0002);
-        averaged_matrix(p, &c, &mut unused, 0).0
-    };
-    let fam = MultiAffine::interpolate(2, matrix_at);
-    let (lo, hi) = ([-3.0, -3.0], [5.0, 5.0]);
-    let test_pts: Vec<Vec<f64>> = (0..cfg.pick(50, 10))
-        .map(|_| vec![rng.range(lo[0], hi[0]), rng.range(lo[1], hi[1])])
-        .collect();
-    let fit_residual = fam.max_residual(matrix_at, &test_pts);
-    // Six halvings resolve the boundary strip to 1/64 of the rectangle (about 9 s); five to
-    // 1/32 (about 4 s).
-    let depth = cfg.pick(5, 4);
-    let sub = gain::subdivide(&fam, &lo, &hi, depth)?;
-    let boundary = gain::boundary_points(&fam, lo, hi, cfg.pick(64, 16), 30);
-    let grid = cfg.pick(81, 21);
-    let cells: Vec<bool> =
-        crate::sweep::map_cells(cfg, "gain-region.averaged/exact-grid", grid * grid, |c| {
-            let (i, j) = (c / grid, c % grid);
-            let k = [
-                lo[0] + (hi[0] - lo[0]) * i as f64 / (grid - 1) as f64,
-                lo[1] + (hi[1] - lo[1]) * j as f64 / (grid - 1) as f64,
-            ];
-            gain::stable_at(&fam, &k)
-        });
-    let stable = cells.iter().filter(|&&s| s).count();
-    let count = |kind: RegionKind| sub.boxes.iter().filter(|b| b.kind == kind).count();
+    let mut boxes = kind_boxes(&g.boxes, RegionKind::Certified);
+    boxes.extend(kind_boxes(&g.rejected, RegionKind::Rejected));
+    boxes.extend(kind_boxes(&g.undecided, RegionKind::Undecided));
+    let paper_constants_certified = g.boxes.iter().any(|b| {
+        (b.low["A"]..=b.high["A"]).contains(&printed::AMPLITUDE)
+            && (b.low["B"]..=b.high["B"]).contains(&printed::BETA_GAIN)
+    });
     let evidence = json!({
         "parameters": ["A (amplitude constant of alpha_d)", "B (constant of beta_d)"],
         "fixed": { "K (feedback constant of alpha_d)": feedback },
-        "rectangle": { "low": lo, "high": hi },
-        "multiaffine_fit_max_residual": fit_residual,
-        "max_depth": depth,
-        "sdps_solved": sub.sdps,
-        "boxes_certified": count(RegionKind::Certified),
-        "boxes_rejected": count(RegionKind::Rejected),
-        "boxes_undecided": count(RegionKind::Undecided),
-        "certified_fraction": sub.certified_fraction,
-        "exact_grid_points": grid * grid,
-        "exact_stable_fraction": stable as f64 / (grid * grid) as f64,
-        "boundary_points": boundary.len(),
-        "paper_constants_certified": sub.boxes.iter().any(|b| b.kind == RegionKind::Certified
-            && b.lo[0] <= printed::AMPLITUDE && printed::AMPLITUDE <= b.hi[0]
-            && b.lo[1] <= printed::BETA_GAIN && printed::BETA_GAIN <= b.hi[1]),
+        "rectangle": { "low": [lo, lo], "high": [hi, hi] },
+        "method": g.method,
+        "boxes_certified": g.boxes.len(),
+        "boxes_rejected": g.rejected.len(),
+        "boxes_undecided": g.undecided.len(),
+        "boxes": g.boxes,
+        "certified_fraction": g.certified_fraction,
+        "exact_grid_points": g.cells.len(),
+        "exact_stable_fraction": g.stable_fraction,
+        "boundary_points": g.boundary.len(),
+        "paper_constants_certified": paper_constants_certified,
     });
     let summary = format!(
-        "averaged law with constants (A, K={feedback}, B) in place of 2: {:.1}% of [{}, {}]^2 \
+        "averaged law with constants (A, K={feedback}, B) in place of 2: {:.1}% of [{lo}, {hi}]^2 \
          certified by common quadratic Lyapunov functions on {} boxes; exact (Routh-Hurwitz) \
-         stable fraction on a {grid}x{grid} grid {:.1}%",
-        100.0 * sub.certified_fraction,
-        lo[0],
-        hi[0],
-        count(RegionKind::Certified),
-        100.0 * stable as f64 / (grid * grid) as f64
+         stable fraction on a grid of {} points {:.1}%",
+        100.0 * g.certified_fraction,
+        g.boxes.len(),
+        g.cells.len(),
+        100.0 * g.stable_fraction
     );
     let fig_name = "gain-region-averaged".to_string();
     let details = vec![
         para(
             "The three constants 2 of the law (5) become A (dither amplitude in alpha_d), K \
-             (feedback on y + y1 in alpha_d) and B (in beta_d); K stays 2. The averaged matrix \
-             depends multi-affinely on (A, B) (a product A B appears), interpolated on the unit \
-             square and checked at random parameters.",
+             (feedback on y + y1 in alpha_d) and B (in beta_d); K stays 2. The reduced loop (7) with \
+             these constants as parameters goes through the generic gain-region analysis of an \
+             averaged loop:",
         ),
         display(
             "\\alpha_d = A m \\rho \\sin(t/\\varepsilon) - K m (y + y_1), \\quad \\beta_d = -B \\frac{\\sin(t/\\varepsilon)}{\\rho}(x + x_1)",
         ),
+        para(format!("Method: {}.", g.method)),
         para(
-            "For multi-affine dependence the Lyapunov derivative is multi-affine in the parameters for \
-             fixed P and x, so a common P, validated exactly at the four vertices, certifies the \
-             whole box. Boxes are halved until certified, until every vertex and the centre is \
-             exactly unstable (rejected), or down to the finest level (undecided). Boxes touching the \
-             exact boundary can never be certified: a certificate needs strict stability on the \
-             closed box.",
+            "Boxes are halved until certified, until every vertex and the centre is exactly \
+             unstable (rejected), or down to the finest level (undecided). Boxes touching the exact \
+             boundary can never be certified: a certificate needs strict stability on the closed box.",
         ),
         Block::Figure(fig_name.clone()),
     ];
@@ -344,15 +330,11 @@ fn gain_region(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::Result<(A
         title: "Averaged system: certified gain boxes and exact stability boundary".into(),
         x_label: "A (amplitude constant) [-]".into(),
         y_label: "B (beta_d constant) [-]".into(),
-        boxes: sub
-            .boxes
-            .iter()
-            .map(|b| (b.lo[0], b.hi[0], b.lo[1], b.hi[1], b.kind))
-            .collect(),
+        boxes,
         curves: vec![
             Series {
                 label: "exact boundary (Routh-Hurwitz)".into(),
-                points: boundary,
+                points: g.boundary.iter().map(|b| (b[0], b[1])).collect(),
                 style: SeriesStyle::Points,
             },
             Series {
@@ -364,11 +346,10 @@ fn gain_region(p: &X4Params, cfg: &RunConfig, rng: &mut Rng) -> crate::Result<(A
     };
     let fig = Figure {
         name: fig_name,
-        caption: format!(
-            "Boxes of (A, B) certified by one exactly validated quadratic Lyapunov function each \
-             (green), rejected (all vertices and centre exactly unstable) or undecided after {depth} \
-             halvings; points: the exact boundary of the averaged system's stability region."
-        ),
+        caption: "Boxes of (A, B) certified by one exactly validated quadratic Lyapunov function each \
+             (green), rejected (all vertices and centre exactly unstable) or undecided at the finest \
+             level; points: the exact boundary of the averaged system's stability region."
+            .into(),
         plot: Plot::Regions(plot),
     };
     Ok((
@@ -390,13 +371,10 @@ mod tests {
     fn derived_averaged_matrix_is_linear_and_block_diagonal() {
         // Hand derivation: sin^2 averages to 1/2, sin to 0, so the x-block is
         // [[0,1],[-A B/2, -A B/2]] and the y-block [[0,1],[-K,-K]].
-        let c = LawConstants {
-            amplitude: 3.0,
-            feedback: 1.5,
-            beta_gain: 0.5,
-        };
+        let mut cl = averaged_loop(&X4Params::default());
+        cl.nominal = vec![1.0, 3.0, 1.5, 0.5];
         let mut rng = Rng::new(1, 0);
-        let (a, dev) = averaged_matrix(&X4Params::default(), &c, &mut rng, 20);
+        let (a, dev) = averaged_matrix(&cl, &cl.nominal, &mut rng, 20).unwrap();
         assert!(dev < LINEARITY_TOL, "{dev}");
         let want = DMatrix::from_row_slice(
             4,
@@ -420,8 +398,10 @@ mod tests {
         assert_eq!(ev["validated"], json!(true));
         let region = &part.analyses[1].evidence;
         assert!(region["certified_fraction"].as_f64().unwrap() > 0.2);
-        // Exact region (hand derivation): A B > 0, i.e. two quadrants of [-3,5]^2: 34/64 of it.
+        // Exact region (hand derivation): A B > 0 (two quadrants of [-3,5]^2, 34/64 of its
+        // area). The quick grid is -3, -2, ..., 5 on each axis: 3 x 3 + 5 x 5 = 34 of its 81
+        // points have A B > 0 (the axes A = 0, B = 0 are on the boundary, not stable).
         let f = region["exact_stable_fraction"].as_f64().unwrap();
-        assert!((f - 34.0 / 64.0).abs() < 0.1, "{f}");
+        assert!((f - 34.0 / 81.0).abs() < 1e-12, "{f}");
     }
 }

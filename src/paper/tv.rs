@@ -970,7 +970,8 @@ fn averaged_hurwitz(cfg: &RunConfig) -> crate::Result<Claim> {
     };
     // the generic averaged.hurwitz analysis on the reduced loop (7): the Jacobian of the
     // average at the origin (the loop is not differentiable there, so evaluated around it)
-    let generic = an::averaged(&reduced_loop(true), &[EPS]);
+    let red7 = reduced_loop(true);
+    let generic = an::averaged(&red7, &red7.nominal);
     let Ok(avg) = &generic else {
         let why = generic.err().unwrap_or_default();
         return Ok(claim(
@@ -1092,34 +1093,10 @@ fn full_loop() -> ClosedLoop {
     law(K1, K2, EPS).closed_loop_system()
 }
 
-/// A reduced loop (alpha = alpha_d, beta = beta_d: the small-angle (7), or with the true sin,
-/// cos of (3)) as a 4-state [`ClosedLoop`] with parameter `eps`: the phase variable of
-/// [`TvLaw::reduced_symbolic`] becomes `sin(t/eps)`.
+/// A reduced loop of (3)+(5) as a 4-state [`ClosedLoop`] ([`TvLaw::reduced_loop`]; parameters
+/// `(eps, A, K, B)`).
 fn reduced_loop(small_angle: bool) -> ClosedLoop {
-    let e = law(K1, K2, EPS).reduced_symbolic(&LawConstants::LAW_5, small_angle);
-    // in a 4-state loop Var(4) is time and Var(5) the parameter eps (simultaneous substitution)
-    let s = crate::scalar::Scalar::sin(&(Expr::var(4) / Expr::var(5)));
-    let field = e
-        .iter()
-        .map(|f| f.substitute(&[(PHASE_VAR, s.clone())]))
-        .collect();
-    let name = if small_angle {
-        "reduced loop (7)"
-    } else {
-        "exact reduced loop"
-    };
-    let mut cl = ClosedLoop::new(
-        name,
-        POS.iter().map(|s| s.to_string()).collect(),
-        vec!["eps".into()],
-        vec![EPS],
-        field,
-        vec![0.0; 4],
-    );
-    cl.period = Some(Expr::cst(2.0 * std::f64::consts::PI) * Expr::var(5));
-    cl.small = Some(0);
-    cl.weights = Some(vec![1.0; 4]);
-    cl
+    law(K1, K2, EPS).reduced_loop(small_angle)
 }
 
 /// Time covered by a contraction test at gains with smallest `k_min` (see [`periods_for`]).
@@ -1305,11 +1282,8 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
             let f = |c: &ClosedLoop, p: &[f64], zb: &[f64]| {
                 factor(c, p, zb, n_pts, cfg.seed, k_min).map(|r| r.factor_per_period)
             };
-            (
-                f(cl, &[K1, K2, e], &zb),
-                f(&red[0], &[e], &[0.0; 4]),
-                f(&red[1], &[e], &[0.0; 4]),
-            )
+            let r = |c: &ClosedLoop| f(c, &c.params_with(0, e), &[0.0; 4]);
+            (f(cl, &[K1, K2, e], &zb), r(&red[0]), r(&red[1]))
         },
     );
     let full: Vec<Option<f64>> = cells.iter().map(|c| c.0).collect();

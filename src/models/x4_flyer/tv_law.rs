@@ -107,7 +107,15 @@ impl TvLaw {
     /// [`Scalar::compare`] and [`Scalar::select`]: an expression keeps both branches as
     /// `if(rho^2 > 0, ..)`, as the model file `models/x4-tv-loop.toml` does).
     pub fn desired_at_phase<S: Scalar>(&self, c: &LawConstants, p: &[S; 4], s: S) -> (S, S) {
-        let m = self.params.mass_kg;
+        let k = [c.amplitude, c.feedback, c.beta_gain].map(S::cst);
+        self.desired_with_constants(&k, p, s)
+    }
+
+    /// [`TvLaw::desired_at_phase`] with the constants `(A, K, B)` themselves scalars (so that
+    /// they can be variables of an expression: parameters of a [`ClosedLoop`]).
+    pub fn desired_with_constants<S: Scalar>(&self, k: &[S; 3], p: &[S; 4], s: S) -> (S, S) {
+        let m = S::cst(self.params.mass_kg);
+        let [amp, fb, bg] = k.clone();
         let [x, x1, y, y1] = p.clone();
         let rho2 = x.clone() * x.clone()
             + x1.clone() * x1.clone()
@@ -117,13 +125,8 @@ impl TvLaw {
         // symbolic closed loop ([`TvLaw::closed_loop_system`]) carries it too
         let positive = S::compare(CmpOp::Gt, &rho2, &S::cst(0.0));
         let rho = S::select(&positive, rho2.sqrt(), S::cst(0.0));
-        let alpha_d =
-            rho.clone() * s.clone() * S::cst(c.amplitude * m) - (y + y1) * S::cst(c.feedback * m);
-        let beta_d = S::select(
-            &positive,
-            -(s * (x + x1)) * S::cst(c.beta_gain) / rho,
-            S::cst(0.0),
-        );
+        let alpha_d = rho.clone() * s.clone() * amp * m.clone() - (y + y1) * fb * m;
+        let beta_d = S::select(&positive, -(s * (x + x1)) * bg / rho, S::cst(0.0));
         (alpha_d, beta_d)
     }
 
@@ -204,6 +207,49 @@ impl TvLaw {
         cl
     }
 
+    /// A reduced loop (alpha = alpha_d, beta = beta_d; the small-angle (7) or with the true sin,
+    /// cos of (3)) as a 4-state [`ClosedLoop`]: states `(x, x1, y, y1)`, parameters
+    /// `(eps, A, K, B)` (the constants of [`LawConstants`] as variables, nominal
+    /// [`LawConstants::LAW_5`] and this law's `eps`), the phase of
+    /// [`TvLaw::reduced_symbolic_with`] replaced by `sin(t/eps)`, period `2 pi eps`, dilation
+    /// weights `(1, 1, 1, 1)`. Only the regular branch (`rho > 0`) is kept (see
+    /// [`TvLaw::reduced_symbolic`]).
+    pub fn reduced_loop(&self, small_angle: bool) -> ClosedLoop {
+        // a 4-state loop: Var(4) is time, Var(5..9) the parameters (eps, A, K, B)
+        let k = [Expr::var(6), Expr::var(7), Expr::var(8)];
+        let e = self.reduced_symbolic_with(&k, small_angle);
+        let s = (Expr::var(4) / Expr::var(5)).sin();
+        // simultaneous: the phase variable is Var(4), which is time in the loop
+        let field = e
+            .iter()
+            .map(|f| f.substitute(&[(PHASE_VAR, s.clone())]))
+            .collect();
+        let c = LawConstants::LAW_5;
+        let name = if small_angle {
+            "reduced loop (7), small angle"
+        } else {
+            "exact reduced loop"
+        };
+        let mut cl = ClosedLoop::new(
+            name,
+            ["x", "x1", "y", "y1"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            ["eps", "A", "K", "B"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            vec![self.eps, c.amplitude, c.feedback, c.beta_gain],
+            field,
+            vec![0.0; 4],
+        );
+        cl.period = Some(Expr::cst(2.0 * std::f64::consts::PI) * Expr::var(5));
+        cl.small = Some(0);
+        cl.weights = Some(vec![1.0; 4]);
+        cl
+    }
+
     /// The exact reduced loop: (3) with `alpha = alpha_d`, `beta = beta_d` (true sin, cos).
     pub fn reduced_true<T: DualNum<Primitive = f64> + Copy>(
         &self,
@@ -262,12 +308,19 @@ impl TvLaw {
     /// ([`Expr::substitute_where_conditions_hold`]), so that the phase coefficients and their
     /// canonical forms are those of the regular part.
     pub fn reduced_symbolic(&self, c: &LawConstants, small_angle: bool) -> Vec<Expr> {
+        let k = [c.amplitude, c.feedback, c.beta_gain].map(Expr::cst);
+        self.reduced_symbolic_with(&k, small_angle)
+    }
+
+    /// [`TvLaw::reduced_symbolic`] with the constants `(A, K, B)` as expressions (e.g.
+    /// variables, to make them parameters of a closed loop).
+    pub fn reduced_symbolic_with(&self, k: &[Expr; 3], small_angle: bool) -> Vec<Expr> {
         let xs = Expr::vars(0, 6);
         let zero = [Expr::zero(), Expr::zero()];
         let f = augmented(&self.params, &xs, &zero);
         let beta0 = [(5, Expr::zero())];
         let p: [Expr; 4] = std::array::from_fn(Expr::var);
-        let (ad, bd) = self.desired_at_phase(c, &p, Expr::var(PHASE_VAR));
+        let (ad, bd) = self.desired_with_constants(k, &p, Expr::var(PHASE_VAR));
         let (ad, bd) = (
             ad.substitute_where_conditions_hold(&[]),
             bd.substitute_where_conditions_hold(&[]),
