@@ -270,6 +270,44 @@ fn interval_certificates_for_a_non_multi_affine_family() {
     assert!(lin.method.contains("is multi-affine"), "{}", lin.method);
 }
 
+/// An averaged family that is not multi-affine (k1 enters squared): boxes certified by the
+/// interval enclosure of the exact average; by hand the averaged region is k1^2 > 1, k2 > 0,
+/// 4/9 of [0, 3] x [-1, 2] (models/averaged-nonaffine-gains.toml). Every certified box must lie
+/// inside it and together they must cover most of it; the grid fraction is the hand count.
+#[test]
+fn interval_certificates_for_a_non_multi_affine_averaged_family() {
+    let cl = model("averaged-nonaffine-gains");
+    let g = gain_region(&cl, GainFamily::Averaged, &RunConfig::default())
+        .unwrap()
+        .unwrap();
+    assert!(g.certified, "{}", g.method);
+    assert!(g.method.contains("exact average"), "{}", g.method);
+    for b in &g.boxes {
+        assert!(
+            b.low["k1"] > 1.0 && b.low["k2"] > 0.0,
+            "box {b:?} leaves the region"
+        );
+    }
+    assert!(
+        g.certified_fraction > 0.3 && g.certified_fraction < 4.0 / 9.0,
+        "{}",
+        g.certified_fraction
+    );
+    // the averaged matrix at a grid point against the hand average
+    let p = cl.params_with_gains(&[2.0, 1.0]);
+    let a = an::averaged(&cl, &p).unwrap();
+    let want = [[0.0, 1.0], [-3.0, -1.5]];
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!(
+                (a.spectrum.a[i][j] - want[i][j]).abs() < 1e-12,
+                "{:?}",
+                a.spectrum.a
+            );
+        }
+    }
+}
+
 #[test]
 fn backstepping_law_with_der_and_its_linearization() {
     let cl = model("backstepping");

@@ -321,7 +321,7 @@ fn unreadable_and_non_utf8_files_are_input_errors() {
     );
 }
 
-const ALL_MODELS: [&str; 24] = [
+const ALL_MODELS: [&str; 25] = [
     "chain-flat",
     "pvtol-flat",
     "kinematic-car-flat",
@@ -332,6 +332,7 @@ const ALL_MODELS: [&str; 24] = [
     "x4-tv-loop",
     "x4-flat",
     "nonaffine-gains",
+    "averaged-nonaffine-gains",
     "x4-augmented",
     "unicycle",
     "brockett-integrator",

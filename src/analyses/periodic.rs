@@ -724,9 +724,18 @@ pub fn gain_region(
             "{what} is not multi-affine in the gains (vertex interpolation residual {residual:.1e}), so gain-vertex certificates would not be sound; instead each box of gains gets an enclosure of every entry of the linearization by interval arithmetic (outward rounding) on its symbolic Jacobian, and is certified by one quadratic Lyapunov matrix P validated exactly (rational arithmetic) at every vertex of that interval matrix (the Lyapunov derivative is affine in each entry); boxes are halved up to {depth} times ({} SDPs); the grid is decided exactly by Routh-Hurwitz",
             sub.sdps
         );
+    } else if differentiable_at_eq(cl, &cl.nominal).is_ok() {
+        let depth = cfg.pick(5, 3);
+        let sub = super::interval_gain::averaged_interval_boxes(cl, &low, &high, depth)?;
+        push_boxes(&mut out, &names, &sub);
+        out.method = format!(
+            "{what} is not multi-affine in the gains (vertex interpolation residual {residual:.1e}), so gain-vertex certificates would not be sound; instead each box of gains gets an enclosure of every entry of the exact average of dF/dx at x_e (not of a quadrature): one period cut into {} slices, on each the symbolic Jacobian evaluated in interval arithmetic (outward rounding) over the slice's times and the box's gains, the slice enclosures summed; the box is certified by one quadratic Lyapunov matrix P validated exactly (rational arithmetic) at every vertex of that interval matrix; boxes are halved up to {depth} times ({} SDPs); the grid is decided exactly by Routh-Hurwitz on the trapezoidal average",
+            super::interval_gain::AVERAGE_SLICES,
+            sub.sdps
+        );
     } else {
         out.method = format!(
-            "{what} is not multi-affine in the gains (vertex interpolation residual {residual:.1e}), and the average has no symbolic form to enclose over a box, so no box is certified; the grid is decided exactly by Routh-Hurwitz at each grid point only"
+            "{what} is not multi-affine in the gains (vertex interpolation residual {residual:.1e}), and the field is not differentiable at x_e, so its Jacobian has no enclosure there and no box is certified; the grid is decided exactly by Routh-Hurwitz at each grid point only"
         );
     }
     Ok(Some(out))
