@@ -251,13 +251,7 @@ pub fn worst_ratio(
 ) -> Result<Contraction, String> {
     let period = cl.period_at(p).ok_or("the loop has no period")?;
     let periods = ((horizon / period).ceil() as usize).max(CONTRACTION_MIN_PERIODS);
-    let opts = crate::sim::Options {
-        method: crate::sim::Method::Dop853,
-        rtol: 1e-9,
-        atol: 1e-12,
-        dense: false,
-        ..Default::default()
-    };
+    let opts = super::periodic::simulation_options();
     let n = cl.n();
     let mut rng = Rng::new(seed, CONTRACTION_STREAM);
     let shift: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();

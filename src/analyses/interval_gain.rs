@@ -29,14 +29,7 @@ impl IntervalFamily for LoopFamily<'_> {
         let n = cl.n();
         // layout: states, time, parameters (module docs of crate::closed_loop)
         let vars = interval_vars(cl, Interval::point(0.0), lo, hi);
-        let e: Vec<Interval> = cl.jacobian_tape().eval::<Interval>(&vars);
-        if e.iter().any(|i| !(i.lo.is_finite() && i.hi.is_finite())) {
-            return None;
-        }
-        Some((
-            DMatrix::from_fn(n, n, |i, j| e[i * n + j].lo),
-            DMatrix::from_fn(n, n, |i, j| e[i * n + j].hi),
-        ))
+        bounds(&cl.jacobian_tape().eval::<Interval>(&vars), n)
     }
 
     fn at(&self, k: &[f64]) -> Option<DMatrix<f64>> {
@@ -52,6 +45,17 @@ impl IntervalFamily for LoopFamily<'_> {
 /// against the margins of the boxes that can be certified, at 512 interval evaluations of the
 /// Jacobian per box.
 pub const AVERAGE_SLICES: usize = 512;
+
+/// The entrywise bounds of an `n x n` interval matrix (row-major), `None` where not finite.
+fn bounds(e: &[Interval], n: usize) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    if e.iter().any(|i| !(i.lo.is_finite() && i.hi.is_finite())) {
+        return None;
+    }
+    Some((
+        DMatrix::from_fn(n, n, |i, j| e[i * n + j].lo),
+        DMatrix::from_fn(n, n, |i, j| e[i * n + j].hi),
+    ))
+}
 
 /// The variables `(x_e, t, p)` with the gains of `cl` as the intervals `[lo, hi]`.
 fn interval_vars(cl: &ClosedLoop, t: Interval, lo: &[f64], hi: &[f64]) -> Vec<Interval> {
@@ -96,13 +100,7 @@ impl IntervalFamily for AveragedFamily<'_> {
             .into_iter()
             .map(|s| s / Interval::point(slices))
             .collect();
-        if e.iter().any(|i| !(i.lo.is_finite() && i.hi.is_finite())) {
-            return None;
-        }
-        Some((
-            DMatrix::from_fn(n, n, |i, j| e[i * n + j].lo),
-            DMatrix::from_fn(n, n, |i, j| e[i * n + j].hi),
-        ))
+        bounds(&e, n)
     }
 
     fn at(&self, k: &[f64]) -> Option<DMatrix<f64>> {

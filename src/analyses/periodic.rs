@@ -904,15 +904,21 @@ pub fn simulate(cl: &ClosedLoop, p: &[f64], x0: &[f64]) -> Trajectory {
     )
 }
 
-/// Simulate from `x0` over `[0, t1]` (DOP853, rtol 1e-9, atol 1e-12).
-pub fn simulate_for(cl: &ClosedLoop, p: &[f64], x0: &[f64], t1: f64) -> Trajectory {
-    let opts = crate::sim::Options {
+/// The integrator of the simulations and contraction tests: DOP853, rtol 1e-9, atol 1e-12
+/// (the tolerances of the paper's figures; states of order 1).
+pub fn simulation_options() -> crate::sim::Options {
+    crate::sim::Options {
         method: crate::sim::Method::Dop853,
         rtol: 1e-9,
         atol: 1e-12,
         dense: false,
         ..Default::default()
-    };
+    }
+}
+
+/// Simulate from `x0` over `[0, t1]` ([`simulation_options`]).
+pub fn simulate_for(cl: &ClosedLoop, p: &[f64], x0: &[f64], t1: f64) -> Trajectory {
+    let opts = simulation_options();
     let n = cl.n();
     let mut out = Trajectory {
         x0: x0.to_vec(),

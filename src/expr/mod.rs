@@ -436,6 +436,7 @@ impl Expr {
         if let Some(r) = memo.get(&self.id()) {
             return r.clone();
         }
+        let mut go = |e: &Expr| e.subst_memo(subs, then_only, memo);
         let r = match self.node() {
             Node::Const(_) => self.clone(),
             Node::Var(i) => subs
@@ -443,44 +444,18 @@ impl Expr {
                 .find(|(v, _)| v == i)
                 .map(|(_, e)| e.clone())
                 .unwrap_or_else(|| self.clone()),
-            Node::Add(a, b) => Expr::add(
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
-            Node::Sub(a, b) => Expr::sub(
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
-            Node::Mul(a, b) => Expr::mul(
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
-            Node::Div(a, b) => Expr::div(
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
-            Node::Pow(a, b) => Expr::pow(
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
-            Node::Atan2(a, b) => Expr::atan2(
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
-            Node::Neg(a) => Expr::neg(a.subst_memo(subs, then_only, memo)),
-            Node::Powi(a, n) => Expr::powi(a.subst_memo(subs, then_only, memo), *n),
-            Node::Func(f, a) => Expr::func(*f, a.subst_memo(subs, then_only, memo)),
-            Node::Cmp(op, a, b) => Expr::cmp(
-                *op,
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
-            Node::If(_, a, _) if then_only => a.subst_memo(subs, then_only, memo),
-            Node::If(c, a, b) => Expr::if_(
-                c.subst_memo(subs, then_only, memo),
-                a.subst_memo(subs, then_only, memo),
-                b.subst_memo(subs, then_only, memo),
-            ),
+            Node::Add(a, b) => Expr::add(go(a), go(b)),
+            Node::Sub(a, b) => Expr::sub(go(a), go(b)),
+            Node::Mul(a, b) => Expr::mul(go(a), go(b)),
+            Node::Div(a, b) => Expr::div(go(a), go(b)),
+            Node::Pow(a, b) => Expr::pow(go(a), go(b)),
+            Node::Atan2(a, b) => Expr::atan2(go(a), go(b)),
+            Node::Neg(a) => Expr::neg(go(a)),
+            Node::Powi(a, n) => Expr::powi(go(a), *n),
+            Node::Func(f, a) => Expr::func(*f, go(a)),
+            Node::Cmp(op, a, b) => Expr::cmp(*op, go(a), go(b)),
+            Node::If(_, a, _) if then_only => go(a),
+            Node::If(c, a, b) => Expr::if_(go(c), go(a), go(b)),
         };
         memo.insert(self.id(), r.clone());
         r
