@@ -297,13 +297,9 @@ fn interval_certificates_for_a_non_multi_affine_averaged_family() {
     let p = cl.params_with_gains(&[2.0, 1.0]);
     let a = an::averaged(&cl, &p).unwrap();
     let want = [[0.0, 1.0], [-3.0, -1.5]];
-    for i in 0..2 {
-        for j in 0..2 {
-            assert!(
-                (a.spectrum.a[i][j] - want[i][j]).abs() < 1e-12,
-                "{:?}",
-                a.spectrum.a
-            );
+    for (row, w) in a.spectrum.a.iter().zip(want) {
+        for (v, w) in row.iter().zip(w) {
+            assert!((v - w).abs() < 1e-12, "{:?}", a.spectrum.a);
         }
     }
 }
