@@ -7,7 +7,7 @@ use nlcheck::flat::flatmap::{FlatMap, check_flat_map};
 use nlcheck::flat::jet::Jet;
 use nlcheck::flat::reference::{PolynomialReference, RationalPointToPoint, Reference, derivatives};
 use nlcheck::flat::roots::{RootOptions, find_roots};
-use nlcheck::flat::tracking::{damped_inverse, eigenvalues, spectral_abscissa};
+use nlcheck::flat::tracking::damped_inverse;
 use nlcheck::models::x4_flyer::X4Params;
 use nlcheck::models::x4_flyer::tracking::{
     Branch, FlyerFlatMap, Gains, Law, ReferenceInputs, Tracker, lateral_bump_reference,
@@ -436,61 +436,6 @@ fn damped_inverse_is_the_inverse_without_damping() {
     assert!(d.amax() <= 1.0 + AD_TOL);
 }
 
-/// The printed law (12)+(14) on the model: hand derivation gives m Dx'' = nu_y, m Dy'' = nu_x,
-/// so the characteristic polynomial is s^4 - (k1x k1y s^2 + (k1x k2y + k1y k2x) s + k2x k2y)/m^2;
-/// the AD linearization of the simulated closed loop must have exactly these roots.
-#[test]
-fn printed_gain_on_model_has_the_hand_derived_spectrum() {
-    let p = X4Params::default();
-    let r = lateral_bump_reference(2.0, 10.0, 1.0).expect("reference");
-    let inputs = ReferenceInputs::new(p, &r, &[]);
-    let gains = Gains {
-        k1x: 2.0,
-        k2x: 1.0,
-        k1y: 1.5,
-        k2y: 0.7,
-    };
-    let tr = Tracker {
-        inputs,
-        law: Law::PrintedGainModelFeedforward,
-        gains,
-        delta: 0.0,
-    };
-    let (a, defect) = tr.error_linearization(3.3);
-    assert!(defect <= 1e-12, "{defect}");
-    let m2 = p.mass_kg * p.mass_kg;
-    let comp = nalgebra::DMatrix::from_row_slice(
-        4,
-        4,
-        &[
-            0.0,
-            1.0,
-            0.0,
-            0.0, //
-            0.0,
-            0.0,
-            1.0,
-            0.0, //
-            0.0,
-            0.0,
-            0.0,
-            1.0, //
-            gains.k2x * gains.k2y / m2,
-            (gains.k1x * gains.k2y + gains.k1y * gains.k2x) / m2,
-            gains.k1x * gains.k1y / m2,
-            0.0,
-        ],
-    );
-    let (got, want) = (eigenvalues(&a), eigenvalues(&comp));
-    for (g, w) in got.iter().zip(&want) {
-        assert!(
-            (g.0 - w.0).abs() <= 1e-8 && (g.1 - w.1).abs() <= 1e-8,
-            "{got:?} vs {want:?}"
-        );
-    }
-    assert!(spectral_abscissa(&a) > 0.0);
-}
-
 /// The corrected law converges on the model from small errors. With k1 = 2, k2 = 1 the exact
 /// linearization gives each axis e(t) = (e0 + (e0' + e0) t) e^{-t}, i.e. |e(T_f)| =
 /// 11 e^{-10} |e0| = 5.0e-4 |e0| at T_f = 10 s from a pure position error, and no overshoot.
@@ -522,14 +467,6 @@ fn corrected_law_converges_from_small_errors() {
         );
         assert!(run.max_error() <= 1.1 * n0, "{e0:?}: {}", run.max_error());
     }
-    // The same errors under the printed gain (12) grow (the test can fail).
-    let tr = Tracker {
-        law: Law::PrintedGainModelFeedforward,
-        ..tr
-    };
-    let run =
-        simulate_tracker(&tr, [0.05, 0.0, -0.05, 0.0], 200, 0.02, "test").expect("simulation");
-    assert!(run.final_error() > 1.0, "{}", run.final_error());
 }
 
 /// The exact flat inverse makes the error dynamics exactly linear, Delta'' = -k1 Delta' - k2 Delta,

@@ -427,3 +427,74 @@ fn paper_sections_5_6_from_the_model_file_match_the_paper_run() {
             .unwrap()
     );
 }
+
+/// The printed law (12)+(14) with the model's reference inputs, as a `[tracking]` law, on model
+/// (15): by hand, M (12) is the exchange matrix, so m Dx'' = nu_y, m Dy'' = nu_x and the
+/// characteristic polynomial is s^4 - (k1x k1y s^2 + (k1x k2y + k1y k2x) s + k2x k2y) / m^2.
+/// The generic linearization of the law at zero error (forward AD through the law's and the
+/// model's expressions) must have exactly these roots, and zero defect (the law reduces to the
+/// reference inputs at zero error); different gains per axis tell the axes apart.
+#[test]
+fn printed_gain_on_the_model_has_the_hand_derived_spectrum_on_the_generic_path() {
+    use nlcheck::flat::inversion::Prolongation;
+    use nlcheck::flat::model::{law_at_reference, reference_outcome, tracking_outcome};
+    use nlcheck::flat::tracking::{eigenvalues, spectral_abscissa};
+    let src = std::fs::read_to_string("models/x4-flat.toml").unwrap();
+    let law = r#"law = [
+  "u_r + cos(psi_r)*(-2*(x1 - X_r_d1) - 1*(x - X_r)) + sin(psi_r)*(-1.5*(y1 - Y_r_d1) - 0.7*(y - Y_r))",
+  "psi_r + (-sin(psi_r)*(-2*(x1 - X_r_d1) - 1*(x - X_r)) + cos(psi_r)*(-1.5*(y1 - Y_r_d1) - 0.7*(y - Y_r)))/u_r",
+]
+initial_errors"#;
+    let a = src.find("law = [").unwrap();
+    let b = src.find("initial_errors").unwrap();
+    let src = format!("{}{law}{}", &src[..a], &src[b + "initial_errors".len()..]);
+    let model = parse(&src, "x4-axes.toml").expect("valid model");
+    let sec = model.flat.as_ref().unwrap();
+    let sys = &model.system;
+    let p = Prolongation::new(sys, &sec.flat.outputs, 0).unwrap();
+    let (r, tr) = (
+        sec.reference.as_ref().unwrap(),
+        sec.tracking.as_ref().unwrap(),
+    );
+    let o = reference_outcome(sys, &p, r, 400, 0).unwrap();
+    let at = law_at_reference(sys, &p, r, tr, &o);
+    let l = at
+        .iter()
+        .find(|l| (l.t - 3.3).abs() < 1e-9)
+        .expect("grid time 3.3");
+    assert!(l.defect.iter().all(|d| d.abs() <= 1e-12), "{:?}", l.defect);
+    let (k1x, k2x, k1y, k2y, m2) = (2.0, 1.0, 1.5, 0.7, 4.0);
+    let comp = nalgebra::DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            0.0,
+            1.0,
+            0.0,
+            0.0, //
+            0.0,
+            0.0,
+            1.0,
+            0.0, //
+            0.0,
+            0.0,
+            0.0,
+            1.0, //
+            k2x * k2y / m2,
+            (k1x * k2y + k1y * k2x) / m2,
+            k1x * k1y / m2,
+            0.0,
+        ],
+    );
+    let (got, want) = (eigenvalues(&l.jacobian), eigenvalues(&comp));
+    for (g, w) in got.iter().zip(&want) {
+        assert!(
+            (g.0 - w.0).abs() <= 1e-8 && (g.1 - w.1).abs() <= 1e-8,
+            "{got:?} vs {want:?}"
+        );
+    }
+    assert!(spectral_abscissa(&l.jacobian) > 0.0);
+    // and the simulated errors grow (the test can fail): no run ends below its initial error
+    let to = tracking_outcome(sys, &p, r, tr, &o);
+    assert!(to.runs.iter().all(|run| run.final_norm > run.initial_norm));
+}

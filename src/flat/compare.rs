@@ -83,6 +83,42 @@ pub fn inverse(m: &[Vec<Expr>]) -> (ExprMatrix, Expr) {
     (inv, det)
 }
 
+/// The product `a b` of two matrices of expressions.
+pub fn product(a: &[Vec<Expr>], b: &[Vec<Expr>]) -> ExprMatrix {
+    a.iter()
+        .map(|row| {
+            (0..b.first().map_or(0, Vec::len))
+                .map(|j| {
+                    row.iter()
+                        .zip(b)
+                        .fold(Expr::zero(), |acc, (e, bk)| acc + e.clone() * bk[j].clone())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The transpose of a matrix of expressions.
+pub fn transpose(m: &[Vec<Expr>]) -> ExprMatrix {
+    (0..m.first().map_or(0, Vec::len))
+        .map(|j| m.iter().map(|row| row[j].clone()).collect())
+        .collect()
+}
+
+/// The damped least-squares inverse `m^T (m m^T + delta^2 I)^-1` (the symbolic counterpart of
+/// [`crate::flat::tracking::damped_inverse`]); for `delta <= 0` the inverse `adj(m) / det(m)`.
+pub fn damped_inverse(m: &[Vec<Expr>], delta: f64) -> ExprMatrix {
+    if delta <= 0.0 {
+        return inverse(m).0;
+    }
+    let mt = transpose(m);
+    let mut g = product(m, &mt);
+    for (i, row) in g.iter_mut().enumerate() {
+        row[i] = row[i].clone() + Expr::cst(delta * delta);
+    }
+    product(&mt, &inverse(&g).0)
+}
+
 /// The input `Var(input)` that makes row `f_row` of a model equal `target`, when the row is
 /// affine in that input (its second symbolic derivative folds to zero and its first does not):
 /// `(target - f_row|_{input = 0}) / (d f_row / d input)`. `None` when the row is not affine in
@@ -201,6 +237,28 @@ mod tests {
         assert!((det.eval(&at) - 1.7).abs() < 1e-14);
         let prod = CompiledMatrix::new(&m).eval(&at) * CompiledMatrix::new(&inv).eval(&at);
         assert!((prod - DMatrix::<f64>::identity(2, 2)).amax() < 1e-14);
+    }
+
+    /// The symbolic damped inverse equals the numeric one of `crate::flat::tracking` at a
+    /// point (both are `m^T (m m^T + delta^2 I)^-1`), also at a singular matrix, where it stays
+    /// bounded by `1 / (2 delta)`; without damping it is the inverse.
+    #[test]
+    fn symbolic_damped_inverse_matches_the_numeric_one() {
+        let m = vec![
+            vec![v(0).cos(), -(v(1) * v(0).sin())],
+            vec![v(0).sin(), v(1) * v(0).cos()],
+        ];
+        for (at, delta) in [([0.4, 1.7], 0.3), ([0.4, 0.0], 0.3), ([1.1, -0.6], 0.0)] {
+            let num = CompiledMatrix::new(&m).eval(&at);
+            let want = crate::flat::tracking::damped_inverse(&num, delta).expect("inverse");
+            let got = CompiledMatrix::new(&damped_inverse(&m, delta)).eval(&at);
+            assert!((&got - &want).amax() < 1e-14, "{got} vs {want}");
+            if delta > 0.0 {
+                assert!(got.amax() <= 1.0 / (2.0 * delta) + 1e-14);
+            }
+        }
+        let t = transpose(&m);
+        assert!(t[0][1].ptr_eq(&m[1][0]) && t[1][0].ptr_eq(&m[0][1]));
     }
 
     #[test]

@@ -19,12 +19,14 @@
 //!   of the reference inputs with the crate's integrator.
 //! - [`tracking_outcome`]: the closed loop with the law, from each initial error.
 
+use nalgebra::DMatrix;
+use num_dual::Dual64;
 use serde::Serialize;
 
 use super::FlatError;
 use super::inversion::{NoConvergence, Prolongation, RANK_REL_TOL, Solution, generic_point};
 use super::jet::Jet;
-use super::tracking::simulate;
+use super::tracking::{jacobian_of, simulate};
 use crate::expr::{Expr, Tape};
 use crate::model_file::flat::{
     FlatSpec, MAX_DERIVATIVE, Parametrization, ReferenceSpec, TrackingSpec,
@@ -841,6 +843,74 @@ fn replay(
     }
 }
 
+/// The variables of a tracking law (the layout of
+/// [`crate::model_file::flat::tracking_scope_names`]): the states `x`, time, the reference
+/// output jet `y` (`p` outputs, padded with zeros to [`MAX_DERIVATIVE`]), and the reference
+/// states and inputs `zr = (x_r, u_r)`.
+pub fn law_variables<S: Scalar>(x: &[S], t: f64, y: &[f64], zr: &[f64], p: usize) -> Vec<S> {
+    let mut vars: Vec<S> = x.to_vec();
+    vars.push(S::cst(t));
+    let mut jv = vec![0.0; (MAX_DERIVATIVE + 1) * p];
+    let len = y.len().min(jv.len());
+    jv[..len].copy_from_slice(&y[..len]);
+    vars.extend(jv.into_iter().map(S::cst));
+    vars.extend(zr.iter().map(|v| S::cst(*v)));
+    vars
+}
+
+/// A tracking law at zero error along the reference, at one grid time.
+#[derive(Clone, Debug)]
+pub struct LawAtReference {
+    pub t: f64,
+    /// `f(x_r, law(x_r)) - f(x_r, u_r)` per state: zero iff the reference solves the closed
+    /// loop at `t` (`f(x_r, u_r) = x_r'` by the inversion).
+    pub defect: Vec<f64>,
+    /// `A(t) = d/de f(x_r + e, law(x_r + e)) at e = 0` (forward AD through the law's and the
+    /// model's expressions): the linearized error dynamics `e' = A(t) e`.
+    pub jacobian: DMatrix<f64>,
+}
+
+/// The law of `tr` at zero error at every grid time of `reference` (the reference inputs of
+/// the grid inversion, no Newton solve): defect and linearized error dynamics.
+pub fn law_at_reference(
+    sys: &System,
+    p: &Prolongation,
+    r: &ReferenceSpec,
+    tr: &TrackingSpec,
+    reference: &ReferenceOutcome,
+) -> Vec<LawAtReference> {
+    let (n, m) = (sys.n(), sys.m());
+    let ref_tape = Tape::compile(&r.outputs);
+    let law = Tape::compile(&tr.law);
+    let jorder = tr.order.max(p.order());
+    reference
+        .times
+        .iter()
+        .zip(&reference.unknowns)
+        .map(|(&t, z)| {
+            let y = reference_jet(&ref_tape, t, jorder);
+            let zr = &z[..n + m];
+            let xr = &z[..n];
+            let u = law.eval::<f64>(&law_variables(xr, t, &y, zr, m));
+            let f = sys.eval(xr, &u);
+            let fr = sys.eval(xr, &z[n..n + m]);
+            let jacobian = jacobian_of(
+                |e: &[Dual64]| {
+                    let x: Vec<Dual64> = e.iter().zip(xr).map(|(a, b)| *a + *b).collect();
+                    let u = law.eval::<Dual64>(&law_variables(&x, t, &y, zr, m));
+                    sys.eval(&x, &u)
+                },
+                &vec![0.0; n],
+            );
+            LawAtReference {
+                t,
+                defect: f.iter().zip(&fr).map(|(a, b)| a - b).collect(),
+                jacobian,
+            }
+        })
+        .collect()
+}
+
 /// One tracking run.
 #[derive(Clone, Debug, Serialize)]
 pub struct TrackingRun {
@@ -857,6 +927,11 @@ pub struct TrackingRun {
     /// `(t, scaled error norm)` for the figure.
     #[serde(skip)]
     pub history: Vec<(f64, f64)>,
+    /// The simulated states and the law's inputs at the grid times reached (for figures).
+    #[serde(skip)]
+    pub states: Vec<Vec<f64>>,
+    #[serde(skip)]
+    pub inputs: Vec<Vec<f64>>,
 }
 
 /// What [`tracking_outcome`] found.
@@ -883,22 +958,15 @@ pub fn tracking_outcome(
     let times = &reference.times;
     let zs = &reference.unknowns;
     let jorder = tr.order.max(p.order());
-    let rhs = |t: f64, x: &[f64]| -> Vec<f64> {
+    let law_input = |x: &[f64], t: f64| -> Vec<f64> {
         let zr = match invert_at(p, &ref_tape, times, zs, t) {
             Ok(s) => s.z,
             Err(_) => zs[nearest(times, t)].clone(),
         };
         let y = reference_jet(&ref_tape, t, jorder);
-        let mut vars: Vec<f64> = x.to_vec();
-        vars.push(t);
-        let mut jv = vec![0.0; (MAX_DERIVATIVE + 1) * m];
-        let len = y.len().min(jv.len());
-        jv[..len].copy_from_slice(&y[..len]);
-        vars.extend(jv);
-        vars.extend_from_slice(&zr[..n + m]);
-        let u = law.eval::<f64>(&vars);
-        sys.eval(x, &u)
+        law.eval::<f64>(&law_variables(x, t, &y, &zr[..n + m], m))
     };
+    let rhs = |t: f64, x: &[f64]| -> Vec<f64> { sys.eval(x, &law_input(x, t)) };
     let scales: Vec<f64> = {
         let sp = spans(&reference.states, n);
         (0..n)
@@ -963,6 +1031,11 @@ pub fn tracking_outcome(
                 .map(|(a, b)| a - b)
                 .collect();
             let final_norm = norm(&final_error);
+            let inputs: Vec<Vec<f64>> = xs
+                .iter()
+                .enumerate()
+                .map(|(k, x)| law_input(x, times[k]))
+                .collect();
             let left = error.is_some() || k + 1 < times.len();
             TrackingRun {
                 initial_error: e0.clone(),
@@ -987,6 +1060,8 @@ pub fn tracking_outcome(
                 }),
                 error,
                 history,
+                states: xs,
+                inputs,
             }
         })
         .collect();

@@ -122,7 +122,7 @@ pub fn tracking_scope_names(
 }
 
 /// Highest derivative order used among jet variables starting at `offset` (`p` per order).
-fn used_order(exprs: &[Expr], offset: usize, p: usize) -> usize {
+pub fn used_order(exprs: &[Expr], offset: usize, p: usize) -> usize {
     let mut order = 0;
     for k in 0..=MAX_DERIVATIVE {
         for i in 0..p {

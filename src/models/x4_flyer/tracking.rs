@@ -1,9 +1,10 @@
 //! Tracking of a reference `(x^r, y^r)` by the flyer's translational model (15), Sec. 5 of the
-//! paper: the flat parametrization derived from the model, the printed law (11)-(16) and the law
-//! rebuilt from the model's own Jacobian, and the yaw-torque loop of the Remark on model (2).
-//!
-//! What the paper prints is transcribed in [`printed`]; everything else is derived from
-//! [`super::translational`] / [`super::planar`] by AD.
+//! paper, where the generic flat path (`crate::flat::model`) does not reach: the hand-derived
+//! flat map (a second method for the singular times of the generic inversion), the yaw-torque
+//! loop of the Remark on model (2) and the exact flat inverse. The printed laws and the
+//! corrected law go through the generic path (`crate::paper::flat`); the printed (16) as a
+//! candidate map ([`PrintedFlatMap`]) remains for the roots of its `u^r`. Everything here is
+//! derived from [`super::translational`] / [`super::planar`] by AD.
 
 use nalgebra::DMatrix;
 
@@ -15,40 +16,6 @@ use crate::flat::reference::{PolynomialReference, Reference, derivatives, jets};
 use crate::flat::roots::{Root, RootOptions};
 use crate::flat::tracking::{damped_inverse, input_jacobian, jacobian_of, simulate, wrap_angle};
 use crate::scalar::Scalar;
-
-/// What Sec. 5 prints, transcribed (hypotheses to test, never used as oracles).
-pub mod printed {
-    /// The matrix of (11): `m (Dx'', Dy'') = M (Du, Dpsi)`,
-    /// `M = [[cos psi, -u sin psi], [sin psi, u cos psi]]`.
-    pub fn jacobian_11(u: f64, psi: f64) -> [[f64; 2]; 2] {
-        [[psi.cos(), -u * psi.sin()], [psi.sin(), u * psi.cos()]]
-    }
-    /// The matrix of (12): `(Du, Dpsi) = L (nu_x, nu_y)`,
-    /// `L = (1/u) [[u cos psi, u sin psi], [-sin psi, cos psi]]`, with `1/u` replaced by
-    /// `recip_u` (so that callers can regularize it; the paper's is `1/u`).
-    pub fn law_12(recip_u: f64, psi: f64) -> [[f64; 2]; 2] {
-        [
-            [psi.cos(), psi.sin()],
-            [-psi.sin() * recip_u, psi.cos() * recip_u],
-        ]
-    }
-    /// (16): `u^r = sign * sqrt(x'^2 + y'^2)`, `psi^r = arctan(x' / y')` (first derivatives of the
-    /// reference; `sign` is the paper's `+-`).
-    pub fn reference_inputs_16(xd: f64, yd: f64, sign: f64) -> (f64, f64) {
-        (sign * (xd * xd + yd * yd).sqrt(), (xd / yd).atan())
-    }
-    /// Remark: `tau_psi^r = psi^r'` (first derivative).
-    pub fn yaw_torque_reference(psi_r_dot: f64, _psi_r_ddot: f64) -> f64 {
-        psi_r_dot
-    }
-    /// The yaw row of (10), `psi' = tau_psi` (first order), as the right-hand side of `psi'`.
-    pub fn yaw_equation_10<S: crate::scalar::Scalar>(tau: S) -> S {
-        tau
-    }
-    /// The boundary conditions listed under (17): `(order, value at 0, value at T_f)` with
-    /// the value as a multiple of `p_d`.
-    pub const BOUNDARY_17: [(usize, f64, f64); 3] = [(0, 0.0, 1.0), (1, 0.0, 0.0), (2, 0.0, 0.0)];
-}
 
 /// Gains of (14): `nu = -k1 Delta' - k2 Delta` per axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -237,19 +204,12 @@ impl<'a, R: Reference> ReferenceInputs<'a, R> {
     }
 }
 
-/// The tracking laws compared.
+/// The hand-written laws that the generic tracking path (`crate::flat::model`) does not cover:
+/// the AD-Jacobian law inside the Remark's yaw loop, and the exact flat inverse.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Law {
-    /// (16) with (12) and (14) exactly as printed (`u^r`, `psi^r` from first derivatives, no
-    /// mass), `1/u^r` regularized as `u^r/((u^r)^2 + delta^2)` because (16)'s `u^r` vanishes, and
-    /// `psi^r` by its one-sided limit where (16) is `0/0` ([`Tracker::printed_inputs`]).
-    Printed,
-    /// (12) and (14) as printed, with the model-derived reference inputs: isolates what (12)
-    /// does to the model.
-    PrintedGainModelFeedforward,
-    /// Rebuilt from the model: model-derived `u^r`, `psi^r`, and
-    /// `(Du, Dpsi) = m J^+ nu` with `J` the AD Jacobian of (15) in `(u, psi)` and `J^+` its damped
-    /// inverse (exact inverse for `delta = 0`).
+    /// Model-derived `u^r`, `psi^r`, and `(Du, Dpsi) = m J^+ nu` with `J` the AD Jacobian of (15)
+    /// in `(u, psi)` and `J^+` its damped inverse (exact inverse for `delta = 0`).
     Corrected,
     /// Exact inversion through the model's flat map (beyond the paper): with the desired
     /// acceleration `a_d = (x^r'', y^r'') + nu`, take `(u, psi)` with
@@ -262,8 +222,6 @@ pub enum Law {
 impl Law {
     pub fn name(self) -> &'static str {
         match self {
-            Law::Printed => "printed (12),(14),(16)",
-            Law::PrintedGainModelFeedforward => "printed (12) + model u^r, psi^r",
             Law::Corrected => "corrected (model Jacobian + flat map)",
             Law::FlatInverse => "exact flat inverse",
         }
@@ -288,22 +246,6 @@ impl<'a, R: Reference> Tracker<'a, R> {
         DMatrix::from_fn(2, 2, |i, k| p.mass_kg * j[(2 * i + 1, k)])
     }
 
-    /// The printed (16) `(u^r, psi^r)` at `t`. Where `arctan(x'/y')` is `0/0` (at rest, e.g. at
-    /// both ends of (17)) the printed formula is undefined; its one-sided limit, evaluated
-    /// `SINGULAR_OFFSET` `T_f` inside the interval, is used instead.
-    pub fn printed_inputs(&self, t: f64) -> (f64, f64) {
-        let d = derivatives(self.inputs.reference, t, 1);
-        let (ur, pr) = printed::reference_inputs_16(d[0][1], d[1][1], 1.0);
-        if pr.is_finite() {
-            return (ur, pr);
-        }
-        let tf = self.inputs.reference.t_final();
-        let off = SINGULAR_OFFSET * tf;
-        let tp = if t < 0.5 * tf { t + off } else { t - off };
-        let d = derivatives(self.inputs.reference, tp, 1);
-        (ur, printed::reference_inputs_16(d[0][1], d[1][1], 1.0).1)
-    }
-
     /// The control `(u, psi)` at time `t` and state `(x, x', y, y')`, generic over the scalar so
     /// the closed loop can be linearized by AD.
     pub fn control<S: Scalar>(&self, t: f64, s: &[S]) -> (S, S) {
@@ -322,24 +264,13 @@ impl<'a, R: Reference> Tracker<'a, R> {
             let u = m * (ax * psi.sin() + ay * psi.cos());
             return (u, psi);
         }
-        let recip = |u: f64| u / (u * u + self.delta * self.delta);
-        let (ur, pr, l) = match self.law {
-            Law::Printed => {
-                let (ur, pr) = self.printed_inputs(t);
-                (ur, pr, printed::law_12(recip(ur), pr))
-            }
-            Law::PrintedGainModelFeedforward => (r.u, r.psi, printed::law_12(recip(r.u), r.psi)),
-            Law::Corrected | Law::FlatInverse => {
-                let m = self.model_deviation_matrix(&r);
-                let k = damped_inverse(&m, self.delta)
-                    .unwrap_or_else(|| DMatrix::from_element(2, 2, f64::NAN))
-                    * self.inputs.params.mass_kg;
-                (r.u, r.psi, [[k[(0, 0)], k[(0, 1)]], [k[(1, 0)], k[(1, 1)]]])
-            }
-        };
-        let du = S::cst(l[0][0]) * nx.clone() + S::cst(l[0][1]) * ny.clone();
-        let dpsi = S::cst(l[1][0]) * nx + S::cst(l[1][1]) * ny;
-        (S::cst(ur) + du, S::cst(pr) + dpsi)
+        let m = self.model_deviation_matrix(&r);
+        let k = damped_inverse(&m, self.delta)
+            .unwrap_or_else(|| DMatrix::from_element(2, 2, f64::NAN))
+            * self.inputs.params.mass_kg;
+        let du = S::cst(k[(0, 0)]) * nx.clone() + S::cst(k[(0, 1)]) * ny.clone();
+        let dpsi = S::cst(k[(1, 0)]) * nx + S::cst(k[(1, 1)]) * ny;
+        (S::cst(r.u) + du, S::cst(r.psi) + dpsi)
     }
 
     /// Closed-loop right-hand side of (15).

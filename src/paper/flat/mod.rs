@@ -1,9 +1,12 @@
 //! Sections 5-6 of the paper: the flat parametrization of (15), the deviation Jacobian (11),
 //! the law (12)-(14), the reference inputs (16), the Remark's yaw torque and the reference (17).
 //!
-//! Every printed formula is transcribed in `crate::models::x4_flyer::tracking::printed` and
-//! compared with what the toolkit derives from the model `crate::models::x4_flyer::translational`
-//! (and `planar` for the yaw) by AD, root finding and simulation.
+//! Every printed formula is data in [`printed`] (expression strings in the model-file language
+//! where the generic path takes them) and is compared with what the toolkit derives from the
+//! model `crate::models::x4_flyer::translational` (and `planar` for the yaw) by AD, the
+//! symbolic engine, root finding and simulation. Sections 5-6 go through the generic flat path
+//! of a model file ([`crate::flat::model`], wired in [`generic`]): the substitution check of
+//! (16), the reference analysis of (17), and the tracking simulations.
 //!
 //! Numbers the paper leaves open, chosen here and stated in every claim's evidence:
 //! `p_d = 2 m`, `T_f = 10 s`, gains `k1 = 2 s^-1`, `k2 = 1 s^-2` on both axes (double pole at
@@ -19,14 +22,14 @@ use crate::flat::compare::{
     CompiledMatrix, ExprMatrix, adjugate, inverse as symbolic_inverse, is_integrator_of,
     latex_matrix, plain_matrix, second_order_error_matrix, solve_affine, symbolic_jacobian,
 };
-use crate::flat::flatmap::{check_flat_map, singular_points};
+use crate::flat::flatmap::singular_points;
 use crate::flat::reference::{PolynomialReference, RationalPointToPoint, Reference, derivatives};
 use crate::flat::roots::Root;
 use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa, wrap_angle};
 use crate::models::x4_flyer::tracking::{
-    Branch, ESCAPE_ERROR_M, FlyerFlatMap, Gains, Law, PrintedFlatMap, RefPoint, ReferenceInputs,
-    Run, Tracker, YawGains, lateral_bump_reference, min_thrust, printed, root_options,
-    simulate_tracker, simulate_yaw_loop,
+    Branch, FlyerFlatMap, Gains, Law, PrintedFlatMap, RefPoint, ReferenceInputs, Run, Tracker,
+    YawGains, lateral_bump_reference, min_thrust, root_options, simulate_tracker,
+    simulate_yaw_loop,
 };
 use crate::models::x4_flyer::{Translational, X4Params, planar, translational};
 use crate::results::{
@@ -34,6 +37,19 @@ use crate::results::{
     display, para, text,
 };
 use crate::rng::Rng;
+
+mod generic;
+mod printed;
+
+use crate::flat::model::{
+    LawAtReference, PARAM_TOL, ParametrizationOutcome, ReferenceOutcome, SingularTime,
+    TrackingOutcome, TrackingRun, jet_labels, law_at_reference, parametrization_outcome,
+    reference_jet, tracking_outcome,
+};
+use crate::model_file::flat::{MAX_DERIVATIVE, Parametrization, ReferenceSpec, TrackingSpec};
+use crate::models::x4_flyer::tracking::unwrap;
+use generic::Flyer;
+use printed::Feedforward;
 
 /// Two singular times (of the hand-derived flat map's `u^r` and of the generic inversion's
 /// prolonged Jacobian) are the same root when they differ by less than this fraction of `T_f`:
@@ -45,9 +61,6 @@ const SINGULAR_AGREE_RTOL: f64 = 1e-6;
 /// O(|u|) on the sampled box) is ~1e6 ulps, far below any printed-vs-model discrepancy that
 /// matters (those are O(1)).
 const AD_TOL: f64 = 1e-10;
-/// A correct flat map substituted into the model leaves rounding only (~1e-15 relative); a
-/// wrong one leaves O(1). 1e-8 separates the two with margins of many orders.
-const SUBSTITUTION_TOL: f64 = 1e-8;
 /// The reference is a solution of a closed loop when the error dynamics vanish at zero error;
 /// 1e-9 (m/s^2) is far above the rounding of the evaluation.
 const DEFECT_TOL: f64 = 1e-9;
@@ -158,12 +171,14 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
         target: vec![P_D, P_D],
         t_final_s: T_F,
     };
+    let g = Flyer::new(&p, cfg.seed)?;
+    let grid = cfg.pick(400, 200);
+    let spec17 = g.reference_17(P_D, T_F)?;
+    let o17 = g.reference(&spec17, grid, cfg.seed)?;
+    let plans = plans(&g, grid, cfg.seed)?;
     let bump_h = best_bump(&p, cfg)?;
     let bump = lateral_bump_reference(P_D, T_F, bump_h.0)?;
-    let model_map = FlyerFlatMap {
-        params: p,
-        branch: Branch::Atan2 { sign: 1.0 },
-    };
+    let model_map = model_flat_map(&p);
     let sing17 = singular_points(&model_map, &r17, &root_options())?;
     let sing_printed = singular_points(&PrintedFlatMap { sign: 1.0 }, &r17, &root_options())?;
 
@@ -171,16 +186,33 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     part.claims.push(jacobian_claim(&p, &samples));
     part.claims.push(invertible_claim(&p, &samples));
     part.claims.push(inverse_claim(&p, &samples));
-    let generic = generic_reference(&p, cfg.seed)?;
-    let agreement = map_vs_generic(&p, &r17, &sing17, &generic);
     part.claims
-        .push(reference_inputs_claim(&p, &r17, &bump, cfg, agreement)?);
-    let (stable, runs17) = tracking_stable_claim(&p, &r17, &sing17, cfg)?;
+        .push(reference_inputs_claim(&g, &spec17, &o17, cfg)?);
+    let l17 = Laws {
+        g: &g,
+        spec: &spec17,
+        out: &o17,
+        mass: p.mass_kg,
+    };
+    let spec_bump = Flyer::polynomial_reference(&bump);
+    let o_bump = g.reference(&spec_bump, grid, cfg.seed)?;
+    let lbump = Laws {
+        g: &g,
+        spec: &spec_bump,
+        out: &o_bump,
+        mass: p.mass_kg,
+    };
+    let (stable, runs17) = tracking_stable_claim(&l17, &plans)?;
     part.claims.push(stable);
     part.claims.push(yaw_claim(&p, &r17, &bump, cfg)?);
-    part.claims.push(boundary_claim()?);
+    part.claims.push(boundary_claim(&o17, &plans)?);
+    let reg = Regular {
+        o17: &o17,
+        hand: &sing17,
+        printed: &sing_printed,
+    };
     part.claims
-        .push(regular_claim(&p, &sing17, &sing_printed, &bump, &generic)?);
+        .push(regular_claim(&g, &reg, &plans, &bump, cfg)?);
     let tau = model_yaw_torque(&p).ok_or_else(|| {
         crate::Error::Internal("the flyer's yaw rows cannot be solved for tau_psi".into())
     })?;
@@ -190,9 +222,11 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
         sing: &sing17,
         sing_printed: &sing_printed,
         bump: &bump,
-        bump_sing: singular_points(&model_map, &bump, &root_options())?,
+        claim16: g.parametrization_16(1.0)?,
         bump_h,
         tau: Tape::compile(&[tau]),
+        l17: &l17,
+        lbump: &lbump,
     };
     let (analysis, figures) = corrected_analysis(&setup, &runs17, cfg)?;
     part.analyses.push(analysis);
@@ -207,70 +241,6 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
 fn model15_expr(p: &X4Params) -> Vec<Expr> {
     let v = Expr::vars(0, 6);
     translational(p, &v[..4], &v[4..])
-}
-
-/// The generic path on (15) and (17) (the model's flat map computed by Newton on the prolonged
-/// equations of the outputs `(x, y)`, [`crate::flat::model::reference_outcome`]), for the
-/// p_d and T_f of this part: the second method behind `plan.regular`.
-fn generic_reference(
-    p: &X4Params,
-    seed: u64,
-) -> crate::Result<crate::flat::model::ReferenceOutcome> {
-    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let sys = crate::system::System::new(
-        "x4-translational",
-        names(&["x", "x1", "y", "y1"]),
-        names(&["u", "psi"]),
-        model15_expr(p),
-    );
-    let outputs = [Expr::var(0), Expr::var(2)];
-    let pro = crate::flat::inversion::Prolongation::new(&sys, &outputs, seed)
-        .map_err(|e| crate::Error::Internal(format!("the flat outputs (x, y) of (15): {e}")))?;
-    // (17) as an expression in t = Var(0)
-    let t = Expr::var(0);
-    let t2 = Expr::powi(t.clone(), 2);
-    let rest = Expr::powi(Expr::sub(Expr::cst(T_F), t), 2);
-    let x17 = Expr::div(Expr::mul(Expr::cst(P_D), t2.clone()), Expr::add(t2, rest));
-    let spec = crate::model_file::flat::ReferenceSpec {
-        outputs: vec![x17.clone(), x17],
-        horizon: (0.0, T_F),
-        text: vec![],
-        time: "t".into(),
-    };
-    crate::flat::model::reference_outcome(&sys, &pro, &spec, 400, seed).map_err(|e| {
-        crate::Error::Internal(format!("the reference (17) through the generic path: {e}"))
-    })
-}
-
-/// The hand-derived flat map against the generic inversion along (17), on the generic path's
-/// grid: the largest `| |u| - |u_g| |` (N) and the largest difference of `psi` modulo pi (rad)
-/// (the two may take opposite branches `(u, psi)`, `(-u, psi + pi)`, which give the same
-/// forces).
-fn map_vs_generic(
-    p: &X4Params,
-    r17: &RationalPointToPoint,
-    sing: &[Root],
-    generic: &crate::flat::model::ReferenceOutcome,
-) -> (f64, f64) {
-    let inputs = ReferenceInputs::new(*p, r17, sing);
-    generic
-        .times
-        .iter()
-        .zip(&generic.inputs)
-        .fold((0.0_f64, 0.0_f64), |(du, dpsi), (&t, ug)| {
-            let rp = inputs.at(t);
-            let d = wrap_angle(2.0 * (rp.psi - ug[1])).abs() / 2.0;
-            (du.max((rp.u.abs() - ug[0].abs()).abs()), dpsi.max(d))
-        })
-}
-
-/// Do the two methods find the same singular times?
-fn singular_agree(sing: &[Root], generic: &[crate::flat::model::SingularTime]) -> bool {
-    sing.len() == generic.len()
-        && sing
-            .iter()
-            .zip(generic)
-            .all(|(a, b)| (a.t - b.t).abs() <= SINGULAR_AGREE_RTOL * T_F)
 }
 
 fn names15(latex: bool) -> Vec<String> {
@@ -645,215 +615,235 @@ fn inverse_details(r: &InverseProducts, crossed: bool, sym: &ExprMatrix, det: &E
 
 // ----- flat.reference-inputs ----------------------------------------------------------------
 
-/// Substitution residuals of the candidate maps along one reference.
-struct MapResiduals {
-    /// `(sign, max residual, non-finite sampled times)` of the printed (16) per sign.
-    printed: Vec<(f64, f64, usize)>,
-    /// `(branch name, max residual, non-finite times)` of the model's maps.
-    model: Vec<(&'static str, f64, usize)>,
+/// Sampled output jets of the substitution check: as the generic `flat.parametrization` of a
+/// model file (2000 uniform samples bound the measure of a missed failing region by 0.15 % at
+/// 95 % confidence), 200 under `--quick`.
+fn parametrization_samples(cfg: &RunConfig) -> usize {
+    cfg.samples.clamp(1, cfg.pick(2000, 200))
 }
 
-impl MapResiduals {
-    /// What the statement requires on this reference: the `+-` of (16) leaves the sign free,
-    /// so the better of the two signs.
-    fn printed_best(&self) -> f64 {
-        self.printed
-            .iter()
-            .map(|e| e.1)
-            .fold(f64::INFINITY, f64::min)
-    }
-    fn model_worst(&self) -> f64 {
-        self.model.iter().map(|e| e.1).fold(0.0, f64::max)
-    }
+/// The printed (16) with each sign of its `+-` through the generic substitution check.
+struct Printed16 {
+    /// `(sign, claim, outcome)` for `+` and `-`.
+    signs: [(f64, Parametrization, ParametrizationOutcome); 2],
 }
 
-fn map_residuals<R: Reference>(p: &X4Params, r: &R, n: usize) -> crate::Result<MapResiduals> {
-    let (model, opts) = (Translational(*p), root_options());
-    let mut out = MapResiduals {
-        printed: Vec::new(),
-        model: Vec::new(),
-    };
-    for sign in [1.0, -1.0] {
-        let chk = check_flat_map(&model, &PrintedFlatMap { sign }, r, n, &opts)?;
-        out.printed
-            .push((sign, chk.max_residual, chk.non_finite_times.len()));
-    }
-    for (name, branch) in MODEL_BRANCHES {
-        let chk = check_flat_map(&model, &FlyerFlatMap { params: *p, branch }, r, n, &opts)?;
-        out.model
-            .push((name, chk.max_residual, chk.non_finite_times.len()));
-    }
-    Ok(out)
-}
-
-const MODEL_BRANCHES: [(&str, Branch); 3] = [
-    ("model, u > 0", Branch::Atan2 { sign: 1.0 }),
-    ("model, u < 0", Branch::Atan2 { sign: -1.0 }),
-    ("model, arctan branch", Branch::Arctan),
-];
-
-fn map_rows(tag: &str, m: &MapResiduals) -> Vec<Vec<Vec<Inline>>> {
-    let printed = m.printed.iter().map(|(s, r, k)| {
-        let name = if *s > 0.0 {
-            "printed (16), +"
-        } else {
-            "printed (16), -"
+impl Printed16 {
+    fn new(g: &Flyer, cfg: &RunConfig) -> crate::Result<Self> {
+        let samples = parametrization_samples(cfg);
+        let check = |s: f64| -> crate::Result<(f64, Parametrization, ParametrizationOutcome)> {
+            let claim = g.parametrization_16(s)?;
+            let o = parametrization_outcome(&g.sys, &g.spec, &claim, &g.pro, samples, cfg.seed);
+            Ok((s, claim, o))
         };
-        row(vec![name.into(), tag.into(), fmt(*r), k.to_string()])
-    });
-    let model = m
-        .model
-        .iter()
-        .map(|(name, r, k)| row(vec![name.to_string(), tag.into(), fmt(*r), k.to_string()]));
-    printed.chain(model).collect()
-}
-
-/// Along (17): the largest |psi^r| difference of the printed (16) from the model's arctan
-/// branch, and of |u^r| from the model's, where y^r'' is not 0.
-fn printed_vs_model_on_17(p: &X4Params, r17: &RationalPointToPoint, n: usize) -> (f64, f64) {
-    let arctan = FlyerFlatMap {
-        params: *p,
-        branch: Branch::Arctan,
-    };
-    let (mut dpsi, mut du) = (0.0_f64, 0.0_f64);
-    for i in 1..n {
-        let d = derivatives(r17, T_F * i as f64 / n as f64, 2);
-        let (up, pp) = printed::reference_inputs_16(d[0][1], d[1][1], 1.0);
-        if d[1][2].abs() > 1e-9 {
-            let (um, pm) = arctan.inputs_of_acceleration(d[0][2], d[1][2]);
-            dpsi = dpsi.max((pp - pm).abs());
-            du = du.max((up.abs() - um.abs()).abs());
+        Ok(Printed16 {
+            signs: [check(1.0)?, check(-1.0)?],
+        })
+    }
+    /// The sign the statement is judged by: the one with the smaller largest residual.
+    fn best(&self) -> &(f64, Parametrization, ParametrizationOutcome) {
+        let [a, b] = &self.signs;
+        if b.2.max_residual < a.2.max_residual {
+            b
+        } else {
+            a
         }
     }
-    (dpsi, du)
 }
 
-/// The model's flat map for `(u, psi)` as printed by the symbolic engine, from the same code
-/// that the substitution check runs (`Var(0)`, `Var(1)` = `x^r''`, `y^r''`).
-fn model_map_formula(p: &X4Params, branch: Branch, latex: bool) -> (String, String) {
-    let map = FlyerFlatMap { params: *p, branch };
-    let (u, psi) = map.inputs_of_acceleration(Expr::var(0), Expr::var(1));
-    let names: Vec<String> = if latex {
-        vec![r"\ddot x^r".into(), r"\ddot y^r".into()]
-    } else {
-        vec!["x^r''".into(), "y^r''".into()]
-    };
-    if latex {
-        (u.to_latex(&names), psi.to_latex(&names))
-    } else {
-        (u.to_plain(&names), psi.to_plain(&names))
+/// The jet variables of a `[flat]` expression (`Var(k * p + i)`) from a jet of `p` outputs,
+/// padded with zeros.
+fn jet_vars(y: &[f64], p: usize) -> Vec<f64> {
+    let mut v = vec![0.0; (MAX_DERIVATIVE + 1) * p];
+    let len = y.len().min(v.len());
+    v[..len].copy_from_slice(&y[..len]);
+    v
+}
+
+/// The claimed inputs along a reference at `times` (exact jets of the reference).
+fn claimed_inputs(claim: &Parametrization, r: &ReferenceSpec, times: &[f64]) -> Vec<Vec<f64>> {
+    let (tape, ct) = (Tape::compile(&r.outputs), Tape::compile(&claim.inputs));
+    let p = r.outputs.len();
+    times
+        .iter()
+        .map(|t| ct.eval::<f64>(&jet_vars(&reference_jet(&tape, *t, claim.order), p)))
+        .collect()
+}
+
+/// Along a reference on the generic grid: the largest `| |u^r| - |u_g| |` of the claimed
+/// inputs against the model's inversion `u_g` (N), the largest difference of `psi^r` modulo pi
+/// (rad; the model's branches `(u, psi)`, `(-u, psi + pi)` give the same forces), and the
+/// number of grid times where the claim is finite.
+fn claim_vs_inversion(
+    claim: &Parametrization,
+    r: &ReferenceSpec,
+    o: &ReferenceOutcome,
+) -> (f64, f64, usize) {
+    let (mut du, mut dpsi, mut finite) = (0.0_f64, 0.0_f64, 0);
+    for (up, ug) in claimed_inputs(claim, r, &o.times).iter().zip(&o.inputs) {
+        if up.iter().all(|v| v.is_finite()) {
+            finite += 1;
+            du = du.max((up[0].abs() - ug[0].abs()).abs());
+            dpsi = dpsi.max(wrap_angle(2.0 * (up[1] - ug[1])).abs() / 2.0);
+        }
     }
+    (du, dpsi, finite)
 }
 
-fn reference_inputs_claim<R: Reference>(
-    p: &X4Params,
-    r17: &RationalPointToPoint,
-    bump: &R,
+/// The prolonged equations of the model's flat map, `label = expression`, by the symbolic
+/// engine (plain or LaTeX).
+fn prolonged_equations(g: &Flyer, latex: bool) -> Vec<String> {
+    let (sys, k) = (&g.sys, g.pro.order());
+    let mut names: Vec<String> = sys.states.clone();
+    for l in 0..k.max(1) {
+        names.extend(sys.inputs.iter().map(|u| {
+            if l == 0 {
+                u.clone()
+            } else {
+                format!("{u}_d{l}")
+            }
+        }));
+    }
+    let p = g.spec.names.len();
+    jet_labels(&g.spec.names, k)
+        .iter()
+        .zip(g.pro.equations())
+        .enumerate()
+        .map(|(i, (label, e))| {
+            if latex {
+                let (order, name) = (i / p, &g.spec.names[i % p]);
+                format!("{name}^{{({order})}} = {}", e.to_latex(&names))
+            } else {
+                format!("{label} = {}", e.to_plain(&names))
+            }
+        })
+        .collect()
+}
+
+fn reference_inputs_claim(
+    g: &Flyer,
+    r17: &ReferenceSpec,
+    o17: &ReferenceOutcome,
     cfg: &RunConfig,
-    (du_generic, dpsi_generic): (f64, f64),
 ) -> crate::Result<Claim> {
     let mut c = claim(
         "flat.reference-inputs",
         "Sec. 5, Prop. (16)",
         "The reference inputs are u^r = +-sqrt((x^r')^2 + (y^r')^2) and psi^r = arctan(x^r' / y^r').",
     );
-    let n = cfg.pick(400, 100);
-    let (m17, mb) = (map_residuals(p, r17, n)?, map_residuals(p, bump, n)?);
-    // The statement is about every reference: the worst reference, with its best sign.
-    let required = m17.printed_best().max(mb.printed_best());
-    let model_max = m17.model_worst().max(mb.model_worst());
-    let (dpsi, du) = printed_vs_model_on_17(p, r17, n);
-    c.verdict = if required <= SUBSTITUTION_TOL {
-        Verdict::Holds
-    } else {
+    let pr = Printed16::new(g, cfg)?;
+    let (sign, claim16, best) = pr.best();
+    c.verdict = if best.samples == best.non_finite {
+        Verdict::Inconclusive
+    } else if best.max_residual > PARAM_TOL {
         Verdict::Fails
+    } else {
+        Verdict::Holds
     };
+    let (du, dpsi, compared) = claim_vs_inversion(claim16, r17, o17);
     c.method = format!(
-        "Each candidate map from (x^r, y^r) and its derivatives to (x, x', y, y', u, psi) is substituted into model (15) at {} evenly spaced times of [0, T_f] along (17) (p_d = {P_D} m, T_f = {T_F} s) and along a curved point-to-point polynomial reference; derivatives are exact (Taylor jets). Residual = max relative |x' - f(x, u)|. The statement leaves the sign of u^r free and is about any reference: it requires, on each of the two references, one of the two signs to pass (decided by the larger over the references of the smaller residual over the signs); tolerance {SUBSTITUTION_TOL:.0e}.",
-        n + 1
+        "The generic check flat.parametrization of a model file, on model (15) with the flat outputs (x, y) and the printed (16) as the claimed parametrization (expressions parsed from the printed text): at {} sampled output jets, each jet's Taylor polynomial is put into (16) (exact derivatives by Taylor jets) and x' of the claimed states is compared with f(x, u) of the claimed states and inputs, per state relative; holds when every residual is at most {PARAM_TOL:e}. Second method: the residual of the prolonged equations at the claimed values. The statement gives one formula for every reference, so its +- is read as one sign for all jets: both signs are checked on the same jets and the claim is judged by the better one (here {}). The model's flat map is the generic inversion (Newton on the prolonged equations of (x, y), order {} found from the model); along (17) (p_d = {P_D} m, T_f = {T_F} s) (16) is compared with it on the {} grid times where (16) is finite (psi^r modulo pi).",
+        best.samples,
+        if *sign > 0.0 { "+" } else { "-" },
+        g.pro.order(),
+        compared
     );
-    let mut ev = serde_json::Map::new();
-    for (tag, m) in [("r17", &m17), ("bump", &mb)] {
-        for (sign, r, _) in &m.printed {
-            let key = if *sign > 0.0 { "plus" } else { "minus" };
-            ev.insert(format!("printed_{key}_{tag}"), num(*r));
-        }
+    c.evidence = reference_inputs_evidence(&pr, g, (du, dpsi, compared));
+    if c.verdict == Verdict::Fails {
+        c.correction = Some(reference_inputs_correction(g, &pr, (du, dpsi)));
     }
-    ev.insert("samples".into(), json!(n + 1));
-    ev.insert("max_residual_model_maps".into(), num(model_max));
-    ev.insert("required_printed_residual".into(), num(required));
-    ev.insert(
-        "min_residual_printed".into(),
-        num(m17.printed_best().min(mb.printed_best())),
-    );
-    ev.insert("r17_max_abs_psi_printed_minus_model".into(), num(dpsi));
-    ev.insert("r17_max_abs_abs_u_printed_minus_model".into(), num(du));
-    ev.insert("p_d".into(), json!(P_D));
-    ev.insert("t_f".into(), json!(T_F));
-    ev.insert("r17_model_map_vs_generic_abs_u".into(), num(du_generic));
-    ev.insert(
-        "r17_model_map_vs_generic_psi_mod_pi".into(),
-        num(dpsi_generic),
-    );
-    c.evidence = Value::Object(ev);
-    c.method.push_str(&format!(
-        " The model's flat map used here is checked against the generic inversion of (15) (Newton on the prolonged \
-         equations of the outputs (x, y), computed from the model alone) along (17): |u^r| differs by at most {} N and \
-         psi^r (modulo pi) by at most {} rad.",
-        fmt(du_generic),
-        fmt(dpsi_generic)
-    ));
-    // the correction is the model's map only when the generic inversion confirms it
-    let confirmed = du_generic <= SUBSTITUTION_TOL && dpsi_generic <= SUBSTITUTION_TOL;
-    if c.verdict == Verdict::Fails && model_max <= SUBSTITUTION_TOL && confirmed {
-        c.correction = Some(reference_inputs_correction(
-            p, model_max, required, dpsi, du,
-        ));
-    }
-    let mut rows = map_rows("r17", &m17);
-    rows.extend(map_rows("bump", &mb));
-    c.details = reference_inputs_details(p, rows);
+    c.details = reference_inputs_details(g, &pr);
     Ok(c)
 }
 
-fn reference_inputs_correction(
-    p: &X4Params,
-    model_max: f64,
-    required: f64,
-    dpsi: f64,
-    du: f64,
-) -> String {
-    let (u, psi) = model_map_formula(p, Branch::Atan2 { sign: 1.0 }, false);
-    let (ua, psia) = model_map_formula(p, Branch::Arctan, false);
+fn reference_inputs_evidence(pr: &Printed16, g: &Flyer, (du, dpsi, n): (f64, f64, usize)) -> Value {
+    let (sign, claim16, o) = pr.best();
+    json!({
+        "samples": o.samples, "non_finite": o.non_finite, "tol": o.tol,
+        "max_residual": num(o.max_residual),
+        "required_printed_residual": num(o.max_residual),
+        "sign": sign,
+        "max_residual_plus": num(pr.signs[0].2.max_residual),
+        "max_residual_minus": num(pr.signs[1].2.max_residual),
+        "worst_state": o.worst_state, "state_residuals": o.state_residuals,
+        "prolonged_max_residual": num(o.prolonged_max_residual),
+        "worst_jet": o.worst_jet, "jet_names": o.jet_names,
+        "claimed_at_worst": o.claimed, "model_at_worst": o.model,
+        "model_order": g.pro.order(), "claimed_order": claim16.order,
+        "prolonged_equations": prolonged_equations(g, false),
+        "p_d": P_D, "t_f": T_F,
+        "r17_max_abs_abs_u_printed_minus_model": num(du),
+        "r17_max_abs_psi_printed_minus_model": num(dpsi),
+        "r17_times_compared": n,
+    })
+}
+
+fn reference_inputs_correction(g: &Flyer, pr: &Printed16, (du, dpsi): (f64, f64)) -> String {
+    let (sign, claim16, o) = pr.best();
+    let jets = o
+        .jet_names
+        .iter()
+        .zip(&o.worst_jet)
+        .map(|(n, v)| format!("{n} = {}", fmt(*v)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let values = |v: &[f64]| {
+        o.names
+            .iter()
+            .zip(v)
+            .skip(g.sys.n())
+            .map(|(n, x)| format!("{n} = {}", fmt(*x)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let at_worst = o.model.as_ref().map_or_else(
+        || " Newton from the printed value did not converge at the worst jet, so no model value is given there.".to_string(),
+        |m| format!(
+            " At the jet where (16) with sign {} is worst ({jets}; residual {} in {}'), the model's inversion gives {} where (16) gives {}.",
+            if *sign > 0.0 { "+" } else { "-" },
+            fmt(o.max_residual),
+            o.worst_state,
+            values(m),
+            values(&o.claimed)
+        ),
+    );
     format!(
-        "The model's flat map (m = {} kg), checked by the same substitution (largest residual {} on both references, against {} for the printed (16) with its better sign): u^r = {u}, psi^r = {psi} (or both with the sign flipped), or equivalently psi^r = {psia}, u^r = {ua}. It uses derivatives up to order {} of the outputs, the printed (16) up to order {}. Along (17) the printed psi^r differs from the arctan branch by {} rad at most and |u^r| by up to {} N.",
-        p.mass_kg,
-        fmt(model_max),
-        fmt(required),
-        crate::flat::flatmap::FlatMap::order(&FlyerFlatMap {
-            params: *p,
-            branch: Branch::Arctan
-        }),
-        crate::flat::flatmap::FlatMap::order(&PrintedFlatMap { sign: 1.0 }),
-        fmt(dpsi),
-        fmt(du)
+        "The reference inputs are the model's flat map, computed from (15) alone (Newton on the prolonged equations of the outputs (x, y)): it needs the output derivatives up to order {} (the printed (16) uses order {}), and (u^r, psi^r) solve {} (symbolic engine).{at_worst} Along (17) the printed |u^r| differs from the model's by up to {} N and psi^r (modulo pi) by up to {} rad.",
+        g.pro.order(),
+        claim16.order,
+        prolonged_equations(g, false).join(", "),
+        fmt(du),
+        fmt(dpsi)
     )
 }
 
-fn reference_inputs_details(p: &X4Params, rows: Vec<Vec<Vec<Inline>>>) -> Vec<Block> {
-    let (u, psi) = model_map_formula(p, Branch::Atan2 { sign: 1.0 }, true);
+fn reference_inputs_details(g: &Flyer, pr: &Printed16) -> Vec<Block> {
+    let rows = pr
+        .signs
+        .iter()
+        .map(|(s, _, o)| {
+            row(vec![
+                if *s > 0.0 { "+" } else { "-" }.to_string(),
+                fmt(o.max_residual),
+                o.worst_state.clone(),
+                fmt(o.prolonged_max_residual),
+                format!("{} of {}", o.non_finite, o.samples),
+            ])
+        })
+        .collect();
     vec![
-        para("The model's flat map (the formula the substitution check runs):"),
-        display(format!(r"u^r = {u},\qquad \psi^r = {psi}")),
         para(
-            "Substitution residuals (non-finite: sampled times where the map is undefined, e.g. 0/0 in the arctan branch at the singular time of (17)):",
+            "The model's flat map solves the prolonged equations (symbolic engine, from model (15)):",
         ),
+        display(prolonged_equations(g, true).join(r",\quad ")),
+        para("The printed (16) by substitution at the sampled output jets, per sign of its +-:"),
         Block::Table {
             header: vec![
-                "map".into(),
-                "reference".into(),
+                "sign".into(),
                 "max residual".into(),
-                "non-finite times".into(),
+                "worst state".into(),
+                "prolonged residual".into(),
+                "non-finite jets".into(),
             ],
             rows,
         },
@@ -862,29 +852,13 @@ fn reference_inputs_details(p: &X4Params, rows: Vec<Vec<Vec<Inline>>>) -> Vec<Bl
 
 // ----- flat.tracking-stable -----------------------------------------------------------------
 
-fn trackers<'a>(
-    p: &X4Params,
-    r: &'a RationalPointToPoint,
-    sing: &[Root],
-    law: Law,
-    gains: Gains,
-    delta: f64,
-) -> Tracker<'a, RationalPointToPoint> {
-    Tracker {
-        inputs: ReferenceInputs::new(*p, r, sing),
-        law,
-        gains,
-        delta,
-    }
-}
-
-/// The error linearization `A(t)` of a tracker over a time grid.
+/// The linearized error dynamics of a law at zero error over the reference grid.
 #[derive(Clone, Copy, Debug)]
 struct Scan {
     /// Largest and smallest spectral abscissa over the times.
     abscissa_max: f64,
     abscissa_min: f64,
-    /// Largest defect `|e'|` at zero error.
+    /// Largest defect `|e'|` at zero error (Euclidean norm over the states).
     defect: f64,
     /// Largest entry variation of `A(t)` from its first value.
     variation: f64,
@@ -894,18 +868,15 @@ struct Scan {
     det_max: f64,
     /// Largest entrywise `|A(t) - target|`, when a target matrix is given.
     vs_target: f64,
+    /// Times scanned, and times skipped because `A(t)` is not finite there (forward AD
+    /// through a square root at 0: the printed `u^r` at rest).
+    times: usize,
+    non_finite: usize,
 }
 
-/// Scan `A(t)` at `n - 1` interior times of `(0, T_f)`, skipping `window` around the times in
-/// `skip`; `target` is a matrix that `A(t)` is compared with.
-fn linearization_scan<R: Reference>(
-    tr: &Tracker<'_, R>,
-    n: usize,
-    skip: &[f64],
-    window: f64,
-    target: Option<&DMatrix<f64>>,
-) -> Scan {
-    let tf = tr.inputs.reference.t_final();
+/// Scan a law's [`LawAtReference`] values, skipping `window` around the times in `skip`;
+/// `target` is a matrix that `A(t)` is compared with.
+fn scan(at: &[LawAtReference], skip: &[f64], window: f64, target: Option<&DMatrix<f64>>) -> Scan {
     let mut s = Scan {
         abscissa_max: f64::NEG_INFINITY,
         abscissa_min: f64::INFINITY,
@@ -914,29 +885,68 @@ fn linearization_scan<R: Reference>(
         trace_abs_max: 0.0,
         det_max: f64::NEG_INFINITY,
         vs_target: 0.0,
+        times: 0,
+        non_finite: 0,
     };
-    let mut first: Option<DMatrix<f64>> = None;
-    for i in 1..n {
-        let t = tf * i as f64 / n as f64;
-        if skip.iter().any(|k| (k - t).abs() < window) {
+    let mut first: Option<&DMatrix<f64>> = None;
+    for l in at {
+        if skip.iter().any(|k| (k - l.t).abs() < window) {
             continue;
         }
-        let (a, d) = tr.error_linearization(t);
-        let ab = spectral_abscissa(&a);
+        let a = &l.jacobian;
+        if !a.iter().all(|v| v.is_finite()) {
+            s.non_finite += 1;
+            continue;
+        }
+        let ab = spectral_abscissa(a);
+        s.times += 1;
         s.abscissa_max = s.abscissa_max.max(ab);
         s.abscissa_min = s.abscissa_min.min(ab);
-        s.defect = s.defect.max(d);
+        s.defect = s
+            .defect
+            .max(l.defect.iter().map(|d| d * d).sum::<f64>().sqrt());
         s.trace_abs_max = s.trace_abs_max.max(a.trace().abs());
         s.det_max = s.det_max.max(a.clone().determinant());
         if let Some(tg) = target {
-            s.vs_target = s.vs_target.max((&a - tg).amax());
+            s.vs_target = s.vs_target.max((a - tg).amax());
         }
-        match &first {
+        match first {
             None => first = Some(a),
-            Some(f) => s.variation = s.variation.max((&a - f).amax()),
+            Some(f) => s.variation = s.variation.max((a - f).amax()),
         }
     }
     s
+}
+
+/// The laws of Sec. 5 on the generic path along (17) (the reference, its grid inversion and
+/// singular times).
+struct Laws<'a> {
+    g: &'a Flyer,
+    spec: &'a ReferenceSpec,
+    out: &'a ReferenceOutcome,
+    mass: f64,
+}
+
+impl Laws<'_> {
+    fn printed(&self, ff: Feedforward, gains: (f64, f64, f64)) -> crate::Result<TrackingSpec> {
+        self.g.printed_law(ff, gains, &initial_errors())
+    }
+    fn corrected(&self, gains: (f64, f64, f64)) -> crate::Result<TrackingSpec> {
+        self.g.corrected_law(gains, self.mass, &initial_errors())
+    }
+    fn at_reference(&self, law: &TrackingSpec) -> Vec<LawAtReference> {
+        law_at_reference(&self.g.sys, &self.g.pro, self.spec, law, self.out)
+    }
+    fn simulate(&self, law: &TrackingSpec) -> TrackingOutcome {
+        tracking_outcome(&self.g.sys, &self.g.pro, self.spec, law, self.out)
+    }
+    fn singular(&self) -> Vec<f64> {
+        self.out.singular_times.iter().map(|s| s.t).collect()
+    }
+}
+
+fn initial_errors() -> Vec<[f64; 4]> {
+    INITIAL_ERRORS.iter().map(|e| e.1).collect()
 }
 
 /// Per gain pair: the printed law's scan, the scan of (12)+(14) with the model's u^r, psi^r,
@@ -949,40 +959,48 @@ struct GainScan {
     corrected: Scan,
 }
 
-fn gain_scans(p: &X4Params, r17: &RationalPointToPoint, sing: &[Root], n: usize) -> Vec<GainScan> {
-    let sing_t: Vec<f64> = sing.iter().map(|r| r.t).collect();
-    let window = 0.05 * T_F;
+/// Half-width of the window around the singular times skipped in the scans of the laws that
+/// divide by the model's `u^r` (which vanishes there): 5 % of T_f, a choice stated in the
+/// method; the scans describe the linearization away from the singular times.
+const SKIP_WINDOW: f64 = 0.05 * T_F;
+
+fn gain_scans(laws: &Laws<'_>) -> crate::Result<Vec<GainScan>> {
+    let sing = laws.singular();
     GAIN_SET
         .iter()
         .map(|&(k1, k2)| {
-            let g = Gains::uniform(k1, k2);
             let target = second_order_error_matrix(&[(k1, k2), (k1, k2)]);
-            let pr = trackers(p, r17, sing, Law::Printed, g, DELTA);
-            let p12 = trackers(p, r17, sing, Law::PrintedGainModelFeedforward, g, DELTA);
-            let cr = trackers(p, r17, sing, Law::Corrected, g, 0.0);
-            GainScan {
+            let pr = laws.printed(Feedforward::Printed16, (k1, k2, DELTA))?;
+            let p12 = laws.printed(Feedforward::Model, (k1, k2, DELTA))?;
+            let cr = laws.corrected((k1, k2, 0.0))?;
+            let printed = scan(&laws.at_reference(&pr), &[], 0.0, None);
+            let printed12 = scan(&laws.at_reference(&p12), &sing, SKIP_WINDOW, None);
+            let corrected = scan(&laws.at_reference(&cr), &sing, SKIP_WINDOW, Some(&target));
+            Ok(GainScan {
                 k1,
                 k2,
-                printed: linearization_scan(&pr, n, &[], 0.0, None),
-                printed12: linearization_scan(&p12, n, &sing_t, window, None),
-                corrected: linearization_scan(&cr, n, &sing_t, window, Some(&target)),
-            }
+                printed,
+                printed12,
+                corrected,
+            })
         })
         .collect()
 }
 
 /// The printed law's defect for each `(p_d, T_f)` of [`PLANS`] at the chosen gains.
-fn plan_defects(p: &X4Params, n: usize) -> crate::Result<Vec<Value>> {
+fn plan_defects(g: &Flyer, plans: &[Plan], mass: f64) -> crate::Result<Vec<Value>> {
     let mut out = Vec::new();
-    for (pd, tf) in PLANS {
-        let r = RationalPointToPoint {
-            target: vec![pd, pd],
-            t_final_s: tf,
+    for pl in plans {
+        let spec = g.reference_17(pl.pd, pl.tf)?;
+        let laws = Laws {
+            g,
+            spec: &spec,
+            out: &pl.out,
+            mass,
         };
-        let s = singular_points(&model_flat_map(p), &r, &root_options())?;
-        let tr = trackers(p, &r, &s, Law::Printed, Gains::uniform(K1, K2), DELTA);
-        let sc = linearization_scan(&tr, n, &[], 0.0, None);
-        out.push(json!({"p_d": pd, "t_f": tf, "printed_law_reference_defect": num(sc.defect), "printed_law_abscissa_max": num(sc.abscissa_max)}));
+        let law = laws.printed(Feedforward::Printed16, (K1, K2, DELTA))?;
+        let sc = scan(&laws.at_reference(&law), &[], 0.0, None);
+        out.push(json!({"p_d": pl.pd, "t_f": pl.tf, "printed_law_reference_defect": num(sc.defect), "printed_law_abscissa_max": num(sc.abscissa_max)}));
     }
     Ok(out)
 }
@@ -1004,39 +1022,56 @@ fn converged(run: &Run, e0: [f64; 4]) -> bool {
     run.escaped_at.is_none() && run.final_error() < 0.1 * initial_norm(e0)
 }
 
-fn simulate_all<R: Reference>(
-    tr: &Tracker<'_, R>,
-    tag: &str,
-    cfg: &RunConfig,
-) -> crate::Result<Vec<Run>> {
-    let sims: Vec<crate::Result<Run>> = crate::parallel::map(INITIAL_ERRORS.len(), |i| {
-        let (name, e0) = INITIAL_ERRORS[i];
-        Ok(simulate_tracker(
-            tr,
-            e0,
-            cfg.pick(500, 200),
-            H_MAX,
-            &format!("{tag}, {name}"),
-        )?)
-    });
-    sims.into_iter().collect()
+/// A generic tracking run as a [`Run`] of the flyer (position error, applied yaw) for the
+/// tables and figures.
+fn run_of(tr: &TrackingRun, o: &ReferenceOutcome, label: &str) -> Run {
+    let k = tr.states.len().min(o.times.len());
+    let (mut psi, mut psir) = (Vec::new(), Vec::new());
+    let mut run = Run {
+        label: label.into(),
+        times: o.times[..k].to_vec(),
+        states: Vec::new(),
+        psi: Vec::new(),
+        psi_ref: Vec::new(),
+        error: Vec::new(),
+        max_dpsi: 0.0,
+        escaped_at: tr.left_at.as_ref().map(|(t, _)| *t),
+    };
+    for i in 0..k {
+        let (s, r) = (&tr.states[i], &o.states[i]);
+        run.states.push([s[0], s[1], s[2], s[3]]);
+        run.error
+            .push(((s[0] - r[0]).powi(2) + (s[2] - r[2]).powi(2)).sqrt());
+        let (p, pr) = (tr.inputs[i][1], o.inputs[i][1]);
+        run.max_dpsi = run.max_dpsi.max(wrap_angle(p - pr).abs());
+        psi.push(p);
+        psir.push(pr);
+    }
+    // the inversion's psi^r is defined modulo 2 pi (Newton from a generic start): shift both
+    // series by the multiple of 2 pi that brings psi^r(0) into (-pi, pi]
+    let shift = psir.first().map_or(0.0, |p| p - wrap_angle(*p));
+    run.psi = unwrap(&psi).iter().map(|p| p - shift).collect();
+    run.psi_ref = unwrap(&psir).iter().map(|p| p - shift).collect();
+    run
 }
 
-fn tracking_stable_claim(
-    p: &X4Params,
-    r17: &RationalPointToPoint,
-    sing: &[Root],
-    cfg: &RunConfig,
-) -> crate::Result<(Claim, Vec<Run>)> {
+fn runs_of(o: &TrackingOutcome, r: &ReferenceOutcome, tag: &str) -> Vec<Run> {
+    o.runs
+        .iter()
+        .zip(INITIAL_ERRORS)
+        .map(|(run, (name, _))| run_of(run, r, &format!("{tag}, {name}")))
+        .collect()
+}
+
+fn tracking_stable_claim(laws: &Laws<'_>, plans: &[Plan]) -> crate::Result<(Claim, Vec<Run>)> {
     let mut c = claim(
         "flat.tracking-stable",
         "Sec. 5, Prop. (15)-(16)",
         "System (15) under u = u^r + Delta u, psi = psi^r + Delta psi, with (12) and (14) and positive gains, is locally asymptotically stable about the reference.",
     );
-    let n = cfg.pick(200, 50);
-    let scans = gain_scans(p, r17, sing, n);
-    let printed_tr = trackers(p, r17, sing, Law::Printed, Gains::uniform(K1, K2), DELTA);
-    let runs = simulate_all(&printed_tr, "printed", cfg)?;
+    let scans = gain_scans(laws)?;
+    let chosen = laws.printed(Feedforward::Printed16, (K1, K2, DELTA))?;
+    let runs = runs_of(&laws.simulate(&chosen), laws.out, "printed");
     // The paper asks for "the appropriate choice" of gains: some positive pair must make the
     // reference a solution of the printed closed loop with a Hurwitz linearization, and the
     // simulations at that pair must converge.
@@ -1051,15 +1086,8 @@ fn tracking_stable_claim(
         None if best_defect > DEFECT_TOL => Verdict::Fails,
         None => Verdict::Inconclusive,
         Some(g) => {
-            let tr = trackers(
-                p,
-                r17,
-                sing,
-                Law::Printed,
-                Gains::uniform(g.k1, g.k2),
-                DELTA,
-            );
-            let rs = simulate_all(&tr, "printed", cfg)?;
+            let law = laws.printed(Feedforward::Printed16, (g.k1, g.k2, DELTA))?;
+            let rs = runs_of(&laws.simulate(&law), laws.out, "printed");
             if rs
                 .iter()
                 .zip(INITIAL_ERRORS)
@@ -1071,23 +1099,25 @@ fn tracking_stable_claim(
             }
         }
     };
-    c.method = tracking_method(n, cfg);
-    let plans = plan_defects(p, n)?;
+    c.method = tracking_method(laws, &chosen);
+    let plans = plan_defects(laws.g, plans, laws.mass)?;
     c.evidence = tracking_evidence(&scans, &runs, plans.clone());
     if c.verdict == Verdict::Fails {
-        c.correction = Some(tracking_correction(&scans));
+        let corrected = laws.corrected((K1, K2, 0.0))?;
+        c.correction = Some(tracking_correction(&scans, &corrected.text));
     }
     c.details = tracking_details(&scans, &runs, &plans);
     Ok((c, runs))
 }
 
-fn tracking_method(n: usize, cfg: &RunConfig) -> String {
+fn tracking_method(laws: &Laws<'_>, chosen: &TrackingSpec) -> String {
     format!(
-        "Error dynamics e = s - s^r of model (15) in closed loop, linearized by AD at {n} times of (0, T_f) along (17) (p_d = {P_D} m, T_f = {T_F} s), for each of {} positive gain pairs (k1, k2) on both axes. The paper asks for an appropriate choice of gains, so the statement requires one pair: for it, with the law exactly as printed ((16), (12), (14), 1/u^r regularized with delta = {DELTA} N where (16)'s u^r vanishes), the reference must solve the closed loop (defect |e'| at e = 0 within {DEFECT_TOL:.0e}; at e = 0 nu = 0, so the defect cannot depend on the gains) and the linearization must be Hurwitz at every time (margin {HURWITZ_MARGIN:.0e}); then simulations from {} initial errors at that pair decide. Fails when no pair gives a solution. Explanations, not used for the verdict: (12)+(14) with the model's u^r, psi^r (times within {} s of the singular times skipped), and the printed law simulated at (k1, k2) = ({K1}, {K2}) (Dormand-Prince 5(4), {} output times).",
+        "The printed law as data, (16) for u^r, psi^r (psi^r extended at rest by its limit arctan(x^r''/y^r'')), (12) with 1/u^r regularized as u^r/((u^r)^2 + delta^2), delta = {DELTA} N, and (14), written as a [tracking] law of a model file (at (k1, k2) = ({K1}, {K2}): u = {}, psi = {}), on model (15) along (17) (p_d = {P_D} m, T_f = {T_F} s) through the generic path: the reference inverted by the model's flat map on a grid of {} cells, the law at zero error at every grid time (defect |f(x_r, law) - x_r'| and the Jacobian A(t) of the error dynamics by forward AD through the law's and the model's expressions), for each of {} positive gain pairs (k1, k2) on both axes. The paper asks for an appropriate choice of gains, so the statement requires one pair: for it the reference must solve the closed loop (defect within {DEFECT_TOL:.0e} m/s^2 at every time) and A(t) must be Hurwitz at every time (margin {HURWITZ_MARGIN:.0e}); then the generic tracking simulations (tracking.converges of a model file) from {} initial errors at that pair decide. Fails when the defect exceeds the tolerance for every pair tried (the evidence shows its spread over the pairs: at zero error nu = 0, so it cannot depend on the gains). Explanations, not used for the verdict: (12)+(14) with the model's u^r, psi^r and the corrected law (times within {SKIP_WINDOW} s of the singular times skipped), and the printed law simulated at ({K1}, {K2}).",
+        chosen.text[0],
+        chosen.text[1],
+        laws.out.times.len().saturating_sub(1),
         GAIN_SET.len(),
         INITIAL_ERRORS.len(),
-        0.05 * T_F,
-        cfg.pick(500, 200)
     )
 }
 
@@ -1118,7 +1148,7 @@ fn corrected_decoupled(g: &GainScan) -> bool {
     g.corrected.vs_target <= AD_TOL * g.k1.max(g.k2).max(1.0) && g.corrected.defect <= DEFECT_TOL
 }
 
-fn tracking_correction(scans: &[GainScan]) -> String {
+fn tracking_correction(scans: &[GainScan], corrected: &[String]) -> String {
     let defect = scans
         .iter()
         .map(|g| g.printed.defect)
@@ -1145,7 +1175,9 @@ fn tracking_correction(scans: &[GainScan]) -> String {
             .fold(0.0, f64::max);
         let chosen = scans.get(CHOSEN);
         out.push_str(&format!(
-            " With the model's u^r, psi^r and (Delta u, Delta psi) = m M^-1 nu (flat.inverse) the linearized error dynamics equal Delta'' = -k1 Delta' - k2 Delta on each axis for every pair (largest entrywise difference {}, away from the singular times where u^r = 0; see tracking.corrected){}.",
+            " With the model's u^r, psi^r and (Delta u, Delta psi) = m M^-1 nu (flat.inverse), built by the symbolic engine (at ({K1}, {K2}): u = {}, psi = {}), the linearized error dynamics equal Delta'' = -k1 Delta' - k2 Delta on each axis for every pair (largest entrywise difference {}, away from the singular times where u^r = 0; see tracking.corrected){}.",
+            corrected.first().map_or("", String::as_str),
+            corrected.get(1).map_or("", String::as_str),
             fmt(worst),
             chosen.map_or(String::new(), |g| format!(
                 "; spectral abscissa {} 1/s at ({K1}, {K2})",
@@ -1480,6 +1512,23 @@ fn yaw_correction(
 
 // ----- plan.boundary ------------------------------------------------------------------------
 
+/// Reference (17) for one `(p_d, T_f)` through the generic path.
+struct Plan {
+    pd: f64,
+    tf: f64,
+    out: ReferenceOutcome,
+}
+
+fn plans(g: &Flyer, grid: usize, seed: u64) -> crate::Result<Vec<Plan>> {
+    PLANS
+        .iter()
+        .map(|&(pd, tf)| {
+            let out = g.reference(&g.reference_17(pd, tf)?, grid, seed)?;
+            Ok(Plan { pd, tf, out })
+        })
+        .collect()
+}
+
 /// One printed boundary condition of (17) against the reference's exact derivative.
 struct Condition {
     /// The derivative, e.g. `x^(2)`, and the condition, e.g. `x^(2)(T_f)`.
@@ -1490,14 +1539,27 @@ struct Condition {
     met: bool,
 }
 
-fn boundary_conditions(r: &RationalPointToPoint) -> Vec<Condition> {
-    let (d0, d1) = (derivatives(r, 0.0, 2), derivatives(r, T_F, 2));
+/// `y_axis^(k)` at the start or end of a generic reference outcome.
+fn boundary_value(o: &ReferenceOutcome, end: bool, axis: usize, k: usize) -> crate::Result<f64> {
+    let b = if end {
+        &o.boundary.end
+    } else {
+        &o.boundary.start
+    };
+    b.get(axis).and_then(|d| d.get(k)).copied().ok_or_else(|| {
+        crate::Error::Internal(format!(
+            "the generic reference outcome has no derivative of order {k} of output {axis}"
+        ))
+    })
+}
+
+fn boundary_conditions(o: &ReferenceOutcome, pd: f64, tf: f64) -> crate::Result<Vec<Condition>> {
     let mut out = Vec::new();
     for (k, v0, v1) in printed::BOUNDARY_17 {
-        let tol = AD_TOL * (P_D / T_F.powi(k as i32)).max(1.0);
+        let tol = AD_TOL * (pd / tf.powi(k as i32)).max(1.0);
         for (axis, name) in [(0usize, "x"), (1, "y")] {
-            for (at, d, v) in [("0", &d0, v0), ("T_f", &d1, v1)] {
-                let (got, printed) = (d[axis][k], v * P_D);
+            for (at, end, v) in [("0", false, v0), ("T_f", true, v1)] {
+                let (got, printed) = (boundary_value(o, end, axis, k)?, v * pd);
                 out.push(Condition {
                     derivative: format!("{name}^({k})"),
                     name: format!("{name}^({k})({at})"),
@@ -1508,7 +1570,7 @@ fn boundary_conditions(r: &RationalPointToPoint) -> Vec<Condition> {
             }
         }
     }
-    out
+    Ok(out)
 }
 
 /// The quintic of least degree meeting all six printed conditions of one axis, its largest
@@ -1541,24 +1603,19 @@ fn quintic_alternative() -> crate::Result<(f64, String)> {
     Ok((err, poly.to_plain(&["tau".into()])))
 }
 
-fn boundary_claim() -> crate::Result<Claim> {
+fn boundary_claim(o17: &ReferenceOutcome, plans: &[Plan]) -> crate::Result<Claim> {
     let mut c = claim(
         "plan.boundary",
         "Sec. 6, (17)",
         "Reference (17) satisfies x^r(0) = 0, x^r(T_f) = p_d, x^r'(0) = x^r'(T_f) = 0 and x^r''(0) = x^r''(T_f) = 0 (same for y^r).",
     );
-    let r = RationalPointToPoint {
-        target: vec![P_D, P_D],
-        t_final_s: T_F,
-    };
-    let conds = boundary_conditions(&r);
-    let (d0, d1) = (derivatives(&r, 0.0, 2), derivatives(&r, T_F, 2));
+    let conds = boundary_conditions(o17, P_D, T_F)?;
     let violated: Vec<String> = conds
         .iter()
         .filter(|k| !k.met)
         .map(|k| k.name.clone())
         .collect();
-    let (dep, dep_rows) = boundary_dependence();
+    let (dep, dep_rows) = boundary_dependence(plans)?;
     let (qerr, quintic) = quintic_alternative()?;
     c.verdict = if violated.is_empty() {
         Verdict::Holds
@@ -1566,41 +1623,55 @@ fn boundary_claim() -> crate::Result<Claim> {
         Verdict::Fails
     };
     c.method = format!(
-        "Exact derivatives (Taylor jets) of (17) at t = 0 and t = T_f up to order 2 for p_d = {P_D} m, T_f = {T_F} s, compared with the printed conditions (tolerance {AD_TOL:.0e} times max(1, p_d / T_f^k)); repeated for {} (p_d, T_f) pairs.",
+        "The boundary derivatives of the generic reference analysis (the [reference] analysis of a model file: exact derivatives of (17) by Taylor jets at t = 0 and t = T_f, up to the order {} of the model's flat map) for p_d = {P_D} m, T_f = {T_F} s, compared with the printed conditions (tolerance {AD_TOL:.0e} times max(1, p_d / T_f^k)); repeated for {} (p_d, T_f) pairs.",
+        o17.boundary
+            .start
+            .first()
+            .map_or(0, |d| d.len().saturating_sub(1)),
         PLANS.len()
     );
+    let v = |end: bool, axis: usize, k: usize| boundary_value(o17, end, axis, k).map(num);
     c.evidence = json!({
         "p_d": P_D, "t_f": T_F,
-        "xddot_0": num(d0[0][2]), "xddot_tf": num(d1[0][2]),
-        "yddot_0": num(d0[1][2]), "yddot_tf": num(d1[1][2]),
-        "xdot_0": num(d0[0][1]), "xdot_tf": num(d1[0][1]),
-        "x_0": num(d0[0][0]), "x_tf": num(d1[0][0]),
+        "xddot_0": v(false, 0, 2)?, "xddot_tf": v(true, 0, 2)?,
+        "yddot_0": v(false, 1, 2)?, "yddot_tf": v(true, 1, 2)?,
+        "xdot_0": v(false, 0, 1)?, "xdot_tf": v(true, 0, 1)?,
+        "x_0": v(false, 0, 0)?, "x_tf": v(true, 0, 0)?,
         "violated": violated.clone(),
         "dependence": dep,
         "quintic_max_boundary_error": num(qerr),
     });
     if c.verdict == Verdict::Fails {
-        let met: Vec<String> = conds
-            .iter()
-            .filter(|k| k.met)
-            .map(|k| k.name.clone())
-            .collect();
-        let bad: Vec<String> = conds
-            .iter()
-            .filter(|k| !k.met)
-            .map(|k| format!("{} = {} (printed {})", k.name, fmt(k.got), fmt(k.printed)))
-            .collect();
-        c.correction = Some(format!(
-            "(17) meets {} but not {} (m/s^k). The polynomial of least degree with all six conditions per axis, p_d ({quintic}) with tau = t / T_f (Hermite interpolation), meets them to {}.",
-            if met.is_empty() {
-                "none of the conditions".to_string()
-            } else {
-                met.join(", ")
-            },
-            bad.join(", "),
-            fmt(qerr)
-        ));
+        c.correction = Some(boundary_correction(&conds, &quintic, qerr));
     }
+    c.details = boundary_details(&conds, dep_rows);
+    Ok(c)
+}
+
+fn boundary_correction(conds: &[Condition], quintic: &str, qerr: f64) -> String {
+    let met: Vec<String> = conds
+        .iter()
+        .filter(|k| k.met)
+        .map(|k| k.name.clone())
+        .collect();
+    let bad: Vec<String> = conds
+        .iter()
+        .filter(|k| !k.met)
+        .map(|k| format!("{} = {} (printed {})", k.name, fmt(k.got), fmt(k.printed)))
+        .collect();
+    format!(
+        "(17) meets {} but not {} (m/s^k). The polynomial of least degree with all six conditions per axis, p_d ({quintic}) with tau = t / T_f (Hermite interpolation), meets them to {}.",
+        if met.is_empty() {
+            "none of the conditions".to_string()
+        } else {
+            met.join(", ")
+        },
+        bad.join(", "),
+        fmt(qerr)
+    )
+}
+
+fn boundary_details(conds: &[Condition], dep_rows: Vec<Vec<Vec<Inline>>>) -> Vec<Block> {
     let rows = conds
         .chunks(2)
         .map(|w| {
@@ -1613,7 +1684,7 @@ fn boundary_claim() -> crate::Result<Claim> {
             ])
         })
         .collect();
-    c.details = vec![
+    vec![
         Block::Table {
             header: vec![
                 "derivative".into(),
@@ -1635,29 +1706,28 @@ fn boundary_claim() -> crate::Result<Claim> {
             ],
             rows: dep_rows,
         },
-    ];
-    Ok(c)
+    ]
 }
 
-fn boundary_dependence() -> (Vec<Value>, Vec<Vec<Vec<Inline>>>) {
+/// Table rows of the report.
+type Rows = Vec<Vec<Vec<Inline>>>;
+
+fn boundary_dependence(plans: &[Plan]) -> crate::Result<(Vec<Value>, Rows)> {
     let mut dep = Vec::new();
     let mut rows = Vec::new();
-    for (pd, tf) in PLANS {
-        let r = RationalPointToPoint {
-            target: vec![pd, pd],
-            t_final_s: tf,
-        };
-        let (a, b) = (derivatives(&r, 0.0, 2), derivatives(&r, tf, 2));
-        dep.push(json!({"p_d": pd, "t_f": tf, "xddot_0": num(a[0][2]), "xddot_tf": num(b[0][2]), "xdot_0": num(a[0][1]), "xdot_tf": num(b[0][1])}));
+    for pl in plans {
+        let v = |end: bool, k: usize| boundary_value(&pl.out, end, 0, k);
+        let (a, b) = (v(false, 2)?, v(true, 2)?);
+        dep.push(json!({"p_d": pl.pd, "t_f": pl.tf, "xddot_0": num(a), "xddot_tf": num(b), "xdot_0": num(v(false, 1)?), "xdot_tf": num(v(true, 1)?)}));
         rows.push(row(vec![
-            format!("{pd}"),
-            format!("{tf}"),
-            fmt(a[0][2]),
-            fmt(b[0][2]),
-            fmt(a[0][2] * tf * tf / pd),
+            format!("{}", pl.pd),
+            format!("{}", pl.tf),
+            fmt(a),
+            fmt(b),
+            fmt(a * pl.tf * pl.tf / pl.pd),
         ]));
     }
-    (dep, rows)
+    Ok((dep, rows))
 }
 
 // ----- plan.regular -------------------------------------------------------------------------
@@ -1670,6 +1740,7 @@ fn roots_json(r: &[Root], halve: bool) -> Value {
     )
 }
 
+/// Roots of a squared quantity, with the multiplicity of the quantity (half).
 fn show_roots(v: &[Root]) -> String {
     if v.is_empty() {
         return "none".into();
@@ -1680,43 +1751,85 @@ fn show_roots(v: &[Root]) -> String {
         .join(", ")
 }
 
+/// Singular times of the generic inversion, with the multiplicity of the zero of the
+/// determinant of the prolonged Jacobian.
+fn show_singular(v: &[SingularTime]) -> String {
+    if v.is_empty() {
+        return "none".into();
+    }
+    v.iter()
+        .map(|x| format!("{} s (multiplicity {} of det)", fmt(x.t), x.multiplicity))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn times_json(v: &[SingularTime]) -> Value {
+    json!(v.iter().map(|x| num(x.t)).collect::<Vec<_>>())
+}
+
+/// Do the generic inversion and the hand-derived flat map find the same singular times?
+fn singular_agree(generic: &[SingularTime], hand: &[Root], tf: f64) -> bool {
+    generic.len() == hand.len()
+        && generic
+            .iter()
+            .zip(hand)
+            .all(|(a, b)| (a.t - b.t).abs() <= SINGULAR_AGREE_RTOL * tf)
+}
+
+/// At each singular time, the model's `u^r` on the grid cells on either side (N): the sign
+/// tells whether the continuation's `u^r` changes sign there.
+fn u_either_side(o: &ReferenceOutcome, s: &SingularTime) -> (Option<f64>, Option<f64>) {
+    let h = o.times.get(1).map_or(0.0, |t1| t1 - o.times[0]);
+    let before = o.times.iter().rposition(|t| *t < s.t - 0.5 * h);
+    let after = o.times.iter().position(|t| *t > s.t + 0.5 * h);
+    (
+        before.map(|i| o.inputs[i][0]),
+        after.map(|i| o.inputs[i][0]),
+    )
+}
+
 /// Evidence rows, table rows, plans with singular times, plans with them only at T_f/2.
 type RegularDependence = (Vec<Value>, Vec<Vec<Vec<Inline>>>, usize, usize);
 
-/// Singular times of the model's and the printed u^r for each `(p_d, T_f)` of [`PLANS`]; how
-/// many plans have singular times, and how many only at T_f/2.
-fn regular_dependence(p: &X4Params) -> crate::Result<RegularDependence> {
+/// Singular times of the generic inversion and of the printed u^r for each `(p_d, T_f)` of
+/// [`PLANS`]; how many plans have singular times, and how many only at T_f/2.
+fn regular_dependence(plans: &[Plan]) -> crate::Result<RegularDependence> {
     let opts = root_options();
     let (mut dep, mut rows) = (Vec::new(), Vec::new());
     let (mut with_sing, mut at_half) = (0usize, 0usize);
-    for (pd, tf) in PLANS {
+    for pl in plans {
         let r = RationalPointToPoint {
-            target: vec![pd, pd],
-            t_final_s: tf,
+            target: vec![pl.pd, pl.pd],
+            t_final_s: pl.tf,
         };
-        let s = singular_points(&model_flat_map(p), &r, &opts)?;
+        let s = &pl.out.singular_times;
         let sp = singular_points(&PrintedFlatMap { sign: 1.0 }, &r, &opts)?;
         if !s.is_empty() {
             with_sing += 1;
-            at_half += usize::from(s.iter().all(|x| (x.t - 0.5 * tf).abs() <= 1e-9 * tf));
+            at_half += usize::from(
+                s.iter()
+                    .all(|x| (x.t - 0.5 * pl.tf).abs() <= SINGULAR_AGREE_RTOL * pl.tf),
+            );
         }
-        dep.push(json!({"p_d": pd, "t_f": tf, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "singular_times_printed": sp.iter().map(|x| num(x.t)).collect::<Vec<_>>()}));
+        dep.push(json!({"p_d": pl.pd, "t_f": pl.tf, "singular_times": times_json(s), "singular_times_printed": sp.iter().map(|x| num(x.t)).collect::<Vec<_>>()}));
         rows.push(row(vec![
-            format!("{pd}"),
-            format!("{tf}"),
-            show_roots(&s),
+            format!("{}", pl.pd),
+            format!("{}", pl.tf),
+            show_singular(s),
             show_roots(&sp),
         ]));
     }
     Ok((dep, rows, with_sing, at_half))
 }
 
-/// Singular times of the model's u^r on the usual alternatives with the same endpoints.
-fn regular_alternatives<R: Reference>(
-    p: &X4Params,
-    bump: &R,
-) -> crate::Result<Vec<(&'static str, Vec<Root>)>> {
-    let (opts, map) = (root_options(), model_flat_map(p));
+/// Singular times of the generic inversion along the usual alternatives with the same
+/// endpoints.
+fn regular_alternatives(
+    g: &Flyer,
+    bump: &PolynomialReference,
+    grid: usize,
+    seed: u64,
+) -> crate::Result<Vec<(&'static str, Vec<SingularTime>)>> {
     let z = vec![0.0, 0.0, 0.0];
     let quintic = PolynomialReference::hermite(
         T_F,
@@ -1728,46 +1841,41 @@ fn regular_alternatives<R: Reference>(
         &[vec![0.0, 0.0], vec![0.0, 0.0]],
         &[vec![P_D, 0.0], vec![P_D, 0.0]],
     )?;
+    let sing = |r: &PolynomialReference| -> crate::Result<Vec<SingularTime>> {
+        Ok(g.reference(&Flyer::polynomial_reference(r), grid, seed)?
+            .singular_times)
+    };
     Ok(vec![
-        (
-            "cubic rest-to-rest, diagonal",
-            singular_points(&map, &cubic, &opts)?,
-        ),
-        (
-            "quintic rest-to-rest, diagonal",
-            singular_points(&map, &quintic, &opts)?,
-        ),
-        (
-            "quintic + lateral bump",
-            singular_points(&map, bump, &opts)?,
-        ),
+        ("cubic rest-to-rest, diagonal", sing(&cubic)?),
+        ("quintic rest-to-rest, diagonal", sing(&quintic)?),
+        ("quintic + lateral bump", sing(bump)?),
     ])
 }
 
-fn regular_claim<R: Reference>(
-    p: &X4Params,
-    sing: &[Root],
-    sing_printed: &[Root],
-    bump: &R,
-    generic: &crate::flat::model::ReferenceOutcome,
+/// What `plan.regular` rests on: the generic path along (17) and the hand-derived flat map's
+/// roots (second method).
+struct Regular<'a> {
+    o17: &'a ReferenceOutcome,
+    hand: &'a [Root],
+    printed: &'a [Root],
+}
+
+fn regular_claim(
+    g: &Flyer,
+    reg: &Regular<'_>,
+    plans: &[Plan],
+    bump: &PolynomialReference,
+    cfg: &RunConfig,
 ) -> crate::Result<Claim> {
     let mut c = claim(
         "plan.regular",
         "Sec. 5-6",
         "Reference (17) is a regular trajectory: u^r != 0 along it, as (11)-(12) require.",
     );
-    let (dep, dep_rows, with_sing, at_half) = regular_dependence(p)?;
-    let r17 = RationalPointToPoint {
-        target: vec![P_D, P_D],
-        t_final_s: T_F,
-    };
-    let inputs = ReferenceInputs::new(*p, &r17, sing);
-    let psi0 = inputs.at(0.0).psi;
-    let psi_var = (0..=400)
-        .map(|k| wrap_angle(inputs.at(T_F * k as f64 / 400.0).psi - psi0).abs())
-        .fold(0.0, f64::max);
-    let alternatives = regular_alternatives(p, bump)?;
-    let agree = singular_agree(sing, &generic.singular_times);
+    let sing = &reg.o17.singular_times;
+    let (dep, dep_rows, with_sing, at_half) = regular_dependence(plans)?;
+    let alternatives = regular_alternatives(g, bump, reg.o17.times.len() - 1, cfg.seed)?;
+    let agree = singular_agree(sing, reg.hand, T_F);
     c.verdict = if !agree {
         Verdict::Inconclusive
     } else if sing.is_empty() {
@@ -1775,93 +1883,107 @@ fn regular_claim<R: Reference>(
     } else {
         Verdict::Fails
     };
-    let generic_times: Vec<String> = generic
-        .singular_times
-        .iter()
-        .map(|s| {
-            format!(
-                "t = {} s (multiplicity {} of det)",
-                fmt(s.t),
-                s.multiplicity
-            )
-        })
-        .collect();
     c.method = format!(
-        "u^r from the model's flat map vanishes exactly where (x^r'')^2 + (y^r'')^2 = 0; its roots on [0, T_f] are found by bracketing on a grid of {} cells (sign changes of the function and of its exact derivative, bisection to machine precision), with multiplicity from exact jets; the multiplicity of u^r is half that of its square. Same for the printed u^r = sqrt((x^r')^2 + (y^r')^2). p_d = {P_D} m, T_f = {T_F} s, and {} other (p_d, T_f) pairs.",
+        "The generic reference analysis of a model file ([reference]) on model (15) with the flat outputs (x, y) and (17) (p_d = {P_D} m, T_f = {T_F} s), and {} other (p_d, T_f) pairs: the model's flat map by Newton on the prolonged equations along the reference on a grid of {} cells, singular where the prolonged Jacobian is (local minima of sigma_min / sigma_max that reach {:.0e}, refined by golden section, ends included; multiplicity of the zero of its determinant); found: {}. Second method, which must agree (else the verdict is left open): the roots on [0, T_f] of x^r''^2 + y^r''^2, where the hand-derived flat map u^r = m sqrt(x^r''^2 + y^r''^2) vanishes, by bracketing on a grid of {} cells and bisection on exact jets (multiplicity of u^r half that of its square): {}; {}. The printed u^r = sqrt((x^r')^2 + (y^r')^2) is treated the same way.",
+        PLANS.len() - 1,
+        reg.o17.times.len().saturating_sub(1),
+        crate::flat::inversion::RANK_REL_TOL,
+        show_singular(sing),
         root_options().grid,
-        PLANS.len() - 1
-    ) + &format!(
-        " Second method, the generic path: the model's flat map computed by Newton on the prolonged equations of the \
-         outputs (x, y) of (15), singular where the prolonged Jacobian is, along (17) on a grid of {} cells: {}; {}.",
-        generic.times.len().saturating_sub(1),
-        if generic_times.is_empty() {
-            "no singular time".to_string()
-        } else {
-            generic_times.join(", ")
-        },
+        show_roots(reg.hand),
         if agree {
             "the two methods agree"
         } else {
             "the two methods disagree, so the verdict is left open"
         }
     );
+    let sides: Vec<Value> = sing
+        .iter()
+        .map(|s| {
+            let (a, b) = u_either_side(reg.o17, s);
+            json!({"t": num(s.t), "u_before": a.map_or(Value::Null, num), "u_after": b.map_or(Value::Null, num)})
+        })
+        .collect();
     c.evidence = json!({
         "p_d": P_D, "t_f": T_F,
-        "singular_times_generic": generic.singular_times.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
-        "singular_multiplicities_generic": generic.singular_times.iter().map(|x| x.multiplicity).collect::<Vec<_>>(),
+        "singular_times": times_json(sing),
+        "singular_multiplicities": sing.iter().map(|x| x.multiplicity).collect::<Vec<_>>(),
+        "singular_times_generic": times_json(sing),
+        "singular_multiplicities_generic": sing.iter().map(|x| x.multiplicity).collect::<Vec<_>>(),
+        "singular_times_hand_derived": reg.hand.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
+        "singular_multiplicities_hand_derived": reg.hand.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
         "methods_agree": agree,
-        "singular_times": sing.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
-        "singular_multiplicities": sing.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
-        "singular_times_printed": sing_printed.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
-        "singular_multiplicities_printed": sing_printed.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
-        "roots_of_square": roots_json(sing, false),
+        "u_r_either_side": sides,
+        "singular_times_printed": reg.printed.iter().map(|x| num(x.t)).collect::<Vec<_>>(),
+        "singular_multiplicities_printed": reg.printed.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>(),
+        "roots_of_square": roots_json(reg.hand, false),
         "dependence": dep,
-        "alternatives": alternatives.iter().map(|(name, s)| json!({"reference": name, "singular_times": s.iter().map(|x| num(x.t)).collect::<Vec<_>>(), "multiplicities": s.iter().map(|x| x.multiplicity / 2).collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        "alternatives": alternatives.iter().map(|(name, s)| json!({"reference": name, "singular_times": times_json(s), "multiplicities": s.iter().map(|x| x.multiplicity).collect::<Vec<_>>()})).collect::<Vec<_>>(),
     });
     if c.verdict == Verdict::Fails {
-        c.correction = Some(regular_correction(
-            sing,
-            sing_printed,
-            (with_sing, at_half),
-            (psi_var, psi0),
-            &alternatives,
-        ));
+        c.correction = Some(regular_correction(reg, (with_sing, at_half), &alternatives));
     }
+    c.details = regular_details(dep_rows, &alternatives);
+    Ok(c)
+}
+
+fn regular_details(
+    dep_rows: Vec<Vec<Vec<Inline>>>,
+    alternatives: &[(&str, Vec<SingularTime>)],
+) -> Vec<Block> {
     let alt_rows = alternatives
         .iter()
-        .map(|(name, s)| row(vec![name.to_string(), show_roots(s)]))
+        .map(|(name, s)| row(vec![name.to_string(), show_singular(s)]))
         .collect();
-    c.details = vec![
-        para("Singular times (s) with the multiplicity of u^r, per (p_d, T_f):"),
+    vec![
+        para("Singular times (s) of the model's inversion and of the printed u^r, per (p_d, T_f):"),
         Block::Table {
             header: vec![
                 "p_d [m]".into(),
                 "T_f [s]".into(),
-                "model u^r = 0".into(),
+                "model (generic inversion)".into(),
                 "printed u^r = 0".into(),
             ],
             rows: dep_rows,
         },
         para(format!(
-            "Usual alternatives from (0, 0) to (p_d, p_d) = ({P_D}, {P_D}) m in T_f = {T_F} s, singular times of the model's u^r (s, multiplicity):"
+            "Usual alternatives from (0, 0) to (p_d, p_d) = ({P_D}, {P_D}) m in T_f = {T_F} s, singular times of the model's inversion:"
         )),
         Block::Table {
-            header: vec!["reference".into(), "u^r = 0".into()],
+            header: vec!["reference".into(), "singular times".into()],
             rows: alt_rows,
         },
         Block::Figure("flat-ur".into()),
-    ];
-    Ok(c)
+    ]
+}
+
+/// What the grid values either side of each singular time show about the sign of `u^r`.
+fn sign_sentence(o: &ReferenceOutcome) -> String {
+    o.singular_times
+        .iter()
+        .map(|s| match u_either_side(o, s) {
+            (Some(a), Some(b)) => format!(
+                "at {} s u^r goes from {} N to {} N on the neighbouring grid cells ({})",
+                fmt(s.t),
+                fmt(a),
+                fmt(b),
+                if a * b < 0.0 {
+                    "it changes sign"
+                } else {
+                    "it keeps its sign"
+                }
+            ),
+            _ => format!("{} s is at an end of the horizon", fmt(s.t)),
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn regular_correction(
-    sing: &[Root],
-    sing_printed: &[Root],
+    reg: &Regular<'_>,
     (with_sing, at_half): (usize, usize),
-    (psi_var, psi0): (f64, f64),
-    alternatives: &[(&str, Vec<Root>)],
+    alternatives: &[(&str, Vec<SingularTime>)],
 ) -> String {
-    let odd = sing.iter().all(|x| (x.multiplicity / 2) % 2 == 1);
     let regular: Vec<&str> = alternatives
         .iter()
         .filter(|a| a.1.is_empty())
@@ -1870,20 +1992,15 @@ fn regular_correction(
     let singular: Vec<String> = alternatives
         .iter()
         .filter(|a| !a.1.is_empty())
-        .map(|a| format!("{} ({})", a.0, show_roots(&a.1)))
+        .map(|a| format!("{} ({})", a.0, show_singular(&a.1)))
         .collect();
     format!(
-        "Along (17) the model's u^r vanishes at t = {} ({}); {with_sing} of the {} (p_d, T_f) pairs tried have singular times, {at_half} of them only at T_f/2; on the continuous branch psi^r stays within {} rad of {} rad. The printed u^r vanishes at {}. Of the other references with the same endpoints, {} {}.",
-        show_roots(sing),
-        if odd {
-            "odd multiplicity: u^r changes sign there"
-        } else {
-            "some of even multiplicity: u^r touches zero"
-        },
+        "Along (17) the model's inversion is singular at t = {} (u^r = 0: the hand-derived map's roots {}); {}. {with_sing} of the {} (p_d, T_f) pairs tried have singular times, {at_half} of them only at T_f/2. The printed u^r vanishes at {}. Of the other references with the same endpoints, {} {}.",
+        show_singular(&reg.o17.singular_times),
+        show_roots(reg.hand),
+        sign_sentence(reg.o17),
         PLANS.len(),
-        fmt(psi_var),
-        fmt(psi0),
-        show_roots(sing_printed),
+        show_roots(reg.printed),
         if singular.is_empty() {
             "none is singular".to_string()
         } else {
@@ -1924,7 +2041,7 @@ fn best_bump(p: &X4Params, cfg: &RunConfig) -> crate::Result<(f64, Vec<(f64, f64
 /// `|e(T_f)|`, or the escape time for a run stopped when it left the reference.
 fn final_label(run: &Run) -> String {
     match run.escaped_at {
-        Some(t) => format!("left (|e| > {ESCAPE_ERROR_M} m at t = {} s)", fmt(t)),
+        Some(t) => format!("left at t = {} s", fmt(t)),
         None => fmt(run.final_error()),
     }
 }
@@ -1957,27 +2074,44 @@ struct Setup<'a, R: Reference> {
     sing: &'a [Root],
     sing_printed: &'a [Root],
     bump: &'a R,
-    bump_sing: Vec<Root>,
+    /// The printed (16) with the sign `+`, for the figure of `u^r`.
+    claim16: Parametrization,
     bump_h: (f64, Vec<(f64, f64)>),
     tau: Tape,
+    /// The generic path along (17) and along the curved reference.
+    l17: &'a Laws<'a>,
+    lbump: &'a Laws<'a>,
 }
 
 impl<'a, R: Reference> Setup<'a, R> {
     fn on17(&self, law: Law, gains: Gains, delta: f64) -> Tracker<'a, RationalPointToPoint> {
-        trackers(&self.p, self.r17, self.sing, law, gains, delta)
-    }
-    fn on_bump(&self, gains: Gains) -> Tracker<'_, R> {
         Tracker {
-            inputs: ReferenceInputs::new(self.p, self.bump, &self.bump_sing),
-            law: Law::Corrected,
+            inputs: ReferenceInputs::new(self.p, self.r17, self.sing),
+            law,
             gains,
-            delta: 0.0,
+            delta,
         }
     }
     /// The model's `tau^r` (flat.yaw-reference) at a reference point.
     fn tau_ref(&self, r: &RefPoint) -> f64 {
         self.tau.eval(&yaw_vars(&self.p, r))[0]
     }
+}
+
+/// The corrected law (symbolic engine, [`Flyer::corrected_law`]) simulated by the generic
+/// tracking path from `errors`.
+fn corrected_sim(
+    laws: &Laws<'_>,
+    gains: (f64, f64, f64),
+    errors: &[[f64; 4]],
+    tag: &str,
+) -> crate::Result<Vec<Run>> {
+    let law = laws.g.corrected_law(gains, laws.mass, errors)?;
+    let o = laws.simulate(&law);
+    Ok(o.runs
+        .iter()
+        .map(|run| run_of(run, laws.out, tag))
+        .collect())
 }
 
 /// The runs from each initial error: printed, corrected, the Remark's yaw loop and the exact
@@ -1997,18 +2131,23 @@ fn corrected_runs<'a, R: Reference>(
 ) -> crate::Result<Runs<'a>> {
     let n_out = cfg.pick(500, 200);
     let gains = Gains::uniform(K1, K2);
-    let (corrected, flat_inv, bump_tr) = (
+    let (corrected, flat_inv) = (
         s.on17(Law::Corrected, gains, DELTA),
         s.on17(Law::FlatInverse, gains, DELTA),
-        s.on_bump(gains),
     );
     let ne = INITIAL_ERRORS.len();
     let tau = |r: &RefPoint| s.tau_ref(r);
-    let jobs: Vec<crate::Result<Run>> = crate::parallel::map(4 * ne, |j| {
+    let errors = initial_errors();
+    let jobs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(2 * ne + 2, |j| {
+        if j == 2 * ne {
+            return corrected_sim(s.l17, (K1, K2, DELTA), &errors, "corrected");
+        }
+        if j == 2 * ne + 1 {
+            return corrected_sim(s.lbump, (K1, K2, 0.0), &errors, "corrected on bump ref.");
+        }
         let (name, e0) = INITIAL_ERRORS[j % ne];
-        Ok(match j / ne {
-            0 => simulate_tracker(&corrected, e0, n_out, H_MAX, &format!("corrected, {name}"))?,
-            1 => simulate_yaw_loop(
+        Ok(vec![match j / ne {
+            0 => simulate_yaw_loop(
                 &corrected,
                 YAW,
                 &tau,
@@ -2017,30 +2156,24 @@ fn corrected_runs<'a, R: Reference>(
                 H_MAX,
                 &format!("yaw loop, {name}"),
             )?,
-            2 => simulate_tracker(
+            _ => simulate_tracker(
                 &flat_inv,
                 e0,
                 n_out,
                 H_MAX,
                 &format!("flat inverse, {name}"),
             )?,
-            _ => simulate_tracker(
-                &bump_tr,
-                e0,
-                n_out,
-                H_MAX,
-                &format!("corrected on bump ref., {name}"),
-            )?,
-        })
+        }])
     });
-    let mut runs: Vec<Run> = jobs.into_iter().collect::<crate::Result<_>>()?;
-    let onbump = runs.split_off(3 * ne);
-    let finv = runs.split_off(2 * ne);
-    let yaw = runs.split_off(ne);
+    let mut runs: Vec<Vec<Run>> = jobs.into_iter().collect::<crate::Result<_>>()?;
+    let onbump = runs.pop().unwrap_or_default();
+    let corr = runs.pop().unwrap_or_default();
+    let mut single = runs.into_iter().flatten().collect::<Vec<Run>>();
+    let finv = single.split_off(ne);
     Ok(Runs {
         printed,
-        corr: runs,
-        yaw,
+        corr,
+        yaw: single,
         finv,
         onbump,
     })
@@ -2089,38 +2222,35 @@ fn recovered(runs: &[Run]) -> Vec<&'static str> {
 }
 
 /// Dependence on delta of the corrected law on (17) from the antisymmetric error.
-fn delta_dependence<R: Reference>(s: &Setup<'_, R>, cfg: &RunConfig) -> crate::Result<Vec<Run>> {
+fn delta_dependence<R: Reference>(s: &Setup<'_, R>) -> crate::Result<Vec<Run>> {
     let e_asym = INITIAL_ERRORS[1].1;
-    let runs: Vec<crate::Result<Run>> = crate::parallel::map(DELTAS.len(), |i| {
-        let tr = s.on17(Law::Corrected, Gains::uniform(K1, K2), DELTAS[i]);
-        Ok(simulate_tracker(
-            &tr,
-            e_asym,
-            cfg.pick(500, 200),
-            H_MAX,
-            "delta",
-        )?)
+    let runs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(DELTAS.len(), |i| {
+        corrected_sim(s.l17, (K1, K2, DELTAS[i]), &[e_asym], "delta")
     });
-    runs.into_iter().collect()
+    Ok(runs
+        .into_iter()
+        .collect::<crate::Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect())
 }
 
 /// Dependence on the gains of the corrected law on the curved reference and on (17), from the
 /// antisymmetric error.
-fn gain_dependence<R: Reference>(
-    s: &Setup<'_, R>,
-    cfg: &RunConfig,
-) -> crate::Result<Vec<(Run, Run)>> {
+fn gain_dependence<R: Reference>(s: &Setup<'_, R>) -> crate::Result<Vec<(Run, Run)>> {
     let e_asym = INITIAL_ERRORS[1].1;
-    let n_out = cfg.pick(500, 200);
-    let runs: Vec<crate::Result<(Run, Run)>> = crate::parallel::map(GAIN_SET.len(), |i| {
-        let g = Gains::uniform(GAIN_SET[i].0, GAIN_SET[i].1);
-        let (a, b) = (s.on_bump(g), s.on17(Law::Corrected, g, DELTA));
-        Ok((
-            simulate_tracker(&a, e_asym, n_out, H_MAX, "gains")?,
-            simulate_tracker(&b, e_asym, n_out, H_MAX, "gains")?,
-        ))
+    let runs: Vec<crate::Result<Option<(Run, Run)>>> = crate::parallel::map(GAIN_SET.len(), |i| {
+        let (k1, k2) = GAIN_SET[i];
+        let a = corrected_sim(s.lbump, (k1, k2, 0.0), &[e_asym], "gains")?;
+        let b = corrected_sim(s.l17, (k1, k2, DELTA), &[e_asym], "gains")?;
+        Ok(a.into_iter().zip(b).next())
     });
-    runs.into_iter().collect()
+    Ok(runs
+        .into_iter()
+        .collect::<crate::Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect())
 }
 
 /// `Some(true)` when `v` increases, `Some(false)` when it decreases (weakly, over all entries),
@@ -2144,24 +2274,58 @@ struct Linearizations {
     eigenvalues: Vec<(f64, f64)>,
 }
 
-fn linearizations<R: Reference>(s: &Setup<'_, R>, cfg: &RunConfig) -> Linearizations {
+fn linearizations<R: Reference>(
+    s: &Setup<'_, R>,
+    cfg: &RunConfig,
+) -> crate::Result<Linearizations> {
     let g = Gains::uniform(K1, K2);
     let target = second_order_error_matrix(&[(K1, K2), (K1, K2)]);
-    let sing_t: Vec<f64> = s.sing.iter().map(|r| r.t).collect();
-    let n = cfg.pick(200, 50);
-    let corrected = s.on17(Law::Corrected, g, DELTA);
-    Linearizations {
-        corrected: linearization_scan(&corrected, n, &sing_t, 0.05 * T_F, Some(&target)),
+    let sing_t = s.l17.singular();
+    let corrected = s.l17.at_reference(&s.l17.corrected((K1, K2, DELTA))?);
+    let bump = s.lbump.at_reference(&s.lbump.corrected((K1, K2, 0.0))?);
+    let at = |t: f64| {
+        corrected
+            .iter()
+            .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+            .map(|l| eigenvalues(&l.jacobian))
+            .unwrap_or_default()
+    };
+    Ok(Linearizations {
+        corrected: scan(&corrected, &sing_t, SKIP_WINDOW, Some(&target)),
         flat_inverse: linearization_scan(
             &s.on17(Law::FlatInverse, g, DELTA),
-            n,
+            cfg.pick(200, 50),
             &sing_t,
-            0.05 * T_F,
+            SKIP_WINDOW,
             Some(&target),
         ),
-        bump: linearization_scan(&s.on_bump(g), n, &[], 0.0, Some(&target)),
-        eigenvalues: eigenvalues(&corrected.error_linearization(0.3 * T_F).0),
-    }
+        bump: scan(&bump, &[], 0.0, Some(&target)),
+        eigenvalues: at(0.3 * T_F),
+    })
+}
+
+/// The exact flat inverse's linearization `A(t)` (the hand-written [`Law::FlatInverse`]) at
+/// `n - 1` interior times of `(0, T_f)`, skipping `window` around the times in `skip`.
+fn linearization_scan<R: Reference>(
+    tr: &Tracker<'_, R>,
+    n: usize,
+    skip: &[f64],
+    window: f64,
+    target: Option<&DMatrix<f64>>,
+) -> Scan {
+    let tf = tr.inputs.reference.t_final();
+    let at: Vec<LawAtReference> = (1..n)
+        .map(|i| tf * i as f64 / n as f64)
+        .map(|t| {
+            let (jacobian, d) = tr.error_linearization(t);
+            LawAtReference {
+                t,
+                defect: vec![d],
+                jacobian,
+            }
+        })
+        .collect();
+    scan(&at, skip, window, target)
 }
 
 /// Largest |derivative of order 1, 2| of a reference at its two ends, and the largest
@@ -2212,8 +2376,8 @@ fn summary<R: Reference>(
         )
     };
     format!(
-        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) u^r vanishes at t = {}. The law rebuilt from the model (the model's flat map for u^r, psi^r; (Delta u, Delta psi) = m M^+ nu with the AD Jacobian M, damped inverse delta = {DELTA} N) {law}; from the {} initial errors its final errors are [{}] m ({}). The Remark's yaw loop with the model's tau_psi^r: [{}] m ({}). Exact inversion through the flat map: [{}] m ({}, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, singular times: {}) the corrected law with the exact inverse gives [{}] m.",
-        show_roots(s.sing),
+        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) the model's inversion is singular (u^r = 0) at t = {}. The law rebuilt from the model (the model's flat map for u^r, psi^r; (Delta u, Delta psi) = m M^+ nu with M the symbolic engine's Jacobian of (15) and M^+ its symbolic damped inverse, delta = {DELTA} N; simulated by the generic tracking path) {law}; from the {} initial errors its final errors are [{}] m ({}). The Remark's yaw loop with the model's tau_psi^r: [{}] m ({}). Exact inversion through the flat map: [{}] m ({}, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, singular times: {}) the corrected law with the exact inverse gives [{}] m.",
+        show_singular(&s.l17.out.singular_times),
         INITIAL_ERRORS.len(),
         finals(&runs.corr),
         count(&runs.corr),
@@ -2224,7 +2388,7 @@ fn summary<R: Reference>(
         fmt(runs.finv.iter().map(Run::max_yaw_rate).fold(0.0, f64::max)),
         fmt(s.bump_h.0),
         fmt(min_u_bump),
-        show_roots(&s.bump_sing),
+        show_singular(&s.lbump.out.singular_times),
         finals(&runs.onbump)
     )
 }
@@ -2235,9 +2399,9 @@ fn corrected_analysis<R: Reference>(
     cfg: &RunConfig,
 ) -> crate::Result<(Analysis, Vec<Figure>)> {
     let runs = corrected_runs(s, printed_runs, cfg)?;
-    let deltas = delta_dependence(s, cfg)?;
-    let gains = gain_dependence(s, cfg)?;
-    let lin = linearizations(s, cfg);
+    let deltas = delta_dependence(s)?;
+    let gains = gain_dependence(s)?;
+    let lin = linearizations(s, cfg)?;
     let min_u_bump = min_thrust(&s.p, s.bump, cfg.pick(4000, 1000));
     let max_u17 = (0..=400)
         .map(|k| {
@@ -2281,7 +2445,7 @@ fn corrected_analysis<R: Reference>(
     details.extend(law_paragraphs(s, &runs, &lin, max_u17));
     details.extend(delta_blocks(&deltas));
     details.extend(bump_blocks(s, &lin, &gains, min_u_bump));
-    let figures = figures(s, &runs, cfg);
+    let figures = figures(s, &runs);
     Ok((
         Analysis {
             id: "tracking.corrected".into(),
@@ -2308,7 +2472,7 @@ fn corrected_evidence<R: Reference>(
     json!({
         "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA, "yaw_k1": YAW.k1, "yaw_k2": YAW.k2, "mass": s.p.mass_kg,
         "initial_errors": INITIAL_ERRORS.iter().map(|(n, e)| json!({"name": n, "error": e.to_vec()})).collect::<Vec<_>>(),
-        "singular_times": s.sing.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
+        "singular_times": times_json(&s.l17.out.singular_times),
         "singular_times_printed": s.sing_printed.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
         "corrected_abscissa_max": num(lin.corrected.abscissa_max), "corrected_abscissa_min": num(lin.corrected.abscissa_min), "corrected_defect": num(lin.corrected.defect),
         "corrected_minus_decoupled": num(lin.corrected.vs_target),
@@ -2318,13 +2482,13 @@ fn corrected_evidence<R: Reference>(
         "bump_height_table": s.bump_h.1.iter().map(|(h, m)| json!({"h": h, "min_abs_u_r": num(*m)})).collect::<Vec<_>>(),
         "bump_min_abs_u_r": num(min_u_bump),
         "bump_abscissa_max": num(lin.bump.abscissa_max), "bump_defect": num(lin.bump.defect),
-        "bump_singular_times": s.bump_sing.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
+        "bump_singular_times": times_json(&s.lbump.out.singular_times),
         "bump_max_abs_end_derivative": num(rest), "bump_max_endpoint_error": num(ends),
         "runs": ev_runs,
         "r17_max_abs_u_r": num(max_u17),
         "delta_dependence": ev_delta,
         "gain_dependence": ev_gain,
-        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}, steps <= {H_MAX} s, {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, cfg.pick(500, 200) + 1),
+        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}; the printed and corrected laws by the generic tracking path at the {} times of the reference grid (steps <= one grid cell); the yaw loop and the exact flat inverse with steps <= {H_MAX} s at {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, s.l17.out.times.len(), cfg.pick(500, 200) + 1),
     })
 }
 
@@ -2346,7 +2510,7 @@ fn law_paragraphs<R: Reference>(
     };
     vec![
         para(format!(
-            "The Jacobian-based law uses the linearization about the reference; along (17) |u^r| never exceeds {} N (a reference acceleration of {} m/s^2), and it vanishes at the singular times. Converged (tenfold reduction, never beyond {ESCAPE_ERROR_M} m): {}. The exact flat inverse, whose linearization equals Delta'' = -k1 Delta' - k2 Delta to {} away from the singular times, converged from: {} (largest yaw rate {} rad/s).",
+            "The Jacobian-based law uses the linearization about the reference; along (17) |u^r| never exceeds {} N (a reference acceleration of {} m/s^2), and it vanishes at the singular times. Converged (tenfold reduction, never left the reference): {}. The exact flat inverse, whose linearization equals Delta'' = -k1 Delta' - k2 Delta to {} away from the singular times, converged from: {} (largest yaw rate {} rad/s).",
             fmt(max_u17),
             fmt(max_u17 / s.p.mass_kg),
             list(recovered(&runs.corr)),
@@ -2427,7 +2591,7 @@ fn bump_blocks<R: Reference>(
             ])
         })
         .collect();
-    let tracked = if s.bump_sing.is_empty() && is_hurwitz_solution(&lin.bump) {
+    let tracked = if s.lbump.out.singular_times.is_empty() && is_hurwitz_solution(&lin.bump) {
         format!(
             "No singular time is found along it, and with the exact inverse (delta = 0) it is a solution of the closed loop with a Hurwitz linearization (spectral abscissa {} 1/s, defect {}).",
             fmt(lin.bump.abscissa_max),
@@ -2436,7 +2600,7 @@ fn bump_blocks<R: Reference>(
     } else {
         format!(
             "Singular times along it: {}; spectral abscissa {} 1/s, defect {}.",
-            show_roots(&s.bump_sing),
+            show_singular(&s.lbump.out.singular_times),
             fmt(lin.bump.abscissa_max),
             fmt(lin.bump.defect)
         )
@@ -2469,17 +2633,18 @@ fn bump_blocks<R: Reference>(
 /// The antisymmetric initial error: the case that exposes the singularity.
 const SHOWN: usize = 1;
 
-fn figures<R: Reference>(s: &Setup<'_, R>, runs: &Runs<'_>, cfg: &RunConfig) -> Vec<Figure> {
+fn figures<R: Reference>(s: &Setup<'_, R>, runs: &Runs<'_>) -> Vec<Figure> {
     let vl: Vec<(f64, String)> = s
-        .sing
-        .iter()
-        .map(|r| (r.t, "u^r = 0".to_string()))
+        .l17
+        .singular()
+        .into_iter()
+        .map(|t| (t, "u^r = 0".to_string()))
         .collect();
     vec![
         fig_path(s, runs),
         fig_yaw(s, runs, &vl),
         fig_error(runs, &vl),
-        fig_thrust(s, &vl, cfg),
+        fig_thrust(s, &vl),
     ]
 }
 
@@ -2629,21 +2794,28 @@ fn fig_error(runs: &Runs<'_>, vl: &[(f64, String)]) -> Figure {
     }
 }
 
-fn fig_thrust<R: Reference>(s: &Setup<'_, R>, vl: &[(f64, String)], cfg: &RunConfig) -> Figure {
-    let n = cfg.pick(400, 200);
-    let inputs17 = ReferenceInputs::new(s.p, s.r17, s.sing);
-    let inputs_b = ReferenceInputs::new(s.p, s.bump, &s.bump_sing);
-    let ur = |f: &dyn Fn(f64) -> f64, label: &str, style| Series {
+fn fig_thrust<R: Reference>(s: &Setup<'_, R>, vl: &[(f64, String)]) -> Figure {
+    let series = |o: &ReferenceOutcome, label: &str, style| Series {
         label: label.into(),
-        points: (0..=n)
-            .map(|k| T_F * k as f64 / n as f64)
-            .map(|t| (t, f(t)))
+        points: o
+            .times
+            .iter()
+            .zip(&o.inputs)
+            .map(|(t, u)| (*t, u[0]))
             .collect(),
         style,
     };
-    let printed_u = |t: f64| {
-        let d = derivatives(s.r17, t, 1);
-        printed::reference_inputs_16(d[0][1], d[1][1], 1.0).0
+    let o17 = s.l17.out;
+    let printed_u = Series {
+        label: "printed (16), (17)".into(),
+        points: o17
+            .times
+            .iter()
+            .zip(claimed_inputs(&s.claim16, s.l17.spec, &o17.times))
+            .map(|(t, u)| (*t, u[0]))
+            .filter(|p| p.1.is_finite())
+            .collect(),
+        style: SeriesStyle::Dashed,
     };
     let mut vlines = vl.to_vec();
     vlines.extend(
@@ -2654,20 +2826,16 @@ fn fig_thrust<R: Reference>(s: &Setup<'_, R>, vl: &[(f64, String)], cfg: &RunCon
     Figure {
         name: "flat-ur".into(),
         caption: format!(
-            "Reference thrust u^r against time, p_d = {P_D} m, T_f = {T_F} s: the model's (continuous branch: the sign flips at odd-multiplicity singular times), the printed (16), and the model's along the curved reference; vertical lines at the singular times found by root finding."
+            "Reference thrust u^r against time, p_d = {P_D} m, T_f = {T_F} s: the model's (the generic inversion, continued along the grid), the printed (16), and the model's along the curved reference; vertical lines at the singular times."
         ),
         plot: Plot::Lines(LinePlot {
             title: "u^r".into(),
             x_label: "t [s]".into(),
             y_label: "u^r [N]".into(),
             series: vec![
-                ur(&|t| inputs17.at(t).u, "model, (17)", SeriesStyle::Line),
-                ur(&printed_u, "printed (16), (17)", SeriesStyle::Dashed),
-                ur(
-                    &|t| inputs_b.at(t).u,
-                    "model, curved reference",
-                    SeriesStyle::Line,
-                ),
+                series(o17, "model, (17)", SeriesStyle::Line),
+                printed_u,
+                series(s.lbump.out, "model, curved reference", SeriesStyle::Line),
             ],
             vlines,
             ..Default::default()

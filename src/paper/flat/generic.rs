@@ -1,0 +1,228 @@
+//! The flyer's Sections 5-6 through the generic flat path ([`crate::flat::model`]): model (15)
+//! as a [`System`] with the flat outputs `(x, y)`, and the printed data of [`super::printed`]
+//! parsed into the specs that a model file's `[flat]`, `[reference]` and `[tracking]` sections
+//! give. The corrected law is built here from computed objects only: the symbolic engine's
+//! Jacobian of (15) in `(u, psi)` and its symbolic (damped) inverse.
+
+use super::printed;
+use crate::expr::Expr;
+use crate::flat::compare::{damped_inverse, symbolic_jacobian};
+use crate::flat::inversion::Prolongation;
+use crate::flat::model::{ReferenceOutcome, reference_outcome};
+use crate::flat::reference::PolynomialReference;
+use crate::model_file::flat::{
+    FlatSpec, Parametrization, ReferenceSpec, TrackingSpec, jet_names, tracking_scope_names,
+    used_order,
+};
+use crate::model_file::{parse_expression, to_source};
+use crate::models::x4_flyer::{X4Params, translational};
+use crate::system::System;
+
+/// Model (15) with its flat outputs and their prolongation (the model's own flat map).
+pub struct Flyer {
+    pub sys: System,
+    pub spec: FlatSpec,
+    pub pro: Prolongation,
+}
+
+fn strings(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+/// Parse `src` over `names` and the parameters `params` (substituted by their values).
+fn parse(src: &str, names: &[String], params: &[(&str, f64)]) -> crate::Result<Expr> {
+    let mut all = names.to_vec();
+    all.extend(params.iter().map(|(n, _)| n.to_string()));
+    let e = parse_expression(src, &all).map_err(|e| {
+        crate::Error::Internal(format!("the printed formula {src:?} does not parse: {e}"))
+    })?;
+    let subs: Vec<(usize, Expr)> = params
+        .iter()
+        .enumerate()
+        .map(|(i, (_, v))| (names.len() + i, Expr::cst(*v)))
+        .collect();
+    Ok(e.substitute(&subs))
+}
+
+impl Flyer {
+    /// Model (15) at `p`, outputs `(x, y)`, the prolongation found from the model.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when no prolongation is found.
+    pub fn new(p: &X4Params, seed: u64) -> crate::Result<Self> {
+        let v = Expr::vars(0, 6);
+        let sys = System::new(
+            "x4-translational",
+            strings(&["x", "x1", "y", "y1"]),
+            strings(&["u", "psi"]),
+            translational(p, &v[..4], &v[4..]),
+        );
+        let outputs = vec![v[0].clone(), v[2].clone()];
+        let pro = Prolongation::new(&sys, &outputs, seed)
+            .map_err(|e| crate::Error::Internal(format!("the flat outputs (x, y) of (15): {e}")))?;
+        let spec = FlatSpec {
+            names: strings(&["X", "Y"]),
+            outputs,
+            parametrization: None,
+            output_text: strings(&["x", "y"]),
+        };
+        Ok(Flyer { sys, spec, pro })
+    }
+
+    /// The printed (16) with the sign `s` of its `+-`.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the printed data does not parse.
+    pub fn parametrization_16(&self, s: f64) -> crate::Result<Parametrization> {
+        let names = jet_names(&self.spec.names, "");
+        let sign = [(printed::SIGN_16, s)];
+        let states = printed::STATES_16
+            .iter()
+            .map(|t| parse(t, &names, &sign))
+            .collect::<crate::Result<Vec<_>>>()?;
+        let inputs = printed::INPUTS_16
+            .iter()
+            .map(|t| parse(t, &names, &sign))
+            .collect::<crate::Result<Vec<_>>>()?;
+        let all: Vec<Expr> = states.iter().chain(&inputs).cloned().collect();
+        Ok(Parametrization {
+            order: used_order(&all, 0, self.spec.names.len()),
+            state_text: strings(&printed::STATES_16),
+            input_text: printed::INPUTS_16
+                .iter()
+                .map(|t| t.replace(printed::SIGN_16, if s > 0.0 { "" } else { "-" }))
+                .map(|t| t.replace("*sqrt", "sqrt"))
+                .collect(),
+            states,
+            inputs,
+        })
+    }
+
+    /// The printed (17) for `(p_d, T_f)` on both outputs, horizon `[0, T_f]`.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the printed data does not parse.
+    pub fn reference_17(&self, pd: f64, tf: f64) -> crate::Result<ReferenceSpec> {
+        let e = parse(
+            printed::REFERENCE_17,
+            &strings(&["t"]),
+            &[("pd", pd), ("Tf", tf)],
+        )?;
+        Ok(ReferenceSpec {
+            outputs: vec![e.clone(), e],
+            horizon: (0.0, tf),
+            text: vec![printed::REFERENCE_17.to_string(); 2],
+            time: "t".into(),
+        })
+    }
+
+    /// A polynomial reference (coefficients in `tau = t / T_f`) as expressions in time.
+    pub fn polynomial_reference(r: &PolynomialReference) -> ReferenceSpec {
+        let tau = Expr::var(0) / Expr::cst(r.t_final_s);
+        let outputs: Vec<Expr> = r
+            .coeffs
+            .iter()
+            .map(|c| {
+                c.iter().enumerate().fold(Expr::zero(), |acc, (k, ck)| {
+                    acc + Expr::cst(*ck) * Expr::powi(tau.clone(), k as i32)
+                })
+            })
+            .collect();
+        let names = strings(&["t"]);
+        ReferenceSpec {
+            text: outputs.iter().map(|e| to_source(e, &names)).collect(),
+            outputs,
+            horizon: (0.0, r.t_final_s),
+            time: "t".into(),
+        }
+    }
+
+    /// The generic reference analysis on `grid` cells.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the reference cannot be inverted.
+    pub fn reference(
+        &self,
+        r: &ReferenceSpec,
+        grid: usize,
+        seed: u64,
+    ) -> crate::Result<ReferenceOutcome> {
+        reference_outcome(&self.sys, &self.pro, r, grid, seed).map_err(|e| {
+            crate::Error::Internal(format!("a reference of (15) through the generic path: {e}"))
+        })
+    }
+
+    /// Variable names of a tracking law on (15).
+    pub fn law_scope(&self) -> Vec<String> {
+        tracking_scope_names(&self.sys.states, &self.sys.inputs, &self.spec.names, "t")
+    }
+
+    fn tracking(&self, law: Vec<Expr>, errors: &[[f64; 4]]) -> TrackingSpec {
+        let scope = self.law_scope();
+        TrackingSpec {
+            order: used_order(&law, self.sys.n() + 1, self.spec.names.len()),
+            text: law.iter().map(|e| to_source(e, &scope)).collect(),
+            law,
+            initial_errors: errors.iter().map(|e| e.to_vec()).collect(),
+        }
+    }
+
+    /// A printed law (expression strings of [`printed::law_12_14`]) at the gains `(k1, k2)`
+    /// and regularization `delta`.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the printed data does not parse.
+    pub fn printed_law(
+        &self,
+        ff: printed::Feedforward,
+        (k1, k2, delta): (f64, f64, f64),
+        errors: &[[f64; 4]],
+    ) -> crate::Result<TrackingSpec> {
+        let params = [("k1", k1), ("k2", k2), ("delta", delta)];
+        let scope = self.law_scope();
+        let law = printed::law_12_14(ff)
+            .iter()
+            .map(|t| parse(t, &scope, &params))
+            .collect::<crate::Result<Vec<_>>>()?;
+        Ok(self.tracking(law, errors))
+    }
+
+    /// The corrected law from computed objects: the model's reference inputs `u_r`, `psi_r`
+    /// plus `J^+ nu` with `J = d(x'', y'')/d(u, psi)` of (15) by the symbolic engine at the
+    /// reference, `J^+` its symbolic damped inverse (the inverse for `delta = 0`; `delta` in N
+    /// as for `M = m J`, so `J` is damped with `delta / m`), and `nu` of (14).
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the printed (14) does not parse.
+    pub fn corrected_law(
+        &self,
+        (k1, k2, delta): (f64, f64, f64),
+        mass: f64,
+        errors: &[[f64; 4]],
+    ) -> crate::Result<TrackingSpec> {
+        let (n, m) = (self.sys.n(), self.sys.m());
+        let j = symbolic_jacobian(&self.sys.f, &[1, 3], &[n, n + 1]);
+        let jinv = damped_inverse(&j, delta / mass);
+        let scope = self.law_scope();
+        // the Jacobian at the reference: states -> <state>_r, inputs -> <input>_r
+        let at_ref: Vec<(usize, Expr)> = (0..n + m)
+            .map(|i| (i, Expr::var(scope.len() - n - m + i)))
+            .collect();
+        let params = [("k1", k1), ("k2", k2)];
+        let nu = printed::nu_14()
+            .iter()
+            .map(|t| parse(t, &scope, &params))
+            .collect::<crate::Result<Vec<_>>>()?;
+        let law: Vec<Expr> = (0..m)
+            .map(|i| {
+                jinv[i]
+                    .iter()
+                    .zip(&nu)
+                    .fold(Expr::var(scope.len() - m + i), |acc, (g, nu_k)| {
+                        acc + g.substitute(&at_ref) * nu_k.clone()
+                    })
+            })
+            .collect();
+        Ok(self.tracking(law, errors))
+    }
+}
