@@ -1,11 +1,11 @@
 //! Sections 5-6 of the paper: the flat parametrization of (15), the deviation Jacobian (11),
 //! the law (12)-(14), the reference inputs (16), the Remark's yaw torque and the reference (17).
 //!
-//! Every printed formula is data in [`printed`] (expression strings in the model-file language
+//! Every printed formula is data in `printed` (expression strings in the model-file language
 //! where the generic path takes them) and is compared with what the toolkit derives from the
 //! model `crate::models::x4_flyer::translational` (and `planar` for the yaw) by AD, the
 //! symbolic engine, root finding and simulation. Sections 5-6 go through the generic flat path
-//! of a model file ([`crate::flat::model`], wired in [`generic`]): the substitution check of
+//! of a model file ([`crate::flat::model`], wired in `generic`): the substitution check of
 //! (16), the reference analysis of (17), and the tracking simulations.
 //!
 //! Numbers the paper leaves open, chosen here and stated in every claim's evidence:
@@ -1112,7 +1112,7 @@ fn tracking_stable_claim(laws: &Laws<'_>, plans: &[Plan]) -> crate::Result<(Clai
 
 fn tracking_method(laws: &Laws<'_>, chosen: &TrackingSpec) -> String {
     format!(
-        "The printed law as data, (16) for u^r, psi^r (psi^r extended at rest by its limit arctan(x^r''/y^r'')), (12) with 1/u^r regularized as u^r/((u^r)^2 + delta^2), delta = {DELTA} N, and (14), written as a [tracking] law of a model file (at (k1, k2) = ({K1}, {K2}): u = {}, psi = {}), on model (15) along (17) (p_d = {P_D} m, T_f = {T_F} s) through the generic path: the reference inverted by the model's flat map on a grid of {} cells, the law at zero error at every grid time (defect |f(x_r, law) - x_r'| and the Jacobian A(t) of the error dynamics by forward AD through the law's and the model's expressions), for each of {} positive gain pairs (k1, k2) on both axes. The paper asks for an appropriate choice of gains, so the statement requires one pair: for it the reference must solve the closed loop (defect within {DEFECT_TOL:.0e} m/s^2 at every time) and A(t) must be Hurwitz at every time (margin {HURWITZ_MARGIN:.0e}); then the generic tracking simulations (tracking.converges of a model file) from {} initial errors at that pair decide. Fails when the defect exceeds the tolerance for every pair tried (the evidence shows its spread over the pairs: at zero error nu = 0, so it cannot depend on the gains). Explanations, not used for the verdict: (12)+(14) with the model's u^r, psi^r and the corrected law (times within {SKIP_WINDOW} s of the singular times skipped), and the printed law simulated at ({K1}, {K2}).",
+        "The printed law as data, (16) for u^r, psi^r (psi^r extended at rest by its limit arctan(x^r''/y^r'')), (12) with 1/u^r regularized as u^r/((u^r)^2 + delta^2), delta = {DELTA} N, and (14), written as a [tracking] law of a model file (at (k1, k2) = ({K1}, {K2}): u = {}, psi = {}), on model (15) along (17) (p_d = {P_D} m, T_f = {T_F} s) through the generic path: the reference inverted by the model's flat map on a grid of {} cells, the law at zero error at every grid time (defect |f(x_r, law) - x_r'| and the Jacobian A(t) of the error dynamics by forward AD through the law's and the model's expressions), for each of {} positive gain pairs (k1, k2) on both axes. The paper asks for an appropriate choice of gains, so the statement requires one pair: for it the reference must solve the closed loop (defect within {DEFECT_TOL:.0e} m/s^2 at every time) and A(t) must be Hurwitz at every time where it is finite (margin {HURWITZ_MARGIN:.0e}; the times where forward AD through the printed sqrt at rest is not finite are counted in the evidence); then the generic tracking simulations (tracking.converges of a model file) from {} initial errors at that pair decide. Fails when the defect exceeds the tolerance for every pair tried (the evidence shows its spread over the pairs: at zero error nu = 0, so it cannot depend on the gains). Explanations, not used for the verdict: (12)+(14) with the model's u^r, psi^r and the corrected law (times within {SKIP_WINDOW} s of the singular times skipped), and the printed law simulated at ({K1}, {K2}).",
         chosen.text[0],
         chosen.text[1],
         laws.out.times.len().saturating_sub(1),
@@ -1123,7 +1123,7 @@ fn tracking_method(laws: &Laws<'_>, chosen: &TrackingSpec) -> String {
 
 fn tracking_evidence(scans: &[GainScan], runs: &[Run], plans: Vec<Value>) -> Value {
     let chosen = scans.get(CHOSEN);
-    let gains: Vec<Value> = scans.iter().map(|g| json!({"k1": g.k1, "k2": g.k2, "printed_law_defect": num(g.printed.defect), "printed12_abscissa_min": num(g.printed12.abscissa_min), "printed12_abscissa_max": num(g.printed12.abscissa_max), "printed12_defect": num(g.printed12.defect), "printed12_matrix_variation": num(g.printed12.variation), "printed12_max_abs_trace": num(g.printed12.trace_abs_max), "printed12_max_det": num(g.printed12.det_max), "corrected_abscissa_max": num(g.corrected.abscissa_max), "corrected_defect": num(g.corrected.defect), "corrected_minus_decoupled": num(g.corrected.vs_target)})).collect();
+    let gains: Vec<Value> = scans.iter().map(|g| json!({"k1": g.k1, "k2": g.k2, "printed_law_defect": num(g.printed.defect), "printed_law_times_scanned": g.printed.times, "printed_law_times_not_finite": g.printed.non_finite, "printed12_abscissa_min": num(g.printed12.abscissa_min), "printed12_abscissa_max": num(g.printed12.abscissa_max), "printed12_defect": num(g.printed12.defect), "printed12_matrix_variation": num(g.printed12.variation), "printed12_max_abs_trace": num(g.printed12.trace_abs_max), "printed12_max_det": num(g.printed12.det_max), "corrected_abscissa_max": num(g.corrected.abscissa_max), "corrected_defect": num(g.corrected.defect), "corrected_minus_decoupled": num(g.corrected.vs_target)})).collect();
     let sims: Vec<Value> = runs.iter().zip(INITIAL_ERRORS).map(|(r, (_, e0))| json!({"initial_error": e0.to_vec(), "max_error": num(r.max_error()), "final_error": num(r.final_error()), "escaped_at": r.escaped_at.map_or(Value::Null, num)})).collect();
     let defects = scans.iter().map(|g| g.printed.defect);
     let (dmin, dmax) = defects.fold((f64::INFINITY, 0.0_f64), |(a, b), d| (a.min(d), b.max(d)));
@@ -2841,11 +2841,6 @@ fn fig_thrust<R: Reference>(s: &Setup<'_, R>, vl: &[(f64, String)]) -> Figure {
             ..Default::default()
         }),
     }
-}
-
-/// Re-exported for callers that want the chosen numbers.
-pub fn chosen_numbers() -> Value {
-    json!({"p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA, "yaw_k1": YAW.k1, "yaw_k2": YAW.k2})
 }
 
 #[cfg(test)]
