@@ -502,16 +502,6 @@ pub fn lateral_bump_reference(
     line.plus(&bump, h)
 }
 
-/// `min |u^r|` over `samples + 1` evenly spaced times of `[0, T_f]` for the model's flat map.
-pub fn min_thrust<R: Reference>(p: &X4Params, r: &R, samples: usize) -> f64 {
-    (0..=samples)
-        .map(|i| {
-            let d = derivatives(r, r.t_final() * i as f64 / samples as f64, 2);
-            p.mass_kg * (d[0][2].powi(2) + d[1][2].powi(2)).sqrt()
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
 /// Options for the singular-time search of the flyer's references.
 pub fn root_options() -> RootOptions {
     RootOptions::default()

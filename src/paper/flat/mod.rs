@@ -28,8 +28,7 @@ use crate::flat::roots::Root;
 use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa, wrap_angle};
 use crate::models::x4_flyer::tracking::{
     Branch, FlyerFlatMap, Gains, Law, PrintedFlatMap, RefPoint, ReferenceInputs, Run, Tracker,
-    YawGains, lateral_bump_reference, min_thrust, root_options, simulate_tracker,
-    simulate_yaw_loop,
+    YawGains, lateral_bump_reference, root_options, simulate_tracker, simulate_yaw_loop,
 };
 use crate::models::x4_flyer::{Translational, X4Params, planar, translational};
 use crate::results::{
@@ -176,7 +175,7 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let spec17 = g.reference_17(P_D, T_F)?;
     let o17 = g.reference(&spec17, grid, cfg.seed)?;
     let plans = plans(&g, grid, cfg.seed)?;
-    let bump_h = best_bump(&p, cfg)?;
+    let bump_h = best_bump(&g, grid, cfg.seed)?;
     let bump = lateral_bump_reference(P_D, T_F, bump_h.0)?;
     let model_map = model_flat_map(&p);
     let sing17 = singular_points(&model_map, &r17, &root_options())?;
@@ -2019,17 +2018,24 @@ fn regular_correction(
 
 // ----- tracking.corrected -------------------------------------------------------------------
 
-/// Choose the lateral bump height (m) from 16 candidates up to 2 p_d by min |u^r|.
-fn best_bump(p: &X4Params, cfg: &RunConfig) -> crate::Result<(f64, Vec<(f64, f64)>)> {
-    let n = cfg.pick(2000, 400);
+/// `min |u^r|` of the model's inversion over the grid of a generic reference outcome (N).
+fn min_abs_u(o: &ReferenceOutcome) -> f64 {
+    o.inputs
+        .iter()
+        .map(|u| u[0].abs())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Choose the lateral bump height (m) from 16 candidates up to 2 p_d by `min |u^r|` of the
+/// generic inversion along each.
+fn best_bump(g: &Flyer, grid: usize, seed: u64) -> crate::Result<(f64, Vec<(f64, f64)>)> {
     let mut table = Vec::new();
     for k in 1..=16 {
         let h = 0.125 * k as f64 * P_D;
-        let r = lateral_bump_reference(P_D, T_F, h)?;
-        table.push((h, min_thrust(p, &r, n)));
+        let r = Flyer::polynomial_reference(&lateral_bump_reference(P_D, T_F, h)?);
+        table.push((h, min_abs_u(&g.reference(&r, grid, seed)?)));
     }
-    // min |u^r| saturates once the bump dominates (it is then bounded by the diagonal part at
-    // the zeros of the bump's acceleration): take the smallest height within 1 % of the best.
+    // min |u^r| levels off as the bump grows: take the smallest height within 1 % of the best.
     let top = table.iter().fold(f64::NEG_INFINITY, |m, e| m.max(e.1));
     let h = table
         .iter()
@@ -2402,14 +2408,13 @@ fn corrected_analysis<R: Reference>(
     let deltas = delta_dependence(s)?;
     let gains = gain_dependence(s)?;
     let lin = linearizations(s, cfg)?;
-    let min_u_bump = min_thrust(&s.p, s.bump, cfg.pick(4000, 1000));
-    let max_u17 = (0..=400)
-        .map(|k| {
-            ReferenceInputs::new(s.p, s.r17, s.sing)
-                .at(T_F * k as f64 / 400.0)
-                .u
-                .abs()
-        })
+    let min_u_bump = min_abs_u(s.lbump.out);
+    let max_u17 = s
+        .l17
+        .out
+        .inputs
+        .iter()
+        .map(|u| u[0].abs())
         .fold(0.0, f64::max);
     let (table_rows, ev_runs) = runs.table();
     let summary = summary(s, &runs, &lin, min_u_bump);
@@ -2721,7 +2726,7 @@ fn fig_yaw<R: Reference>(s: &Setup<'_, R>, runs: &Runs<'_>, vl: &[(f64, String)]
     let i = SHOWN;
     let psi = |run: &Run, label: &str| time_series(&run.times, &run.psi, label, SeriesStyle::Line);
     let psir = |run: &Run| time_series(&run.times, &run.psi_ref, "psi^r", SeriesStyle::Dashed);
-    let psi0 = ReferenceInputs::new(s.p, s.r17, s.sing).at(0.0).psi;
+    let psi0 = s.l17.out.inputs.first().map_or(0.0, |u| wrap_angle(u[1]));
     Figure {
         name: "fig6-yaw".into(),
         caption: format!(
