@@ -23,7 +23,7 @@ use crate::system::System;
 /// Sampled output jets of `flat.inversion` and `flat.parametrization`: `--samples`, at most
 /// 2000 (each costs a Newton solve; 2000 uniform samples bound the measure of a missed
 /// non-singular-but-failing region by 0.15 % at 95 % confidence), 200 under `--quick`.
-fn sample_count(cfg: &RunConfig) -> usize {
+pub fn sample_count(cfg: &RunConfig) -> usize {
     cfg.samples.clamp(1, cfg.pick(2000, 200))
 }
 

@@ -850,12 +850,18 @@ fn replay(
 pub fn law_variables<S: Scalar>(x: &[S], t: f64, y: &[f64], zr: &[f64], p: usize) -> Vec<S> {
     let mut vars: Vec<S> = x.to_vec();
     vars.push(S::cst(t));
-    let mut jv = vec![0.0; (MAX_DERIVATIVE + 1) * p];
-    let len = y.len().min(jv.len());
-    jv[..len].copy_from_slice(&y[..len]);
-    vars.extend(jv.into_iter().map(S::cst));
+    vars.extend(padded_jet(y, p).into_iter().map(S::cst));
     vars.extend(zr.iter().map(|v| S::cst(*v)));
     vars
+}
+
+/// An output jet `y` of `p` outputs (index `k * p + i`) padded with zeros to the
+/// [`MAX_DERIVATIVE`] derivatives that `[flat]` and `[tracking]` expressions may name.
+pub fn padded_jet(y: &[f64], p: usize) -> Vec<f64> {
+    let mut v = vec![0.0; (MAX_DERIVATIVE + 1) * p];
+    let len = y.len().min(v.len());
+    v[..len].copy_from_slice(&y[..len]);
+    v
 }
 
 /// A tracking law at zero error along the reference, at one grid time.

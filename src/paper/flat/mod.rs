@@ -41,11 +41,11 @@ mod generic;
 mod printed;
 
 use crate::flat::model::{
-    LawAtReference, PARAM_TOL, ParametrizationOutcome, ReferenceOutcome, SingularTime,
-    TrackingOutcome, TrackingRun, jet_labels, law_at_reference, parametrization_outcome,
-    reference_jet, tracking_outcome,
+    LEAVE_FACTOR, LawAtReference, PARAM_TOL, ParametrizationOutcome, ReferenceOutcome,
+    SingularTime, TrackingOutcome, TrackingRun, jet_labels, law_at_reference, padded_jet,
+    parametrization_outcome, reference_jet, tracking_outcome,
 };
-use crate::model_file::flat::{MAX_DERIVATIVE, Parametrization, ReferenceSpec, TrackingSpec};
+use crate::model_file::flat::{Parametrization, ReferenceSpec, TrackingSpec};
 use crate::models::x4_flyer::tracking::unwrap;
 use generic::Flyer;
 use printed::Feedforward;
@@ -614,13 +614,6 @@ fn inverse_details(r: &InverseProducts, crossed: bool, sym: &ExprMatrix, det: &E
 
 // ----- flat.reference-inputs ----------------------------------------------------------------
 
-/// Sampled output jets of the substitution check: as the generic `flat.parametrization` of a
-/// model file (2000 uniform samples bound the measure of a missed failing region by 0.15 % at
-/// 95 % confidence), 200 under `--quick`.
-fn parametrization_samples(cfg: &RunConfig) -> usize {
-    cfg.samples.clamp(1, cfg.pick(2000, 200))
-}
-
 /// The printed (16) with each sign of its `+-` through the generic substitution check.
 struct Printed16 {
     /// `(sign, claim, outcome)` for `+` and `-`.
@@ -629,7 +622,7 @@ struct Printed16 {
 
 impl Printed16 {
     fn new(g: &Flyer, cfg: &RunConfig) -> crate::Result<Self> {
-        let samples = parametrization_samples(cfg);
+        let samples = crate::claims::flat::sample_count(cfg);
         let check = |s: f64| -> crate::Result<(f64, Parametrization, ParametrizationOutcome)> {
             let claim = g.parametrization_16(s)?;
             let o = parametrization_outcome(&g.sys, &g.spec, &claim, &g.pro, samples, cfg.seed);
@@ -650,22 +643,13 @@ impl Printed16 {
     }
 }
 
-/// The jet variables of a `[flat]` expression (`Var(k * p + i)`) from a jet of `p` outputs,
-/// padded with zeros.
-fn jet_vars(y: &[f64], p: usize) -> Vec<f64> {
-    let mut v = vec![0.0; (MAX_DERIVATIVE + 1) * p];
-    let len = y.len().min(v.len());
-    v[..len].copy_from_slice(&y[..len]);
-    v
-}
-
 /// The claimed inputs along a reference at `times` (exact jets of the reference).
 fn claimed_inputs(claim: &Parametrization, r: &ReferenceSpec, times: &[f64]) -> Vec<Vec<f64>> {
     let (tape, ct) = (Tape::compile(&r.outputs), Tape::compile(&claim.inputs));
     let p = r.outputs.len();
     times
         .iter()
-        .map(|t| ct.eval::<f64>(&jet_vars(&reference_jet(&tape, *t, claim.order), p)))
+        .map(|t| ct.eval::<f64>(&padded_jet(&reference_jet(&tape, *t, claim.order), p)))
         .collect()
 }
 
@@ -1249,9 +1233,9 @@ fn tracking_details(scans: &[GainScan], runs: &[Run], plans: &[Value]) -> Vec<Bl
         },
     ];
     out.extend(trace_sentence(scans));
-    out.push(para(
-        "(c) Printed law simulated on the model (position error, m):",
-    ));
+    out.push(para(format!(
+        "(c) Printed law simulated on the model by the generic tracking path (position error, m; a run is stopped where it leaves the reference: its error, scaled per state, exceeds {LEAVE_FACTOR} times the initial one):"
+    )));
     out.push(Block::Table {
         header: vec![
             "initial error".into(),
@@ -2924,6 +2908,48 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The printed formulas as data mean what the paper prints: (16) at a jet is
+    /// (+-sqrt(x'^2 + y'^2), arctan(x'/y')) and uses first derivatives only; (17) is
+    /// p_d t^2 / (t^2 + (T_f - t)^2); the printed law at zero error is (16) itself, and one
+    /// unit of position error on x moves u by -k2 cos(psi^r) (from (12) and (14), by hand).
+    #[test]
+    fn printed_data_parses_to_the_printed_formulas() {
+        let g = Flyer::new(&X4Params::default(), 0).expect("flyer");
+        let (xd, yd) = (0.3, -0.7);
+        let mut jet = vec![0.0; 2 * (crate::model_file::flat::MAX_DERIVATIVE + 1)];
+        jet[2] = xd;
+        jet[3] = yd;
+        for s in [1.0, -1.0] {
+            let c = g.parametrization_16(s).expect("(16)");
+            assert_eq!(c.order, 1);
+            let u = Tape::compile(&c.inputs).eval::<f64>(&jet);
+            assert!((u[0] - s * (xd * xd + yd * yd).sqrt()).abs() < 1e-15);
+            assert!((u[1] - (xd / yd).atan()).abs() < 1e-15);
+        }
+        let r = g.reference_17(2.0, 10.0).expect("(17)");
+        let t = 3.0_f64;
+        let want = 2.0 * t * t / (t * t + (10.0 - t).powi(2));
+        assert!((r.outputs[0].eval(&[t]) - want).abs() < 1e-15);
+        let law = g
+            .printed_law(Feedforward::Printed16, (2.0, 1.0, 0.0), &[[0.0; 4]])
+            .expect("law");
+        let scope = g.law_scope();
+        let mut vars = vec![0.0; scope.len()];
+        let at = |n: &str| scope.iter().position(|s| s == n).expect("name");
+        // zero error: the states are the reference's (x = X_r = 0, x' = X_r', ...)
+        for (a, b, v) in [("X_r_d1", "x1", xd), ("Y_r_d1", "y1", yd)] {
+            vars[at(a)] = v;
+            vars[at(b)] = v;
+        }
+        let tape = Tape::compile(&law.law);
+        let u0 = tape.eval::<f64>(&vars);
+        assert!((u0[0] - (xd * xd + yd * yd).sqrt()).abs() < 1e-15);
+        assert!((u0[1] - (xd / yd).atan()).abs() < 1e-15);
+        vars[at("x")] = 1.0;
+        let u1 = tape.eval::<f64>(&vars);
+        assert!((u1[0] - u0[0] + (xd / yd).atan().cos()).abs() < 1e-14);
     }
 
     #[test]
