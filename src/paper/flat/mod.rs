@@ -677,14 +677,20 @@ fn claim_vs_inversion(
 /// engine (plain or LaTeX).
 fn prolonged_equations(g: &Flyer, latex: bool) -> Vec<String> {
     let (sys, k) = (&g.sys, g.pro.order());
-    let mut names: Vec<String> = sys.states.clone();
+    let base: Vec<String> = if latex {
+        ["x", r"\dot x", "y", r"\dot y", "u", r"\psi"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    } else {
+        sys.states.iter().chain(&sys.inputs).cloned().collect()
+    };
+    let mut names: Vec<String> = base[..sys.n()].to_vec();
     for l in 0..k.max(1) {
-        names.extend(sys.inputs.iter().map(|u| {
-            if l == 0 {
-                u.clone()
-            } else {
-                format!("{u}_d{l}")
-            }
+        names.extend(base[sys.n()..].iter().map(|u| match (l, latex) {
+            (0, _) => u.clone(),
+            (_, true) => format!("{u}^{{({l})}}"),
+            (_, false) => format!("{u}_d{l}"),
         }));
     }
     let p = g.spec.names.len();
