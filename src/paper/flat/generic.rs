@@ -15,7 +15,7 @@ use crate::model_file::flat::{
     used_order,
 };
 use crate::model_file::{parse_expression, to_source};
-use crate::models::x4_flyer::{X4Params, translational};
+use crate::models::x4_flyer::{PLANAR_INPUTS, PLANAR_STATES, X4Params, planar, translational};
 use crate::system::System;
 
 /// Model (15) with its flat outputs and their prolongation (the model's own flat map).
@@ -224,5 +224,55 @@ impl Flyer {
             })
             .collect();
         Ok(self.tracking(law, errors))
+    }
+}
+
+/// Model (1)-(2) with the flat outputs `(x, y, z)` and their prolongation: the generic inversion
+/// gives the yaw `psi^r`, its rate `w^r` and the torque `tau_psi^r` that the model needs along
+/// a reference of the position (the Remark's claim is judged against it).
+pub struct Planar {
+    pub sys: System,
+    pub pro: Prolongation,
+}
+
+impl Planar {
+    /// Model (1)-(2) at `p`, outputs `(x, y, z)`.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when no prolongation is found.
+    pub fn new(p: &X4Params, seed: u64) -> crate::Result<Self> {
+        let v = Expr::vars(0, 11);
+        let sys = System::new(
+            "x4-planar",
+            strings(&PLANAR_STATES),
+            strings(&PLANAR_INPUTS),
+            planar(p, &v[..8], &v[8..]),
+        );
+        let outputs = vec![v[0].clone(), v[2].clone(), v[4].clone()];
+        let pro = Prolongation::new(&sys, &outputs, seed).map_err(|e| {
+            crate::Error::Internal(format!("the flat outputs (x, y, z) of (1)-(2): {e}"))
+        })?;
+        Ok(Planar { sys, pro })
+    }
+
+    /// The generic reference analysis of the planar reference `xy` (outputs x, y) at constant
+    /// height `z^r = 0`, on `grid` cells.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the reference cannot be inverted.
+    pub fn reference(
+        &self,
+        xy: &ReferenceSpec,
+        grid: usize,
+        seed: u64,
+    ) -> crate::Result<ReferenceOutcome> {
+        let mut r = xy.clone();
+        r.outputs.push(Expr::zero());
+        r.text.push("0".into());
+        reference_outcome(&self.sys, &self.pro, &r, grid, seed).map_err(|e| {
+            crate::Error::Internal(format!(
+                "a reference of (1)-(2) through the generic path: {e}"
+            ))
+        })
     }
 }

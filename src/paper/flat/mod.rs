@@ -47,7 +47,7 @@ use crate::flat::model::{
 };
 use crate::model_file::flat::{Parametrization, ReferenceSpec, TrackingSpec};
 use crate::models::x4_flyer::tracking::unwrap;
-use generic::Flyer;
+use generic::{Flyer, Planar};
 use printed::Feedforward;
 
 /// Two singular times (of the hand-derived flat map's `u^r` and of the generic inversion's
@@ -203,7 +203,13 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     };
     let (stable, runs17) = tracking_stable_claim(&l17, &plans)?;
     part.claims.push(stable);
-    part.claims.push(yaw_claim(&p, &r17, &bump, cfg)?);
+    let yaw_refs = YawRefs {
+        r17: &r17,
+        bump: &bump,
+        spec17: &spec17,
+        spec_bump: &spec_bump,
+    };
+    part.claims.push(yaw_claim(&p, &yaw_refs, grid, cfg)?);
     part.claims.push(boundary_claim(&o17, &plans)?);
     let reg = Regular {
         o17: &o17,
@@ -1336,25 +1342,6 @@ fn yaw_vars(p: &X4Params, r: &RefPoint) -> Vec<f64> {
     ]
 }
 
-/// Largest `|tau_model - tau_printed|` and largest `|tau|` of either, over `n + 1` times.
-fn yaw_torque_diffs<R: Reference>(
-    p: &X4Params,
-    inputs: &ReferenceInputs<'_, R>,
-    tau: &Tape,
-    n: usize,
-) -> (f64, f64) {
-    let tf = inputs.reference.t_final();
-    let (mut diff, mut scale) = (0.0_f64, 0.0_f64);
-    for i in 0..=n {
-        let r = inputs.at(tf * i as f64 / n as f64);
-        let model = tau.eval(&yaw_vars(p, &r))[0];
-        let printed = printed::yaw_torque_reference(r.psi_dot, r.psi_ddot);
-        diff = diff.max((model - printed).abs());
-        scale = scale.max(model.abs()).max(printed.abs());
-    }
-    (diff, scale)
-}
-
 /// Second method: the full model (1)-(2) integrated under `u = u^r`, `v = m g` and a torque
 /// law from the reference state, max `|psi - psi^r|` over `[0, T_f]`.
 fn yaw_replay<R: Reference>(
@@ -1390,10 +1377,74 @@ fn yaw_replay<R: Reference>(
         .fold(0.0, f64::max))
 }
 
-fn yaw_claim<R: Reference>(
+/// The two references of `flat.yaw-reference`: (17) and the curved bump (psi^r varies), as
+/// hand-derived references and as the specs of the generic path.
+struct YawRefs<'a> {
+    r17: &'a RationalPointToPoint,
+    bump: &'a PolynomialReference,
+    spec17: &'a ReferenceSpec,
+    spec_bump: &'a ReferenceSpec,
+}
+
+/// Grid points of a generic reference outcome where the inversion is regular (not failed, and
+/// `sigma_rel` above the round-trip floor of the generic path): `tau^r` is defined there.
+fn regular_points(o: &ReferenceOutcome) -> Vec<usize> {
+    (0..o.times.len())
+        .filter(|&i| {
+            o.sigma_rel[i] >= crate::flat::model::ROUND_TRIP_MIN_SIGMA
+                && !o.failed_times.contains(&o.times[i])
+        })
+        .collect()
+}
+
+/// What [`yaw_generic`] found along one reference.
+struct YawFound {
+    /// Largest `|tau^r - w^r|` (the Remark says `tau^r = psi^r'`, and `w = psi'` in the model).
+    printed: f64,
+    /// The same, each difference times `sigma_rel` at its point (see [`yaw_generic`]).
+    printed_scaled: f64,
+    /// Largest `|tau^r|`, `|w^r|`.
+    scale: f64,
+    /// Largest `|tau^r - tau_sym|` times `sigma_rel`, against the symbolic engine's torque on
+    /// the hand-derived reference inputs (the second method).
+    second_scaled: f64,
+    points: usize,
+}
+
+/// Along a generic outcome of (1)-(2), over its regular grid points ([`YawFound`]). The
+/// inversion solves the prolonged equations to a relative residual; its error in the unknowns
+/// is that residual amplified by up to `1 / sigma_rel` (the inverse conditioning of the
+/// prolonged Jacobian), so differences are compared after multiplying by `sigma_rel`: near a
+/// singular time the tolerance widens as the inversion's own accuracy does.
+fn yaw_generic<R: Reference>(
     p: &X4Params,
-    r17: &RationalPointToPoint,
-    bump: &R,
+    o: &ReferenceOutcome,
+    hand: &ReferenceInputs<'_, R>,
+    tau: &Tape,
+) -> YawFound {
+    let pts = regular_points(o);
+    let mut f = YawFound {
+        printed: 0.0,
+        printed_scaled: 0.0,
+        scale: 0.0,
+        second_scaled: 0.0,
+        points: pts.len(),
+    };
+    for &i in &pts {
+        let (tau_r, w_r, sigma) = (o.inputs[i][2], o.states[i][7], o.sigma_rel[i].min(1.0));
+        f.printed = f.printed.max((tau_r - w_r).abs());
+        f.printed_scaled = f.printed_scaled.max((tau_r - w_r).abs() * sigma);
+        f.scale = f.scale.max(tau_r.abs()).max(w_r.abs());
+        let sym = tau.eval(&yaw_vars(p, &hand.at(o.times[i])))[0];
+        f.second_scaled = f.second_scaled.max((tau_r - sym).abs() * sigma);
+    }
+    f
+}
+
+fn yaw_claim(
+    p: &X4Params,
+    refs: &YawRefs<'_>,
+    grid: usize,
     cfg: &RunConfig,
 ) -> crate::Result<Claim> {
     let mut c = claim(
@@ -1405,46 +1456,67 @@ fn yaw_claim<R: Reference>(
         c.method = "The yaw rows of model (1)-(2) are not an integrator psi' = w followed by a row affine in tau_psi, so tau_psi^r cannot be solved for in closed form.".into();
         return Ok(c);
     };
-    let n = cfg.pick(400, 100);
+    let planar_flat = Planar::new(p, cfg.seed)?;
+    let (ob, o17) = (
+        planar_flat.reference(refs.spec_bump, grid, cfg.seed)?,
+        planar_flat.reference(refs.spec17, grid, cfg.seed)?,
+    );
     let opts = root_options();
     let (sb, s17) = (
-        singular_points(&model_flat_map(p), bump, &opts)?,
-        singular_points(&model_flat_map(p), r17, &opts)?,
+        singular_points(&model_flat_map(p), refs.bump, &opts)?,
+        singular_points(&model_flat_map(p), refs.r17, &opts)?,
     );
     let (ib, i17) = (
-        ReferenceInputs::new(*p, bump, &sb),
-        ReferenceInputs::new(*p, r17, &s17),
+        ReferenceInputs::new(*p, refs.bump, &sb),
+        ReferenceInputs::new(*p, refs.r17, &s17),
     );
     let tape = Tape::compile(std::slice::from_ref(&tau));
-    let (res_b, scale_b) = yaw_torque_diffs(p, &ib, &tape, n);
-    let (res_17, scale_17) = yaw_torque_diffs(p, &i17, &tape, n);
-    let psi17_0 = i17.at(0.0).psi;
-    let psi17_var = (0..=n)
-        .map(|i| wrap_angle(i17.at(T_F * i as f64 / n as f64).psi - psi17_0).abs())
+    let (fb, f17) = (
+        yaw_generic(p, &ob, &ib, &tape),
+        yaw_generic(p, &o17, &i17, &tape),
+    );
+    let (res_b, res_17) = (fb.printed, f17.printed);
+    let (pts_b, pts_17) = (fb.points, f17.points);
+    let second = fb.second_scaled.max(f17.second_scaled);
+    let psi17 = regular_points(&o17)
+        .iter()
+        .map(|&i| o17.states[i][6])
+        .collect::<Vec<_>>();
+    let psi17_var = psi17
+        .iter()
+        .map(|v| wrap_angle(v - psi17.first().copied().unwrap_or(0.0)).abs())
         .fold(0.0, f64::max);
+    let n = cfg.pick(400, 100);
     let sim_printed = yaw_replay(p, &ib, &|r| {
         printed::yaw_torque_reference(r.psi_dot, r.psi_ddot)
     })?;
     let sim_model = yaw_replay(p, &ib, &|r| tape.eval(&yaw_vars(p, r))[0])?;
-    let tol = AD_TOL * scale_b.max(scale_17).max(1.0);
-    c.verdict = if res_b <= tol && res_17 <= tol {
-        Verdict::Holds
-    } else {
-        Verdict::Fails
+    let tol = AD_TOL * fb.scale.max(f17.scale).max(1.0);
+    let agree = second <= tol;
+    c.verdict = match (agree, fb.printed_scaled.max(f17.printed_scaled) <= tol) {
+        (false, _) => Verdict::Inconclusive,
+        (true, true) => Verdict::Holds,
+        (true, false) => Verdict::Fails,
     };
     c.method = format!(
-        "tau_psi^r derived from model (1)-(2) by the symbolic engine: its psi row is the integrator psi' = w, so w = psi^r' along the reference, and its w row, affine in tau_psi, is solved for tau_psi at w' = psi^r''. That tau_psi^r and the Remark's tau = psi^r' are evaluated with exact jets of psi^r at {} times along the curved point-to-point reference (psi^r varies) and along (17), and compared; tolerance {tol:.1e}. Second method: the full model (1)-(2) integrated from the reference state under u = u^r, v = m g and each torque (Dormand-Prince 5(4)), max |psi - psi^r| over [0, T_f] on the curved reference.",
-        n + 1
+        "The generic flat path on model (1)-(2) with the flat outputs (x, y, z) (the prolonged equations inverted by Newton with exact jets, orders found from the model): along the curved point-to-point reference (psi^r varies) and along (17), both at z^r = 0, it gives the states, among them w^r = psi^r' (the model's psi row is psi' = w), and the torque tau_psi^r the model needs. The Remark's tau = psi^r' is compared with that tau_psi^r at the {pts_b} and {pts_17} regular grid points of the two references (sigma_rel >= {:.0e}), each difference times sigma_rel at its point (the inversion's accuracy degrades like 1 / sigma_rel near a singular time); tolerance {tol:.1e}. Second method, which must agree (else inconclusive): the symbolic engine's torque from the yaw rows of (1)-(2) (w' = psi^r'' solved for tau_psi) evaluated on the hand-derived reference inputs (largest scaled difference {:.1e}). Third, as evidence: the model integrated from the reference state under u = u^r, v = m g and each torque (Dormand-Prince 5(4)), max |psi - psi^r| over [0, T_f] on the curved reference, against {n} grid points.",
+        crate::flat::model::ROUND_TRIP_MIN_SIGMA,
+        second
     );
     c.evidence = json!({
         "max_residual_printed_bump": num(res_b),
         "max_residual_printed_r17": num(res_17),
+        "regular_points_bump": pts_b,
+        "regular_points_r17": pts_17,
+        "max_scaled_generic_minus_symbolic_torque": num(second),
+        "max_scaled_residual_printed": num(fb.printed_scaled.max(f17.printed_scaled)),
         "sim_max_yaw_error_printed": num(sim_printed),
         "sim_max_yaw_error_model": num(sim_model),
         "tolerance": tol,
         "r17_psi_r_variation": num(psi17_var),
         "tau_r_model": tau.to_plain(&yaw_names(false)),
         "tau_r_from_printed_10": printed_yaw_torque().map_or(Value::Null, |e| json!(e.to_plain(&["tau_psi".into(), "psi^r'".into()]))),
+        "inversion_order_planar": planar_flat.pro.order(),
     });
     if c.verdict == Verdict::Fails {
         c.correction = Some(yaw_correction(
@@ -1460,13 +1532,12 @@ fn yaw_claim<R: Reference>(
         para("The torque that model (1)-(2) requires along a reference, from the symbolic engine:"),
         display(format!(r"\tau_\psi^r = {}", tau.to_latex(&yaw_names(true)))),
         para(format!(
-            "Along the curved reference: |tau_model - psi^r'| up to {} rad/s^2; the model integrated under tau = psi^r' leaves psi^r by {} rad, under the model's tau_psi^r by {} rad. Along (17): difference {}, psi^r within {} rad of psi^r(0) = {} rad.",
+            "Along the curved reference, from the generic inversion of (1)-(2): |tau_psi^r - psi^r'| up to {} rad/s^2; the model integrated under tau = psi^r' leaves psi^r by {} rad, under the model's tau_psi^r by {} rad. Along (17): difference {}, psi^r within {} rad of its first regular value.",
             fmt(res_b),
             fmt(sim_printed),
             fmt(sim_model),
             fmt(res_17),
             fmt(psi17_var),
-            fmt(psi17_0)
         )),
     ];
     Ok(c)
