@@ -847,6 +847,15 @@ fn reference_inputs_details(g: &Flyer, pr: &Printed16) -> Vec<Block> {
 
 // ----- flat.tracking-stable -----------------------------------------------------------------
 
+/// The two numbers a sentence about a linearization scan rests on.
+fn scan_numbers(sc: &Scan) -> String {
+    format!(
+        "defect {} m/s^2, spectral abscissa up to {} 1/s",
+        fmt(sc.defect),
+        fmt(sc.abscissa_max)
+    )
+}
+
 /// The linearized error dynamics of a law at zero error over the reference grid.
 #[derive(Clone, Copy, Debug)]
 struct Scan {
@@ -2424,15 +2433,13 @@ fn summary<R: Reference>(
 ) -> String {
     let law = if is_hurwitz_solution(&lin.corrected) {
         format!(
-            "has the reference as a solution (defect {} m/s^2) and a Hurwitz linearization (spectral abscissa {} 1/s) away from it",
-            fmt(lin.corrected.defect),
-            fmt(lin.corrected.abscissa_max)
+            "has the reference as a solution and a Hurwitz linearization away from it ({})",
+            scan_numbers(&lin.corrected)
         )
     } else {
         format!(
-            "has defect {} m/s^2 and spectral abscissa up to {} 1/s away from it",
-            fmt(lin.corrected.defect),
-            fmt(lin.corrected.abscissa_max)
+            "does not have the reference as a solution with a Hurwitz linearization ({})",
+            scan_numbers(&lin.corrected)
         )
     };
     let count = |r: &[Run]| {
@@ -2659,16 +2666,14 @@ fn bump_blocks<R: Reference>(
         .collect();
     let tracked = if s.lbump.out.singular_times.is_empty() && is_hurwitz_solution(&lin.bump) {
         format!(
-            "No singular time is found along it, and with the exact inverse (delta = 0) it is a solution of the closed loop with a Hurwitz linearization (spectral abscissa {} 1/s, defect {}).",
-            fmt(lin.bump.abscissa_max),
-            fmt(lin.bump.defect)
+            "No singular time is found along it, and with the exact inverse (delta = 0) it is a solution of the closed loop with a Hurwitz linearization ({}).",
+            scan_numbers(&lin.bump)
         )
     } else {
         format!(
-            "Singular times along it: {}; spectral abscissa {} 1/s, defect {}.",
+            "Singular times along it: {}; {}.",
             show_singular(&s.lbump.out.singular_times),
-            fmt(lin.bump.abscissa_max),
-            fmt(lin.bump.defect)
+            scan_numbers(&lin.bump)
         )
     };
     vec![
