@@ -14,7 +14,7 @@
 //! `SVector<f64, N>`); [`with_dim!`](crate::with_dim) dispatches a runtime `n` up to
 //! [`MAX_STATES`].
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, SVector};
 
 use crate::expr::{Expr, Tape};
 use crate::model_file::{GainRange, ModelFile};
@@ -151,6 +151,19 @@ impl ClosedLoop {
     /// allocation once it has grown; `x`, `t`, `p` go straight into it).
     pub fn eval_f64(&self, x: &[f64], t: f64, p: &[f64], regs: &mut Vec<f64>, out: &mut [f64]) {
         self.tape.eval_f64_parts(&[x, &[t], p], regs, out);
+    }
+
+    /// `F(., .; p)` as a field for the integrators of [`crate::sim`] (`N` the number of states),
+    /// with its own register file.
+    pub fn field<'a, const N: usize>(
+        &'a self,
+        p: &'a [f64],
+    ) -> impl FnMut(f64, &SVector<f64, N>) -> SVector<f64, N> + 'a {
+        let (mut regs, mut out) = (Vec::new(), [0.0; N]);
+        move |t, x| {
+            self.eval_f64(x.as_slice(), t, p, &mut regs, &mut out);
+            SVector::<f64, N>::from(out)
+        }
     }
 
     /// `dF/dx (x, t; p)` over `f64` into `out` (row-major, `n * n`), with a caller-owned

@@ -88,6 +88,15 @@ pub fn growth_options(cfg: &RunConfig, rel_tol: f64) -> (GrowthOptions, usize) {
     (opts, cfg.pick(8, 4))
 }
 
+/// The random starts on the unit sphere of the weights `w` (components of weight 0 at `x_e`),
+/// as many as [`growth_options`] gives, from the run's seed: the growth iteration's and the
+/// contraction box's.
+fn growth_starts(w: &[f64], cfg: &RunConfig) -> Vec<Vec<f64>> {
+    let (_, count) = growth_options(cfg, 0.0);
+    let zero_box = vec![0.0; w.len()];
+    growth::sphere_starts(w, &zero_box, count, &mut Rng::new(cfg.seed, GROWTH_STREAM))
+}
+
 /// One period of the closed loop at parameters `p` from `x0` (DOP853, rtol 1e-10, atol 1e-13).
 fn period_map(cl: &ClosedLoop, p: &[f64], period: f64, x0: &[f64]) -> Result<Vec<f64>, String> {
     let opts = crate::sim::Options {
@@ -99,14 +108,7 @@ fn period_map(cl: &ClosedLoop, p: &[f64], period: f64, x0: &[f64]) -> Result<Vec
     };
     let n = cl.n();
     crate::with_dim!(n, N => {
-        let buf = RefCell::new((Vec::new(), vec![0.0; N]));
-        let f = |t: f64, x: &SVector<f64, N>| {
-            let mut b = buf.borrow_mut();
-            let (regs, o) = &mut *b;
-            cl.eval_f64(x.as_slice(), t, p, regs, o);
-            SVector::<f64, N>::from_column_slice(o)
-        };
-        crate::sim::poincare::period_map(f, 0.0, period, SVector::<f64, N>::from_column_slice(x0), &opts)
+        crate::sim::poincare::period_map(cl.field::<N>(p), 0.0, period, SVector::<f64, N>::from_column_slice(x0), &opts)
             .map(|(y, _)| y.as_slice().to_vec())
             .map_err(|e| e.to_string())
     }, _ => Err(format!("{n} states: the integrating analyses handle at most {MAX_STATES}")))
@@ -130,9 +132,8 @@ pub fn growth_at(
     if !(period.is_finite() && period > 0.0) {
         return Err(format!("the period is {period} at these parameters"));
     }
-    let (opts, count) = growth_options(cfg, rel_tol);
-    let zero_box = vec![0.0; w.len()];
-    let starts = growth::sphere_starts(w, &zero_box, count, &mut Rng::new(cfg.seed, GROWTH_STREAM));
+    let (opts, _) = growth_options(cfg, rel_tol);
+    let starts = growth_starts(w, cfg);
     let xe = &cl.x_eq;
     let map = |z: &[f64]| {
         let x: Vec<f64> = z.iter().zip(xe).map(|(a, b)| a + b).collect();
@@ -198,13 +199,7 @@ pub struct ContractionBound {
 /// No period or an integration failure.
 pub fn zero_component_box(cl: &ClosedLoop, w: &[f64], cfg: &RunConfig) -> Result<Vec<f64>, String> {
     let period = cl.period_at(&cl.nominal).ok_or("the loop has no period")?;
-    let zero_box = vec![0.0; w.len()];
-    let starts = growth::sphere_starts(
-        w,
-        &zero_box,
-        cfg.pick(8, 4),
-        &mut Rng::new(cfg.seed, GROWTH_STREAM),
-    );
+    let starts = growth_starts(w, cfg);
     let mut b = vec![0.0f64; w.len()];
     for z in &starts {
         let x0: Vec<f64> = z.iter().zip(&cl.x_eq).map(|(a, e)| a + e).collect();
@@ -261,13 +256,8 @@ pub fn worst_ratio(
         let xe = SVector::<f64, N>::from_column_slice(&cl.x_eq);
         let pts = sphere_points(&dil, n_pts, &zb, &shift);
         let make = || {
-            let mut regs = Vec::new();
-            let mut o = vec![0.0; N];
-            move |t: f64, z: &SVector<f64, N>| {
-                let x = z + xe;
-                cl.eval_f64(x.as_slice(), t, p, &mut regs, &mut o);
-                SVector::<f64, N>::from_column_slice(&o)
-            }
+            let mut f = cl.field::<N>(p);
+            move |t: f64, z: &SVector<f64, N>| f(t, &(z + xe))
         };
         contraction(make, 0.0, period, periods, &dil, &pts, &opts)
             .map(|r| Contraction {

@@ -925,15 +925,8 @@ pub fn simulate_for(cl: &ClosedLoop, p: &[f64], x0: &[f64], t1: f64) -> Trajecto
         ..Default::default()
     };
     let r: Result<(Vec<f64>, Vec<Vec<f64>>), String> = crate::with_dim!(n, N => {
-        let buf = RefCell::new((Vec::new(), vec![0.0; N]));
-        let f = |t: f64, x: &nalgebra::SVector<f64, N>| {
-            let mut b = buf.borrow_mut();
-            let (regs, o) = &mut *b;
-            cl.eval_f64(x.as_slice(), t, p, regs, o);
-            nalgebra::SVector::<f64, N>::from_column_slice(o)
-        };
         let x0v = nalgebra::SVector::<f64, N>::from_column_slice(x0);
-        crate::sim::solve(f, 0.0, x0v, t1, &opts)
+        crate::sim::solve(cl.field::<N>(p), 0.0, x0v, t1, &opts)
             .map(|s| (s.t.clone(), s.x.iter().map(|v| v.iter().copied().collect()).collect()))
             .map_err(|e| e.to_string())
     }, _ => Err(format!("{n} states: at most {MAX_STATES}")));

@@ -1119,18 +1119,6 @@ fn factor(
     homogeneous::worst_ratio(cl, p, w, zb, n_pts, seed, horizon(k_min)).ok()
 }
 
-/// The field of `cl` at parameters `p` over `f64` (for the integrators).
-fn field<'a>(
-    cl: &'a ClosedLoop,
-    p: &'a [f64],
-) -> impl FnMut(f64, &SVector<f64, 6>) -> SVector<f64, 6> + 'a {
-    let (mut regs, mut o) = (Vec::new(), [0.0; 6]);
-    move |t, x| {
-        cl.eval_f64(x.as_slice(), t, p, &mut regs, &mut o);
-        SVector::<f64, 6>::from(o)
-    }
-}
-
 /// What one long simulation shows over its last period (the per-component convergence check,
 /// over the whole period, not only at the stroboscopic times).
 struct LastPeriod {
@@ -1147,7 +1135,7 @@ struct LastPeriod {
 fn last_period(cl: &ClosedLoop, x0: SVector<f64, 6>, periods: usize) -> crate::Result<LastPeriod> {
     let l = law(K1, K2, EPS);
     let t1 = l.period() * periods as f64;
-    let sol = solve(field(cl, &cl.nominal), 0.0, x0, t1, &opts())?;
+    let sol = solve(cl.field::<6>(&cl.nominal), 0.0, x0, t1, &opts())?;
     let mut out = LastPeriod {
         amp: vec![0.0; 6],
         inputs: [0.0; 2],
@@ -1209,22 +1197,16 @@ struct Generic {
 
 impl Generic {
     fn new(cfg: &RunConfig) -> Self {
-        let cl = full_loop();
-        let h = an::homogeneity(&cl, &cl.nominal, cfg.seed);
-        let weights = homogeneous::degree_zero_weights(&h).map(<[f64]>::to_vec);
-        let thr = an::threshold(&cl, cfg);
-        let nominal = weights
+        let mut g = Generic::loop_only(cfg);
+        g.thr = an::threshold(&g.cl, cfg);
+        g.nominal = g
+            .weights
             .as_ref()
-            .map(|w| homogeneous::growth_at(&cl, &cl.nominal, w, cfg, 0.0));
-        Generic {
-            cl,
-            thr,
-            weights,
-            nominal,
-        }
+            .map(|w| homogeneous::growth_at(&g.cl, &g.cl.nominal, w, cfg, 0.0));
+        g
     }
-    /// The loop and the box of its weight-0 components only (no threshold sweep).
-    fn new_without_sweep(cfg: &RunConfig) -> Self {
+    /// The loop and its dilation weights only (no threshold sweep, no growth rate).
+    fn loop_only(cfg: &RunConfig) -> Self {
         let cl = full_loop();
         let h = an::homogeneity(&cl, &cl.nominal, cfg.seed);
         let weights = homogeneous::degree_zero_weights(&h).map(<[f64]>::to_vec);
@@ -1663,7 +1645,7 @@ fn stabilizes_figures(
 
 fn gain_region(cfg: &RunConfig) -> crate::Result<(Analysis, Vec<Figure>)> {
     let n_pts = cfg.pick(48, 6);
-    let g = Generic::new_without_sweep(cfg);
+    let g = Generic::loop_only(cfg);
     let zb = g.zero_box(cfg);
     let ks: Vec<f64> = if cfg.quick {
         vec![0.25, 1.0, 4.0]
@@ -1815,7 +1797,7 @@ fn figures_3_4() -> crate::Result<Vec<Figure>> {
     let cl = full_loop();
     let x0 = SVector::<f64, 6>::new(1.0, 0.0, 1.0, 0.0, 0.0, 0.0);
     let t1 = 15.0;
-    let sol = solve(field(&cl, &cl.nominal), 0.0, x0, t1, &opts())?;
+    let sol = solve(cl.field::<6>(&cl.nominal), 0.0, x0, t1, &opts())?;
     let samples = sol.sample(3001)?;
     let comp = |i: usize| -> Vec<(f64, f64)> { samples.iter().map(|(t, x)| (*t, x[i])).collect() };
     let inputs: Vec<(f64, [f64; 2])> = samples
