@@ -545,7 +545,7 @@ fn lower_bound_text(t: &ThresholdOutcome) -> String {
     };
     match d.bound {
         Some(b) => format!(
-            "Finite-horizon lower bound: {} = {} (bracket [{}, {}]): below it the worst ratio |P^N z| / |z| over {} Halton points of the unit sphere (components of weight 0 uniform in [-b, b], b = {} from one period of the loop) is below 1, N periods covering {} time units. Sampled: an estimate of the bound.",
+            "Finite-horizon lower bound: {} = {} (bracket [{}, {}]), the largest value found by bisection at which the worst ratio |P^N z| / |z| over {} Halton points of the unit sphere (components of weight 0 uniform in [-b, b], b = {} from one period of the loop) is below 1, N periods covering {} time units. Sampled and bisected: an estimate of the bound.",
             t.small,
             num(b),
             num(d.bracket.map_or(b, |r| r[0])),

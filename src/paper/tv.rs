@@ -1240,6 +1240,24 @@ impl Generic {
     }
 }
 
+/// What the generic analyses found about the loop's structure: homogeneity (degree 0, the
+/// weights) and differentiability at the origin (Floquet multipliers or not).
+fn structure_words(g: &Generic) -> String {
+    let hom = match &g.weights {
+        Some(w) => format!(
+            "periodic.homogeneous confirms that it is homogeneous of degree 0 for the weights {} (tv.homogeneous), so its \
+             period map P commutes with the dilation",
+            p(w)
+        ),
+        None => "periodic.homogeneous does not confirm homogeneity of degree 0".to_string(),
+    };
+    let diff = match an::differentiable_at_eq(&g.cl, &g.cl.nominal) {
+        Ok(()) => "it is differentiable at 0".to_string(),
+        Err(why) => format!("it has no Floquet multipliers: {why}"),
+    };
+    format!("{hom}; {diff}")
+}
+
 fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
     let g = Generic::new(cfg);
     let cl = &g.cl;
@@ -1353,20 +1371,27 @@ fn stabilizes(cfg: &RunConfig) -> crate::Result<(Claim, Vec<Figure>)> {
         verdict,
         format!(
             "The full closed loop (3)+(5), built as a closed-loop system from model (3) and law (5) (the same loop as \
-             models/x4-tv-loop.toml), goes through the generic analyses that a model file's loop gets. periodic.homogeneous \
-             finds it homogeneous of degree 0 for the weights {} (tv.homogeneous), so its period map P commutes with the \
-             dilation and there are no Floquet multipliers (it is not differentiable at 0). eps0 (periodic.threshold): {}. \
-             Lower bound: {}. At eps = {EPS}: the growth rate converged to {GROWTH_TOL:e} per period ({n_starts} starts, at \
-             most {} periods) and, as a second method, the worst ratio |P^N X| / |X| over {n_pts} Halton points on the \
-             sphere (the weight-0 beta uniform in the lower bound's box), N periods covering max({HORIZON_S} s, 10 / \
-             min(k1, k2)); the two must agree. k1 = {K1}, k2 = {K2}. Every component is then checked over the whole last of \
-             {periods} periods from X0 = (1e-3, 0, -1e-3, 0, 0, 0) at eps = {EPS}, not only at the stroboscopic times.",
-            p(&g.weights),
+             models/x4-tv-loop.toml), goes through the generic analyses that a model file's loop gets. {}. eps0 \
+             (periodic.threshold): {}. Lower bound: {}. At eps = {EPS}: {} ({n_starts} starts, at most {} periods) and, as a \
+             second method, the worst ratio |P^N X| / |X| over {n_pts} Halton points on the sphere (the weight-0 beta \
+             uniform in the lower bound's box), N periods covering max({HORIZON_S} s, 10 / min(k1, k2)); the two must agree. \
+             k1 = {K1}, k2 = {K2}. Every component is then checked over the whole last of {periods} periods from \
+             X0 = (1e-3, 0, -1e-3, 0, 0, 0) at eps = {EPS}, not only at the stroboscopic times.",
+            structure_words(&g),
             g.thr.as_ref().map_or("not computed", |t| t.method.as_str()),
             g.bound().map_or("not computed".to_string(), |b| format!(
-                "the largest eps at which N periods covering {} time units contract every one of {} sphere points (beta in [-{}, {}], the range that one period drives it through), bisected",
-                b.horizon, b.points, p(&b.zero_box[5]), p(&b.zero_box[5])
+                "the largest eps found by bisection at which N periods covering {} time units contract every one of {} sphere points (beta in [-{}, {}], the range that one period drives it through)",
+                b.horizon,
+                b.points,
+                p(&b.zero_box.get(5)),
+                p(&b.zero_box.get(5))
             )),
+            match (g.nominal_rate(), g.nominal.as_ref()) {
+                (Some(r), _) if r.converged => format!("the growth rate converged to {GROWTH_TOL:e} per period"),
+                (Some(_), _) => "the growth rate's sign settled without converging".to_string(),
+                (None, Some(Err(e))) => format!("the growth rate failed: {e}"),
+                (None, _) => "no settled growth rate".to_string(),
+            },
             gopts.max_periods
         ),
         json!({
