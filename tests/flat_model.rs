@@ -498,3 +498,42 @@ initial_errors"#;
     let to = tracking_outcome(sys, &p, r, tr, &o);
     assert!(to.runs.iter().all(|run| run.final_norm > run.initial_norm));
 }
+
+/// A planar flyer with the yaw as a state (`psi'' = tau`) along a straight line: `psi_r` is
+/// constant and `w_r = 0`, so their spans over the grid are the inversion's rounding. The yaw
+/// loop keeps psi on psi_r to rounding and the thrust-axis error converges (the exact error
+/// dynamics along the thrust axis are `e'' = -2 e' - e`, by hand). Before the spans were floored
+/// by the inversion's resolution, the rounding-sized span made the yaw's 1e-12 error count as
+/// leaving the reference.
+const YAW_FLYER: &str = r#"
+name = "yaw-flyer"
+states = ["x", "x1", "y", "y1", "psi", "w"]
+inputs = ["u", "tau"]
+time = "t"
+dynamics = ["x1", "u*sin(psi)", "y1", "u*cos(psi)", "w", "tau"]
+[sampling]
+low = [-1.0, -1.0, -1.0, -1.0, 0.2, -1.0]
+high = [1.0, 1.0, 1.0, 1.0, 1.2, 1.0]
+[flat]
+names = ["X", "Y"]
+outputs = ["x", "y"]
+[reference]
+outputs = ["2*t^2/(t^2 + (10 - t)^2)", "2*t^2/(t^2 + (10 - t)^2)"]
+horizon = [0.0, 10.0]
+[tracking]
+law = ["u_r + sin(psi_r)*(-2*(x1 - X_r_d1) - (x - X_r)) + cos(psi_r)*(-2*(y1 - Y_r_d1) - (y - Y_r))",
+       "tau_r - 4*(w - w_r) - 4*atan2(sin(psi - psi_r), cos(psi - psi_r))"]
+initial_errors = [[0.1, 0.0, 0.1, 0.0, 0.0, 0.0]]
+"#;
+
+#[test]
+fn states_constant_to_rounding_do_not_count_as_leaving() {
+    let r = run(YAW_FLYER);
+    let t = claim(&r, "tracking.converges");
+    assert_eq!(t.verdict, Verdict::Holds, "{}", t.evidence);
+    let fe: Vec<Vec<f64>> = serde_json::from_value(t.evidence["final_errors"].clone()).unwrap();
+    // e(10) of e'' + 2 e' + e = 0 from e(0) = 0.1, e'(0) = 0: 0.1 (1 + 10) e^-10 = 5.0e-5.
+    let hand = 0.1 * 11.0 * (-10.0_f64).exp();
+    assert!((fe[0][0] - hand).abs() < 1e-3 * hand, "{fe:?} vs {hand}");
+    assert!(fe[0][4].abs() < 1e-9, "{fe:?}");
+}

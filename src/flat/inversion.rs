@@ -442,6 +442,36 @@ impl Prolongation {
         if top > 0.0 { s.min() / top } else { 0.0 }
     }
 
+    /// Per unknown, the first-order bound on its error that the solver's stopping rule leaves:
+    /// a solution of [`Prolongation::solve`] has `|F_i(z) - Y_i| <= NEWTON_REL_TOL s_i` (`s_i`
+    /// the denominator of [`Prolongation::rel_residual`]), so `|dz_j| <= sum_i |J^-1_ji|
+    /// NEWTON_REL_TOL s_i`. Unit-consistent (each entry in the unknown's own unit); infinite
+    /// where the Jacobian is singular.
+    pub fn resolution(&self, jet: &[f64], z: &[f64]) -> Vec<f64> {
+        let j = self.jacobian(z);
+        let d = self.dim();
+        let Some(inv) = j
+            .clone()
+            .try_inverse()
+            .filter(|a| a.iter().all(|v| v.is_finite()))
+        else {
+            return vec![f64::INFINITY; d];
+        };
+        let s: Vec<f64> = (0..d)
+            .map(|i| {
+                let terms: f64 = (0..d).map(|k| (j[(i, k)] * z[k]).abs()).sum();
+                jet.get(i).map_or(0.0, |y| y.abs()) + terms + 1.0 / self.row_scale[i]
+            })
+            .collect();
+        (0..d)
+            .map(|r| {
+                (0..d)
+                    .map(|i| inv[(r, i)].abs() * NEWTON_REL_TOL * s[i])
+                    .sum()
+            })
+            .collect()
+    }
+
     /// Regular at `z`: `sigma_rel(z) > RANK_REL_TOL`.
     pub fn is_regular(&self, z: &[f64]) -> bool {
         self.sigma_rel(z) > RANK_REL_TOL

@@ -441,7 +441,7 @@ pub struct Boundary {
 #[derive(Clone, Debug, Serialize)]
 pub struct Replay {
     /// Largest `|x_j(t) - x_r,j(t)|` scaled by the span of `x_r,j` over the horizon (or 1 for
-    /// a constant state), and where.
+    /// a state constant within the inversion's resolution), and where.
     pub max_residual: f64,
     pub worst_t: f64,
     pub worst_state: String,
@@ -465,6 +465,11 @@ pub struct ReferenceOutcome {
     pub failed_times: Vec<f64>,
     pub sigma_rel: Vec<f64>,
     pub replay: Replay,
+    /// Per state, the inversion's error bound (median over the grid of
+    /// [`Prolongation::resolution`]): a span of `x_r,j` below [`SPAN_RESOLUTION_FACTOR`] times
+    /// this is rounding, and the state counts as constant in the error norms.
+    #[serde(skip)]
+    pub resolution: Vec<f64>,
     /// The full unknowns on the grid (for warm starts; not serialised).
     #[serde(skip)]
     pub unknowns: Vec<Vec<f64>>,
@@ -685,8 +690,14 @@ pub fn simulate_any(
     dispatch!(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16)
 }
 
-/// Per-state scale: the span of `x_r,j` over the grid (1 where it is constant).
-fn spans(states: &[Vec<f64>], n: usize) -> Vec<f64> {
+/// A state's reference varies when its span over the grid exceeds this many times its
+/// resolution (the inversion's error bound, [`ReferenceOutcome::resolution`]); below, the span
+/// is rounding left by the solver, and the state counts as constant.
+pub const SPAN_RESOLUTION_FACTOR: f64 = 10.0;
+
+/// Per-state scale: the span of `x_r,j` over the grid, or 1 where it is constant (a span
+/// within [`SPAN_RESOLUTION_FACTOR`] times the resolution `res_j`).
+fn spans(states: &[Vec<f64>], n: usize, res: &[f64]) -> Vec<f64> {
     (0..n)
         .map(|j| {
             let (lo, hi) = states
@@ -694,7 +705,26 @@ fn spans(states: &[Vec<f64>], n: usize) -> Vec<f64> {
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
                     (a.min(x[j]), b.max(x[j]))
                 });
-            if hi > lo { hi - lo } else { 1.0 }
+            let floor = SPAN_RESOLUTION_FACTOR * res.get(j).copied().unwrap_or(0.0);
+            if hi - lo > floor { hi - lo } else { 1.0 }
+        })
+        .collect()
+}
+
+/// Per state, the median over the grid of the inversion's error bound
+/// ([`Prolongation::resolution`]); the median, since the bound grows without limit at a
+/// singular time.
+fn state_resolution(p: &Prolongation, jets: &[Vec<f64>], zs: &[Vec<f64>], n: usize) -> Vec<f64> {
+    let per: Vec<Vec<f64>> = jets
+        .iter()
+        .zip(zs)
+        .map(|(y, z)| p.resolution(y, z))
+        .collect();
+    (0..n)
+        .map(|j| {
+            let mut v: Vec<f64> = per.iter().map(|r| r[j]).collect();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(0.0)
         })
         .collect()
 }
@@ -764,7 +794,8 @@ pub fn reference_outcome(
     };
     let states: Vec<Vec<f64>> = zs.iter().map(|z| z[..n].to_vec()).collect();
     let inputs: Vec<Vec<f64>> = zs.iter().map(|z| z[n..n + m].to_vec()).collect();
-    let replay = replay(sys, p, &tape, &times, &zs, &states);
+    let resolution = state_resolution(p, &jets, &zs, n);
+    let replay = replay(sys, p, &tape, &times, &zs, &states, &resolution);
     Ok(ReferenceOutcome {
         boundary: Boundary {
             start: bnd(t0),
@@ -785,6 +816,7 @@ pub fn reference_outcome(
         inputs,
         sigma_rel: sig,
         replay,
+        resolution,
         unknowns: zs,
     })
 }
@@ -796,6 +828,7 @@ fn replay(
     times: &[f64],
     zs: &[Vec<f64>],
     states: &[Vec<f64>],
+    resolution: &[f64],
 ) -> Replay {
     let (n, m) = (sys.n(), sys.m());
     let rhs = |t: f64, x: &[f64]| -> Vec<f64> {
@@ -811,7 +844,7 @@ fn replay(
     let run = simulate_any(&rhs, &states[0], times, h, &|_: f64, x: &[f64]| {
         !x.iter().all(|v| v.is_finite())
     });
-    let sc = spans(states, n);
+    let sc = spans(states, n, resolution);
     match run {
         Ok(xs) => {
             let mut out = Replay {
@@ -974,7 +1007,7 @@ pub fn tracking_outcome(
     };
     let rhs = |t: f64, x: &[f64]| -> Vec<f64> { sys.eval(x, &law_input(x, t)) };
     let scales: Vec<f64> = {
-        let sp = spans(&reference.states, n);
+        let sp = spans(&reference.states, n, &reference.resolution);
         (0..n)
             .map(|j| {
                 let e = tr

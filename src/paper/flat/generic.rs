@@ -18,6 +18,75 @@ use crate::model_file::{parse_expression, to_source};
 use crate::models::x4_flyer::{PLANAR_INPUTS, PLANAR_STATES, X4Params, planar, translational};
 use crate::system::System;
 
+/// A tracking spec of `law` in `scope` (the states' offsets padded with zeros to `n`).
+fn tracking_spec(
+    scope: &[String],
+    n: usize,
+    p: usize,
+    law: Vec<Expr>,
+    errors: &[[f64; 4]],
+) -> TrackingSpec {
+    TrackingSpec {
+        order: used_order(&law, n + 1, p),
+        text: law.iter().map(|e| to_source(e, scope)).collect(),
+        law,
+        initial_errors: errors
+            .iter()
+            .map(|e| {
+                let mut v = e.to_vec();
+                v.resize(n, 0.0);
+                v
+            })
+            .collect(),
+    }
+}
+
+/// `<input i>_r` in a tracking scope (the reference inputs are its last `m` variables).
+fn input_ref(sys: &System, scope: &[String], i: usize) -> Expr {
+    Expr::var(scope.len() - sys.m() + i)
+}
+
+/// `<state i>_r` in a tracking scope.
+fn state_ref(sys: &System, scope: &[String], i: usize) -> Expr {
+    Expr::var(scope.len() - sys.m() - sys.n() + i)
+}
+
+/// `base_i + (J^+ nu)_i` for the two variables `vars` (indices into states then inputs) that
+/// set `(x'', y'')`: `J = d(x1', y1')/d(vars)` of the model by the symbolic
+/// engine, evaluated at the reference (`<state>_r`, `<input>_r` of `scope`), `J^+` its
+/// symbolic damped inverse with `damping` (the inverse for 0), `nu` of (14) at `(k1, k2)`.
+fn corrected_increments(
+    sys: &System,
+    scope: &[String],
+    vars: [usize; 2],
+    damping: f64,
+    (k1, k2): (f64, f64),
+    base: [Expr; 2],
+) -> crate::Result<Vec<Expr>> {
+    let (n, m) = (sys.n(), sys.m());
+    let rows = [1, 3];
+    let j = symbolic_jacobian(&sys.f, &rows, &vars);
+    let jinv = damped_inverse(&j, damping);
+    let at_ref: Vec<(usize, Expr)> = (0..n)
+        .map(|i| (i, state_ref(sys, scope, i)))
+        .chain((0..m).map(|i| (n + i, input_ref(sys, scope, i))))
+        .collect();
+    let params = [("k1", k1), ("k2", k2)];
+    let nu = printed::nu_14()
+        .iter()
+        .map(|t| parse(t, scope, &params))
+        .collect::<crate::Result<Vec<_>>>()?;
+    Ok(jinv
+        .iter()
+        .zip(base)
+        .map(|(row, b)| {
+            row.iter().zip(&nu).fold(b, |acc, (g, nu_k)| {
+                acc + g.substitute(&at_ref) * nu_k.clone()
+            })
+        })
+        .collect())
+}
+
 /// Model (15) with its flat outputs and their prolongation (the model's own flat map).
 pub struct Flyer {
     pub sys: System,
@@ -158,13 +227,13 @@ impl Flyer {
     }
 
     fn tracking(&self, law: Vec<Expr>, errors: &[[f64; 4]]) -> TrackingSpec {
-        let scope = self.law_scope();
-        TrackingSpec {
-            order: used_order(&law, self.sys.n() + 1, self.spec.names.len()),
-            text: law.iter().map(|e| to_source(e, &scope)).collect(),
+        tracking_spec(
+            &self.law_scope(),
+            self.sys.n(),
+            self.spec.names.len(),
             law,
-            initial_errors: errors.iter().map(|e| e.to_vec()).collect(),
-        }
+            errors,
+        )
     }
 
     /// A printed law (expression strings of [`printed::law_12_14`]) at the gains `(k1, k2)`
@@ -200,29 +269,11 @@ impl Flyer {
         mass: f64,
         errors: &[[f64; 4]],
     ) -> crate::Result<TrackingSpec> {
-        let (n, m) = (self.sys.n(), self.sys.m());
-        let j = symbolic_jacobian(&self.sys.f, &[1, 3], &[n, n + 1]);
-        let jinv = damped_inverse(&j, delta / mass);
+        let n = self.sys.n();
         let scope = self.law_scope();
-        // the Jacobian at the reference: states -> <state>_r, inputs -> <input>_r
-        let at_ref: Vec<(usize, Expr)> = (0..n + m)
-            .map(|i| (i, Expr::var(scope.len() - n - m + i)))
-            .collect();
-        let params = [("k1", k1), ("k2", k2)];
-        let nu = printed::nu_14()
-            .iter()
-            .map(|t| parse(t, &scope, &params))
-            .collect::<crate::Result<Vec<_>>>()?;
-        let law: Vec<Expr> = (0..m)
-            .map(|i| {
-                jinv[i]
-                    .iter()
-                    .zip(&nu)
-                    .fold(Expr::var(scope.len() - m + i), |acc, (g, nu_k)| {
-                        acc + g.substitute(&at_ref) * nu_k.clone()
-                    })
-            })
-            .collect();
+        let base = [0, 1].map(|i| input_ref(&self.sys, &scope, i));
+        let law =
+            corrected_increments(&self.sys, &scope, [n, n + 1], delta / mass, (k1, k2), base)?;
         Ok(self.tracking(law, errors))
     }
 }
@@ -234,6 +285,13 @@ pub struct Planar {
     pub sys: System,
     pub pro: Prolongation,
 }
+
+/// The yaw-torque loop around the model's `tau_psi^r` (the Remark's loop, with our PD gains
+/// `ky1`, `ky2`; the yaw error wrapped to `(-pi, pi]` by `atan2`), in the tracking scope of
+/// [`Planar`].
+const YAW_LOOP: &str = "tau_psi_r - ky1*(w - w_r) - ky2*atan2(sin(psi - psi_r), cos(psi - psi_r))";
+/// The lift of the yaw loop: the model's `v^r` (which holds `z^r = 0`).
+const YAW_LIFT: &str = "v_r";
 
 impl Planar {
     /// Model (1)-(2) at `p`, outputs `(x, y, z)`.
@@ -255,6 +313,47 @@ impl Planar {
         Ok(Planar { sys, pro })
     }
 
+    /// The planar reference `xy` (outputs x, y) at constant height `z^r = 0`.
+    pub fn spec(xy: &ReferenceSpec) -> ReferenceSpec {
+        let mut r = xy.clone();
+        r.outputs.push(Expr::zero());
+        r.text.push("0".into());
+        r
+    }
+
+    /// Variable names of a tracking law on (1)-(2) (flat outputs `X, Y, Z`).
+    pub fn law_scope(&self) -> Vec<String> {
+        let names = strings(&["X", "Y", "Z"]);
+        tracking_scope_names(&self.sys.states, &self.sys.inputs, &names, "t")
+    }
+
+    /// The Remark's yaw loop on (1)-(2): thrust `u = u_r + (J^+ nu)_u` as in
+    /// [`Flyer::corrected_law`] (`J` of the `x1`, `y1` rows in `(u, psi)`, damped with
+    /// `delta / mass`), lift `v = v_r`, torque [`YAW_LOOP`] at the yaw gains `(ky1, ky2)`;
+    /// `errors` are `(Dx, Dx', Dy, Dy')`, the other states start on the reference.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the law's data does not parse.
+    pub fn yaw_loop_law(
+        &self,
+        (k1, k2, delta): (f64, f64, f64),
+        yaw: (f64, f64),
+        mass: f64,
+        errors: &[[f64; 4]],
+    ) -> crate::Result<TrackingSpec> {
+        let scope = self.law_scope();
+        let (n, psi) = (self.sys.n(), 6);
+        let base = [input_ref(&self.sys, &scope, 0), Expr::zero()];
+        let inc = corrected_increments(&self.sys, &scope, [n, psi], delta / mass, (k1, k2), base)?;
+        let params = [("ky1", yaw.0), ("ky2", yaw.1)];
+        let law = vec![
+            inc[0].clone(),
+            parse(YAW_LIFT, &scope, &[])?,
+            parse(YAW_LOOP, &scope, &params)?,
+        ];
+        Ok(tracking_spec(&scope, n, 3, law, errors))
+    }
+
     /// The generic reference analysis of the planar reference `xy` (outputs x, y) at constant
     /// height `z^r = 0`, on `grid` cells.
     ///
@@ -266,10 +365,7 @@ impl Planar {
         grid: usize,
         seed: u64,
     ) -> crate::Result<ReferenceOutcome> {
-        let mut r = xy.clone();
-        r.outputs.push(Expr::zero());
-        r.text.push("0".into());
-        reference_outcome(&self.sys, &self.pro, &r, grid, seed).map_err(|e| {
+        reference_outcome(&self.sys, &self.pro, &Planar::spec(xy), grid, seed).map_err(|e| {
             crate::Error::Internal(format!(
                 "a reference of (1)-(2) through the generic path: {e}"
             ))

@@ -28,7 +28,7 @@ use crate::flat::roots::Root;
 use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa, wrap_angle};
 use crate::models::x4_flyer::tracking::{
     Branch, FlyerFlatMap, Gains, Law, PrintedFlatMap, RefPoint, ReferenceInputs, Run, Tracker,
-    YawGains, lateral_bump_reference, root_options, simulate_tracker, simulate_yaw_loop,
+    YawGains, lateral_bump_reference, root_options, simulate_tracker,
 };
 use crate::models::x4_flyer::{Translational, X4Params, planar, translational};
 use crate::results::{
@@ -203,13 +203,16 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     };
     let (stable, runs17) = tracking_stable_claim(&l17, &plans)?;
     part.claims.push(stable);
+    let planar = Planar::new(&p, cfg.seed)?;
     let yaw_refs = YawRefs {
         r17: &r17,
         bump: &bump,
         spec17: &spec17,
-        spec_bump: &spec_bump,
+        planar17: planar.reference(&spec17, grid, cfg.seed)?,
+        planar_bump: planar.reference(&spec_bump, grid, cfg.seed)?,
+        planar: &planar,
     };
-    part.claims.push(yaw_claim(&p, &yaw_refs, grid, cfg)?);
+    part.claims.push(yaw_claim(&p, &yaw_refs, cfg)?);
     part.claims.push(boundary_claim(&o17, &plans)?);
     let reg = Regular {
         o17: &o17,
@@ -218,9 +221,6 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     };
     part.claims
         .push(regular_claim(&g, &reg, &plans, &bump, cfg)?);
-    let tau = model_yaw_torque(&p).ok_or_else(|| {
-        crate::Error::Internal("the flyer's yaw rows cannot be solved for tau_psi".into())
-    })?;
     let setup = Setup {
         p,
         r17: &r17,
@@ -229,9 +229,9 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
         bump: &bump,
         claim16: g.parametrization_16(1.0)?,
         bump_h,
-        tau: Tape::compile(&[tau]),
         l17: &l17,
         lbump: &lbump,
+        yaw: &yaw_refs,
     };
     let (analysis, figures) = corrected_analysis(&setup, &runs17, cfg)?;
     part.analyses.push(analysis);
@@ -1026,9 +1026,24 @@ fn converged(run: &Run, e0: [f64; 4]) -> bool {
     run.escaped_at.is_none() && run.final_error() < 0.1 * initial_norm(e0)
 }
 
+/// Where a generic run holds the yaw `psi`: an input of (15), or a state of (1)-(2).
+#[derive(Clone, Copy)]
+enum Yaw {
+    Input(usize),
+    State(usize),
+}
+
+/// The `(applied, reference)` yaw of a generic run at grid index `i`.
+fn yaw_at(tr: &TrackingRun, o: &ReferenceOutcome, i: usize, yaw: Yaw) -> (f64, f64) {
+    match yaw {
+        Yaw::Input(j) => (tr.inputs[i][j], o.inputs[i][j]),
+        Yaw::State(j) => (tr.states[i][j], o.states[i][j]),
+    }
+}
+
 /// A generic tracking run as a [`Run`] of the flyer (position error, applied yaw) for the
 /// tables and figures.
-fn run_of(tr: &TrackingRun, o: &ReferenceOutcome, label: &str) -> Run {
+fn run_of(tr: &TrackingRun, o: &ReferenceOutcome, label: &str, yaw: Yaw) -> Run {
     let k = tr.states.len().min(o.times.len());
     let (mut psi, mut psir) = (Vec::new(), Vec::new());
     let mut run = Run {
@@ -1046,7 +1061,7 @@ fn run_of(tr: &TrackingRun, o: &ReferenceOutcome, label: &str) -> Run {
         run.states.push([s[0], s[1], s[2], s[3]]);
         run.error
             .push(((s[0] - r[0]).powi(2) + (s[2] - r[2]).powi(2)).sqrt());
-        let (p, pr) = (tr.inputs[i][1], o.inputs[i][1]);
+        let (p, pr) = yaw_at(tr, o, i, yaw);
         run.max_dpsi = run.max_dpsi.max(wrap_angle(p - pr).abs());
         psi.push(p);
         psir.push(pr);
@@ -1063,7 +1078,7 @@ fn runs_of(o: &TrackingOutcome, r: &ReferenceOutcome, tag: &str) -> Vec<Run> {
     o.runs
         .iter()
         .zip(INITIAL_ERRORS)
-        .map(|(run, (name, _))| run_of(run, r, &format!("{tag}, {name}")))
+        .map(|(run, (name, _))| run_of(run, r, &format!("{tag}, {name}"), Yaw::Input(1)))
         .collect()
 }
 
@@ -1392,7 +1407,10 @@ struct YawRefs<'a> {
     r17: &'a RationalPointToPoint,
     bump: &'a PolynomialReference,
     spec17: &'a ReferenceSpec,
-    spec_bump: &'a ReferenceSpec,
+    /// The generic path on (1)-(2) and its outcomes along (17) and the bump.
+    planar: &'a Planar,
+    planar17: ReferenceOutcome,
+    planar_bump: ReferenceOutcome,
 }
 
 /// Grid points of a generic reference outcome where the inversion is regular (not failed, and
@@ -1450,12 +1468,7 @@ fn yaw_generic<R: Reference>(
     f
 }
 
-fn yaw_claim(
-    p: &X4Params,
-    refs: &YawRefs<'_>,
-    grid: usize,
-    cfg: &RunConfig,
-) -> crate::Result<Claim> {
+fn yaw_claim(p: &X4Params, refs: &YawRefs<'_>, cfg: &RunConfig) -> crate::Result<Claim> {
     let mut c = claim(
         "flat.yaw-reference",
         "Sec. 5, Remark",
@@ -1465,11 +1478,7 @@ fn yaw_claim(
         c.method = "The yaw rows of model (1)-(2) are not an integrator psi' = w followed by a row affine in tau_psi, so tau_psi^r cannot be solved for in closed form.".into();
         return Ok(c);
     };
-    let planar_flat = Planar::new(p, cfg.seed)?;
-    let (ob, o17) = (
-        planar_flat.reference(refs.spec_bump, grid, cfg.seed)?,
-        planar_flat.reference(refs.spec17, grid, cfg.seed)?,
-    );
+    let (ob, o17) = (&refs.planar_bump, &refs.planar17);
     let opts = root_options();
     let (sb, s17) = (
         singular_points(&model_flat_map(p), refs.bump, &opts)?,
@@ -1481,13 +1490,13 @@ fn yaw_claim(
     );
     let tape = Tape::compile(std::slice::from_ref(&tau));
     let (fb, f17) = (
-        yaw_generic(p, &ob, &ib, &tape),
-        yaw_generic(p, &o17, &i17, &tape),
+        yaw_generic(p, ob, &ib, &tape),
+        yaw_generic(p, o17, &i17, &tape),
     );
     let (res_b, res_17) = (fb.printed, f17.printed);
     let (pts_b, pts_17) = (fb.points, f17.points);
     let second = fb.second_scaled.max(f17.second_scaled);
-    let psi17 = regular_points(&o17)
+    let psi17 = regular_points(o17)
         .iter()
         .map(|&i| o17.states[i][6])
         .collect::<Vec<_>>();
@@ -1525,7 +1534,7 @@ fn yaw_claim(
         "r17_psi_r_variation": num(psi17_var),
         "tau_r_model": tau.to_plain(&yaw_names(false)),
         "tau_r_from_printed_10": printed_yaw_torque().map_or(Value::Null, |e| json!(e.to_plain(&["tau_psi".into(), "psi^r'".into()]))),
-        "inversion_order_planar": planar_flat.pro.order(),
+        "inversion_order_planar": refs.planar.pro.order(),
     });
     if c.verdict == Verdict::Fails {
         c.correction = Some(yaw_correction(
@@ -2153,10 +2162,11 @@ struct Setup<'a, R: Reference> {
     /// The printed (16) with the sign `+`, for the figure of `u^r`.
     claim16: Parametrization,
     bump_h: (f64, Vec<(f64, f64)>),
-    tau: Tape,
     /// The generic path along (17) and along the curved reference.
     l17: &'a Laws<'a>,
     lbump: &'a Laws<'a>,
+    /// The generic path on (1)-(2), for the Remark's yaw loop.
+    yaw: &'a YawRefs<'a>,
 }
 
 impl<'a, R: Reference> Setup<'a, R> {
@@ -2167,10 +2177,6 @@ impl<'a, R: Reference> Setup<'a, R> {
             gains,
             delta,
         }
-    }
-    /// The model's `tau^r` (flat.yaw-reference) at a reference point.
-    fn tau_ref(&self, r: &RefPoint) -> f64 {
-        self.tau.eval(&yaw_vars(&self.p, r))[0]
     }
 }
 
@@ -2186,7 +2192,30 @@ fn corrected_sim(
     let o = laws.simulate(&law);
     Ok(o.runs
         .iter()
-        .map(|run| run_of(run, laws.out, tag))
+        .map(|run| run_of(run, laws.out, tag, Yaw::Input(1)))
+        .collect())
+}
+
+/// The Remark's yaw loop ([`Planar::yaw_loop_law`]) along (17), simulated by the generic
+/// tracking path on (1)-(2) from `errors`.
+fn yaw_sim<R: Reference>(s: &Setup<'_, R>, errors: &[[f64; 4]]) -> crate::Result<Vec<Run>> {
+    let y = s.yaw;
+    let law = y
+        .planar
+        .yaw_loop_law((K1, K2, DELTA), (YAW.k1, YAW.k2), s.p.mass_kg, errors)?;
+    let spec = Planar::spec(y.spec17);
+    let o = tracking_outcome(&y.planar.sys, &y.planar.pro, &spec, &law, &y.planar17);
+    Ok(o.runs
+        .iter()
+        .zip(INITIAL_ERRORS)
+        .map(|(run, (name, _))| {
+            run_of(
+                run,
+                &y.planar17,
+                &format!("yaw loop, {name}"),
+                Yaw::State(6),
+            )
+        })
         .collect())
 }
 
@@ -2207,49 +2236,37 @@ fn corrected_runs<'a, R: Reference>(
 ) -> crate::Result<Runs<'a>> {
     let n_out = cfg.pick(500, 200);
     let gains = Gains::uniform(K1, K2);
-    let (corrected, flat_inv) = (
-        s.on17(Law::Corrected, gains, DELTA),
-        s.on17(Law::FlatInverse, gains, DELTA),
-    );
+    let flat_inv = s.on17(Law::FlatInverse, gains, DELTA);
     let ne = INITIAL_ERRORS.len();
-    let tau = |r: &RefPoint| s.tau_ref(r);
     let errors = initial_errors();
-    let jobs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(2 * ne + 2, |j| {
-        if j == 2 * ne {
+    let jobs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(ne + 3, |j| {
+        if j == ne + 2 {
+            return yaw_sim(s, &errors);
+        }
+        if j == ne {
             return corrected_sim(s.l17, (K1, K2, DELTA), &errors, "corrected");
         }
-        if j == 2 * ne + 1 {
+        if j == ne + 1 {
             return corrected_sim(s.lbump, (K1, K2, 0.0), &errors, "corrected on bump ref.");
         }
-        let (name, e0) = INITIAL_ERRORS[j % ne];
-        Ok(vec![match j / ne {
-            0 => simulate_yaw_loop(
-                &corrected,
-                YAW,
-                &tau,
-                e0,
-                n_out,
-                H_MAX,
-                &format!("yaw loop, {name}"),
-            )?,
-            _ => simulate_tracker(
-                &flat_inv,
-                e0,
-                n_out,
-                H_MAX,
-                &format!("flat inverse, {name}"),
-            )?,
-        }])
+        let (name, e0) = INITIAL_ERRORS[j];
+        Ok(vec![simulate_tracker(
+            &flat_inv,
+            e0,
+            n_out,
+            H_MAX,
+            &format!("flat inverse, {name}"),
+        )?])
     });
     let mut runs: Vec<Vec<Run>> = jobs.into_iter().collect::<crate::Result<_>>()?;
+    let yaw = runs.pop().unwrap_or_default();
     let onbump = runs.pop().unwrap_or_default();
     let corr = runs.pop().unwrap_or_default();
-    let mut single = runs.into_iter().flatten().collect::<Vec<Run>>();
-    let finv = single.split_off(ne);
+    let finv = runs.into_iter().flatten().collect::<Vec<Run>>();
     Ok(Runs {
         printed,
         corr,
-        yaw: single,
+        yaw,
         finv,
         onbump,
     })
@@ -2561,7 +2578,7 @@ fn corrected_evidence<R: Reference>(
         "r17_max_abs_u_r": num(max_u17),
         "delta_dependence": ev_delta,
         "gain_dependence": ev_gain,
-        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}; the printed and corrected laws by the generic tracking path at the {} times of the reference grid (steps <= one grid cell); the yaw loop and the exact flat inverse with steps <= {H_MAX} s at {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, s.l17.out.times.len(), cfg.pick(500, 200) + 1),
+        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}; the printed and corrected laws and the yaw loop (on (1)-(2)) by the generic tracking path at the {} times of the reference grid (steps <= one grid cell); the exact flat inverse with steps <= {H_MAX} s at {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, s.l17.out.times.len(), cfg.pick(500, 200) + 1),
     })
 }
 
