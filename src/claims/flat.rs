@@ -432,7 +432,12 @@ fn reference_figures(o: &ReferenceOutcome, sys: &System, sec: &FlatSections) -> 
     let inputs = LinePlot {
         title: "reference inputs from the flat inversion".into(),
         x_label: "t".into(),
-        y_label: "u_r".into(),
+        y_label: sys
+            .inputs
+            .iter()
+            .map(|n| format!("{n}_r"))
+            .collect::<Vec<_>>()
+            .join(", "),
         series: sys
             .inputs
             .iter()

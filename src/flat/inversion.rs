@@ -472,6 +472,16 @@ impl Prolongation {
             .collect()
     }
 
+    /// Largest `|a_k - b_k|` in the equilibrated units of the unknowns (each divided by its
+    /// column scale at the generic point): unit-invariant.
+    pub fn scaled_gap(&self, a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .zip(&self.col_scale)
+            .map(|((x, y), c)| (x - y).abs() / c)
+            .fold(0.0, f64::max)
+    }
+
     /// Regular at `z`: `sigma_rel(z) > RANK_REL_TOL`.
     pub fn is_regular(&self, z: &[f64]) -> bool {
         self.sigma_rel(z) > RANK_REL_TOL

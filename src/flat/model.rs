@@ -488,17 +488,74 @@ pub fn reference_jet(tape: &Tape, t: f64, order: usize) -> Vec<f64> {
     y
 }
 
-/// The reference inversion at `t`, warm-started from the nearest grid solution.
+/// The reference inversion at `t`, warm-started from the regular grid solutions bracketing `t`,
+/// interpolated (see [`reference_at`]).
 pub fn invert_at(
     p: &Prolongation,
     tape: &Tape,
     times: &[f64],
     unknowns: &[Vec<f64>],
+    sigma: &[f64],
     t: f64,
 ) -> Result<Solution, NoConvergence> {
     let y = reference_jet(tape, t, p.order());
-    let i = nearest(times, t);
-    p.solve(&y, &unknowns[i])
+    p.solve(&y, &interpolated(times, unknowns, sigma, t).2)
+}
+
+/// A Newton solution at `t` counts as the continuation's branch when it lies within this many
+/// times the gap between the two bracketing grid solutions of their interpolation (in the
+/// prolongation's equilibrated units, [`Prolongation::scaled_gap`]), plus [`BRANCH_ABS`].
+pub const BRANCH_FACTOR: f64 = 4.0;
+/// Absolute part of the branch test, in equilibrated units (O(1) at the generic point): far
+/// above Newton's accuracy, far below the distance to another branch.
+pub const BRANCH_ABS: f64 = 1e-6;
+
+/// The reference unknowns at `t` on the continuation's branch, for a law: Newton from the grid
+/// solutions interpolated at `t`, kept when it stays on the branch ([`BRANCH_FACTOR`]), else the
+/// interpolation itself. Near a singular time Newton can reach another branch (e.g. a yaw turned
+/// by pi with the thrust reversed) or a point the jet does not determine, and a law fed by it
+/// jumps; grid points where the prolonged Jacobian is singular (`sigma_rel <= RANK_REL_TOL`)
+/// are skipped in the interpolation for the same reason.
+pub fn reference_at(p: &Prolongation, tape: &Tape, o: &ReferenceOutcome, t: f64) -> Vec<f64> {
+    let (a, b, guess) = interpolated(&o.times, &o.unknowns, &o.sigma_rel, t);
+    let spread = p.scaled_gap(&o.unknowns[a], &o.unknowns[b]);
+    match invert_at(p, tape, &o.times, &o.unknowns, &o.sigma_rel, t) {
+        Ok(s) if p.scaled_gap(&s.z, &guess) <= BRANCH_FACTOR * spread + BRANCH_ABS => s.z,
+        _ => guess,
+    }
+}
+
+/// The grid solutions at the regular grid times bracketing `t` (`sigma_rel > RANK_REL_TOL`),
+/// interpolated linearly at `t`; the one regular side when the other has none (at a singular
+/// end the grid solution is not determined by the jet), the grid time at `t` when none is.
+fn interpolated(
+    times: &[f64],
+    unknowns: &[Vec<f64>],
+    sigma: &[f64],
+    t: f64,
+) -> (usize, usize, Vec<f64>) {
+    let g = times.len();
+    let j = times.partition_point(|s| *s < t).min(g - 1);
+    let regular = |k: usize| sigma.get(k).is_some_and(|s| *s > RANK_REL_TOL);
+    let a = (0..=j).rev().find(|&k| times[k] <= t && regular(k));
+    let b = (j..g).find(|&k| regular(k));
+    let (a, b) = match (a, b) {
+        (Some(a), Some(b)) => (a, b),
+        (Some(a), None) => (a, a),
+        (None, Some(b)) => (b, b),
+        (None, None) => (j, j),
+    };
+    let w = if times[b] > times[a] {
+        ((t - times[a]) / (times[b] - times[a])).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let z = unknowns[a]
+        .iter()
+        .zip(&unknowns[b])
+        .map(|(x, y)| x + w * (y - x))
+        .collect();
+    (a, b, z)
 }
 
 fn nearest(times: &[f64], t: f64) -> usize {
@@ -514,6 +571,41 @@ fn nearest(times: &[f64], t: f64) -> usize {
     }
 }
 
+/// Random starts tried for the first point of a continuation.
+const CONTINUATION_STARTS: usize = 20;
+
+/// The regular solution at the output jet `y`, among those Newton reaches from the generic point
+/// and [`CONTINUATION_STARTS`] random starts, nearest the centre of the sampling box (states at
+/// the box's midpoints, inputs at `u_e`, derivatives at 0; distances in box widths, so
+/// unit-invariant). A model that depends on an angle only through its sine and cosine has a
+/// solution every 2 pi; the first one Newton finds can lie many periods away.
+fn start_near_centre(sys: &System, p: &Prolongation, y: &[f64], rng: &mut Rng) -> Option<Vec<f64>> {
+    let (n, m) = (sys.n(), sys.m());
+    let widths = box_widths(sys, p);
+    let centre: Vec<f64> = (0..p.dim())
+        .map(|k| match k {
+            k if k < n => 0.5 * (sys.sample_low[k] + sys.sample_high[k]),
+            k if k < n + m => sys.u_eq[k - n],
+            _ => 0.0,
+        })
+        .collect();
+    let dist = |z: &[f64]| -> f64 {
+        z.iter()
+            .zip(&centre)
+            .zip(&widths)
+            .map(|((a, c), w)| ((a - c) / if *w > 0.0 { *w } else { 1.0 }).powi(2))
+            .sum()
+    };
+    let mut starts = vec![p.generic_point().to_vec()];
+    starts.extend((0..CONTINUATION_STARTS).map(|_| p.random_unknowns(sys, rng)));
+    starts
+        .iter()
+        .filter_map(|s| p.solve(y, s).ok())
+        .filter(|s| p.sigma_rel(&s.z) > RANK_REL_TOL)
+        .map(|s| s.z)
+        .min_by(|a, b| dist(a).total_cmp(&dist(b)))
+}
+
 /// Continuation of the inversion along the grid from a regular start; `(unknowns, failed)`.
 fn continuation(
     sys: &System,
@@ -525,15 +617,13 @@ fn continuation(
     let mut rng = Rng::new(seed ^ 0x00c0_471e, 23);
     let g = times.len();
     // A regular start: the first grid time (from the middle outwards) where a multistart
-    // converges to a regular point.
+    // converges to a regular point (the one nearest the sampling box's centre).
     let order: Vec<usize> = (0..g).map(|k| (g / 2 + k) % g).collect();
     let mut start = None;
     for &i in order.iter().take(g.min(50)) {
         let y = reference_jet(tape, times[i], p.order());
-        if let Ok(s) = p.solve_multistart(sys, &y, None, 20, &mut rng)
-            && p.sigma_rel(&s.z) > RANK_REL_TOL
-        {
-            start = Some((i, s.z));
+        if let Some(z) = start_near_centre(sys, p, &y, &mut rng) {
+            start = Some((i, z));
             break;
         }
     }
@@ -768,7 +858,7 @@ pub fn reference_outcome(
     let (zs, failed) = continuation(sys, p, &tape, &times, seed)?;
     let sig: Vec<f64> = zs.iter().map(|z| p.sigma_rel(z)).collect();
     let sigma_at = |t: f64| -> f64 {
-        match invert_at(p, &tape, &times, &zs, t) {
+        match invert_at(p, &tape, &times, &zs, &sig, t) {
             Ok(s) => p.sigma_rel(&s.z),
             Err(_) => 0.0,
         }
@@ -780,7 +870,7 @@ pub fn reference_outcome(
         }
     }
     let det_at = |t: f64| -> f64 {
-        match invert_at(p, &tape, &times, &zs, t) {
+        match invert_at(p, &tape, &times, &zs, &sig, t) {
             Ok(s) => p.det_scaled(&s.z).abs(),
             Err(_) => 0.0,
         }
@@ -795,7 +885,7 @@ pub fn reference_outcome(
     let states: Vec<Vec<f64>> = zs.iter().map(|z| z[..n].to_vec()).collect();
     let inputs: Vec<Vec<f64>> = zs.iter().map(|z| z[n..n + m].to_vec()).collect();
     let resolution = state_resolution(p, &jets, &zs, n);
-    let replay = replay(sys, p, &tape, &times, &zs, &states, &resolution);
+    let replay = replay(sys, p, &tape, (&times, &zs, &sig), &states, &resolution);
     Ok(ReferenceOutcome {
         boundary: Boundary {
             start: bnd(t0),
@@ -821,18 +911,18 @@ pub fn reference_outcome(
     })
 }
 
+/// The open-loop replay of the reference inputs; `grid` is `(times, unknowns, sigma_rel)`.
 fn replay(
     sys: &System,
     p: &Prolongation,
     tape: &Tape,
-    times: &[f64],
-    zs: &[Vec<f64>],
+    (times, zs, sigma): (&[f64], &[Vec<f64>], &[f64]),
     states: &[Vec<f64>],
     resolution: &[f64],
 ) -> Replay {
     let (n, m) = (sys.n(), sys.m());
     let rhs = |t: f64, x: &[f64]| -> Vec<f64> {
-        match invert_at(p, tape, times, zs, t) {
+        match invert_at(p, tape, times, zs, sigma, t) {
             Ok(s) => sys.eval(x, &s.z[n..n + m]),
             Err(_) => {
                 let i = nearest(times, t);
@@ -995,13 +1085,9 @@ pub fn tracking_outcome(
     let ref_tape = Tape::compile(&r.outputs);
     let law = Tape::compile(&tr.law);
     let times = &reference.times;
-    let zs = &reference.unknowns;
     let jorder = tr.order.max(p.order());
     let law_input = |x: &[f64], t: f64| -> Vec<f64> {
-        let zr = match invert_at(p, &ref_tape, times, zs, t) {
-            Ok(s) => s.z,
-            Err(_) => zs[nearest(times, t)].clone(),
-        };
+        let zr = reference_at(p, &ref_tape, reference, t);
         let y = reference_jet(&ref_tape, t, jorder);
         law.eval::<f64>(&law_variables(x, t, &y, &zr[..n + m], m))
     };
