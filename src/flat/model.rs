@@ -972,19 +972,38 @@ pub fn tracking_outcome(
         let y = reference_jet(&ref_tape, t, jorder);
         law.eval::<f64>(&law_variables(x, t, &y, &zr[..n + m], m))
     };
-    let rhs = |t: f64, x: &[f64]| -> Vec<f64> { sys.eval(x, &law_input(x, t)) };
-    let scales: Vec<f64> = {
-        let sp = spans(&reference.states, n);
-        (0..n)
-            .map(|j| {
-                let e = tr
-                    .initial_errors
-                    .iter()
-                    .fold(0.0_f64, |a, e| a.max(e[j].abs()));
-                if e > 0.0 { e.max(sp[j] * 1e-3) } else { sp[j] }
-            })
-            .collect()
-    };
+    tracking_outcome_with(sys, reference, &tr.initial_errors, &law_input)
+}
+
+/// Per-state scale of the error norm: the largest initial error of the state (at least 1e-3 of
+/// the span of `x_r,j`), or the span where no run perturbs it.
+fn error_scales(reference: &ReferenceOutcome, initial_errors: &[Vec<f64>], n: usize) -> Vec<f64> {
+    let sp = spans(&reference.states, n);
+    (0..n)
+        .map(|j| {
+            let e = initial_errors
+                .iter()
+                .fold(0.0_f64, |a, e| a.max(e[j].abs()));
+            if e > 0.0 { e.max(sp[j] * 1e-3) } else { sp[j] }
+        })
+        .collect()
+}
+
+/// Simulate the closed loop `x' = f(x, law(x, t))` from `x_r(t0) + e0` for each initial error
+/// `e0` (of length n), on the grid of `reference`; a run stops where it leaves the reference
+/// (scaled error above [`LEAVE_FACTOR`] times the initial one, or not finite). The law is any
+/// closure of the state and time: the expressions of a `[tracking]` section
+/// ([`tracking_outcome`]), or the exact linearizing law
+/// ([`crate::flat::exact::exact_tracking_outcome`]).
+pub fn tracking_outcome_with(
+    sys: &System,
+    reference: &ReferenceOutcome,
+    initial_errors: &[Vec<f64>],
+    law: &dyn Fn(&[f64], f64) -> Vec<f64>,
+) -> TrackingOutcome {
+    let n = sys.n();
+    let rhs = |t: f64, x: &[f64]| -> Vec<f64> { sys.eval(x, &law(x, t)) };
+    let scales = error_scales(reference, initial_errors, n);
     let norm = |e: &[f64]| -> f64 {
         e.iter()
             .zip(&scales)
@@ -992,89 +1011,74 @@ pub fn tracking_outcome(
             .sum::<f64>()
             .sqrt()
     };
-    let h = times[1] - times[0];
-    let runs = tr
-        .initial_errors
+    let runs = initial_errors
         .iter()
-        .map(|e0| {
-            let x0: Vec<f64> = reference.states[0]
-                .iter()
-                .zip(e0)
-                .map(|(a, b)| a + b)
-                .collect();
-            let n0 = norm(e0);
-            let stop = |t: f64, x: &[f64]| -> bool {
-                let i = nearest(times, t);
-                let e: Vec<f64> = x
-                    .iter()
-                    .zip(&reference.states[i])
-                    .map(|(a, b)| a - b)
-                    .collect();
-                let en = norm(&e);
-                !en.is_finite() || en > LEAVE_FACTOR * n0.max(MIN_ERROR_NORM)
-            };
-            let res = simulate_any(&rhs, &x0, times, h, &stop);
-            let (xs, error) = match res {
-                Ok(xs) => (xs, None),
-                Err(e) => (vec![x0.clone()], Some(e.to_string())),
-            };
-            let history: Vec<(f64, f64)> = xs
-                .iter()
-                .enumerate()
-                .map(|(k, x)| {
-                    let e: Vec<f64> = x
-                        .iter()
-                        .zip(&reference.states[k])
-                        .map(|(a, b)| a - b)
-                        .collect();
-                    (times[k], norm(&e))
-                })
-                .collect();
-            let k = xs.len() - 1;
-            let final_error: Vec<f64> = xs[k]
-                .iter()
-                .zip(&reference.states[k])
-                .map(|(a, b)| a - b)
-                .collect();
-            let final_norm = norm(&final_error);
-            let inputs: Vec<Vec<f64>> = xs
-                .iter()
-                .enumerate()
-                .map(|(k, x)| law_input(x, times[k]))
-                .collect();
-            let left = error.is_some() || k + 1 < times.len();
-            TrackingRun {
-                initial_error: e0.clone(),
-                final_norm: if final_norm.is_finite() {
-                    final_norm
-                } else {
-                    f64::MAX
-                },
-                final_error: final_error
-                    .iter()
-                    .map(|v| if v.is_finite() { *v } else { f64::MAX })
-                    .collect(),
-                initial_norm: n0,
-                left_at: left.then(|| {
-                    (
-                        times[k],
-                        xs[k]
-                            .iter()
-                            .map(|v| if v.is_finite() { *v } else { f64::MAX })
-                            .collect(),
-                    )
-                }),
-                error,
-                history,
-                states: xs,
-                inputs,
-            }
-        })
+        .map(|e0| tracking_run(reference, e0, &rhs, law, &norm))
         .collect();
     TrackingOutcome {
         runs,
         scales,
         converge_ratio: CONVERGE_RATIO,
         leave_factor: LEAVE_FACTOR,
+    }
+}
+
+/// `x - x_r` at grid index `k`.
+fn error_at(reference: &ReferenceOutcome, k: usize, x: &[f64]) -> Vec<f64> {
+    x.iter()
+        .zip(&reference.states[k])
+        .map(|(a, b)| a - b)
+        .collect()
+}
+
+/// One run of [`tracking_outcome_with`] from the initial error `e0`.
+fn tracking_run(
+    reference: &ReferenceOutcome,
+    e0: &[f64],
+    rhs: &dyn Fn(f64, &[f64]) -> Vec<f64>,
+    law: &dyn Fn(&[f64], f64) -> Vec<f64>,
+    norm: &dyn Fn(&[f64]) -> f64,
+) -> TrackingRun {
+    let times = &reference.times;
+    let h = times[1] - times[0];
+    let x0: Vec<f64> = reference.states[0]
+        .iter()
+        .zip(e0)
+        .map(|(a, b)| a + b)
+        .collect();
+    let n0 = norm(e0);
+    let stop = |t: f64, x: &[f64]| -> bool {
+        let en = norm(&error_at(reference, nearest(times, t), x));
+        !en.is_finite() || en > LEAVE_FACTOR * n0.max(MIN_ERROR_NORM)
+    };
+    let (xs, error) = match simulate_any(rhs, &x0, times, h, &stop) {
+        Ok(xs) => (xs, None),
+        Err(e) => (vec![x0.clone()], Some(e.to_string())),
+    };
+    let history: Vec<(f64, f64)> = xs
+        .iter()
+        .enumerate()
+        .map(|(k, x)| (times[k], norm(&error_at(reference, k, x))))
+        .collect();
+    let k = xs.len() - 1;
+    let final_error = error_at(reference, k, &xs[k]);
+    let final_norm = norm(&final_error);
+    let inputs: Vec<Vec<f64>> = xs
+        .iter()
+        .enumerate()
+        .map(|(k, x)| law(x, times[k]))
+        .collect();
+    let left = error.is_some() || k + 1 < times.len();
+    let finite = |v: &f64| if v.is_finite() { *v } else { f64::MAX };
+    TrackingRun {
+        initial_error: e0.to_vec(),
+        final_norm: finite(&final_norm),
+        final_error: final_error.iter().map(finite).collect(),
+        initial_norm: n0,
+        left_at: left.then(|| (times[k], xs[k].iter().map(finite).collect())),
+        error,
+        history,
+        states: xs,
+        inputs,
     }
 }
