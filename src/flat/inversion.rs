@@ -143,7 +143,7 @@ fn u_index(n: usize, m: usize, l: usize, j: usize) -> usize {
 }
 
 /// `D e` with input derivatives up to `u^(top)` available (`u^(top)` must not occur in `e`).
-fn total_derivative(e: &Expr, f: &[Expr], n: usize, m: usize, top: usize) -> Expr {
+pub(super) fn total_derivative(e: &Expr, f: &[Expr], n: usize, m: usize, top: usize) -> Expr {
     let mut d = Expr::zero();
     for (i, fi) in f.iter().enumerate() {
         let p = e.diff(i);
@@ -235,7 +235,7 @@ pub fn generic_point(sys: &System, top: usize, rng: &mut Rng) -> Vec<f64> {
 }
 
 /// The Jacobian of `eqs` (rows) in the given variables (columns), compiled row-major.
-fn jacobian_tape(eqs: &[Expr], vars: &[usize]) -> Tape {
+pub(super) fn jacobian_tape(eqs: &[Expr], vars: &[usize]) -> Tape {
     let cols: Vec<Expr> = eqs
         .iter()
         .flat_map(|e| vars.iter().map(move |&v| e.diff(v)))
@@ -243,7 +243,7 @@ fn jacobian_tape(eqs: &[Expr], vars: &[usize]) -> Tape {
     Tape::compile(&cols)
 }
 
-fn eval_matrix(tape: &Tape, rows: usize, cols: usize, point: &[f64]) -> DMatrix<f64> {
+pub(super) fn eval_matrix(tape: &Tape, rows: usize, cols: usize, point: &[f64]) -> DMatrix<f64> {
     DMatrix::from_row_slice(rows, cols, &tape.eval::<f64>(point))
 }
 

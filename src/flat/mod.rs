@@ -1,12 +1,14 @@
 //! Flatness and tracking: exact derivatives of reference trajectories ([`jet`], [`reference`](mod@reference)),
 //! robust root finding with multiplicities ([`roots`]), checking a candidate flat
-//! parametrization by substitution into a model ([`flatmap`]), and model-derived tools for
-//! tracking laws built on it ([`tracking`]).
+//! parametrization by substitution into a model ([`flatmap`]), model-derived tools for
+//! tracking laws built on it ([`tracking`]), and the exact (input-output linearizing) tracking
+//! law of a statically linearizable model ([`exact`]).
 //!
 //! Nothing here knows a particular system; the flyer's laws live in
 //! `crate::models::x4_flyer::tracking`.
 
 pub mod compare;
+pub mod exact;
 pub mod flatmap;
 pub mod inversion;
 pub mod jet;
@@ -32,6 +34,8 @@ pub enum FlatError {
     Dimension(String),
     #[error("simulation failed: {0}")]
     Simulation(String),
+    #[error("exact linearization: {0}")]
+    Exact(#[from] exact::ExactError),
 }
 
 impl From<FlatError> for crate::Error {
@@ -39,7 +43,8 @@ impl From<FlatError> for crate::Error {
         match e {
             FlatError::BadReference(_)
             | FlatError::BadInterval { .. }
-            | FlatError::Dimension(_) => crate::Error::Input(e.to_string()),
+            | FlatError::Dimension(_)
+            | FlatError::Exact(_) => crate::Error::Input(e.to_string()),
             _ => crate::Error::Internal(e.to_string()),
         }
     }

@@ -496,7 +496,7 @@ pub fn invert_at(
     p.solve(&y, &unknowns[i])
 }
 
-fn nearest(times: &[f64], t: f64) -> usize {
+pub(super) fn nearest(times: &[f64], t: f64) -> usize {
     let i = times.partition_point(|s| *s < t);
     if i == 0 {
         0
