@@ -350,3 +350,67 @@ fn exact_tracking_of_the_flyer_converges() {
         assert!(max_diff(&l.jacobian, &law.companion()) <= 1e-10);
     }
 }
+
+/// Reference (17), `p_d tau^2 / (tau^2 + (1 - tau)^2)` with `tau = t / T_f` on both axes: its
+/// acceleration vanishes at `T_f / 2`, where `u_r = 0` and the decoupling matrix at the
+/// reference input is singular.
+fn reference_17(pd: f64, tf: f64) -> ReferenceSpec {
+    let tau = Expr::var(0) / Expr::cst(tf);
+    let one_minus = Expr::cst(1.0) - tau.clone();
+    let e = Expr::cst(pd) * tau.powi(2) / (tau.powi(2) + one_minus.powi(2));
+    ReferenceSpec {
+        outputs: vec![e.clone(), e],
+        horizon: (0.0, tf),
+        text: vec!["(17)".into(); 2],
+        time: "t".into(),
+    }
+}
+
+/// As the hand-written flat inverse (tests/flat.rs), the generic exact law makes the error
+/// dynamics exactly `e'' = -k1 e' - k2 e` through the singular time of (17): with k1 = 2,
+/// k2 = 1 each axis follows `e(t) = (e0 + (e0' + e0) t) e^{-t}`; the reference states are
+/// taken from the reference's jets (the grid inversion fails at the singular time). The
+/// integrator runs at rtol 1e-9, atol 1e-11 on states of size ~2 m: 1e-7 m bounds its error.
+#[test]
+fn exact_law_gives_linear_error_dynamics_through_the_singular_time() {
+    use nlcheck::expr::Tape;
+    use nlcheck::flat::model::reference_jet;
+    let p = X4Params::default();
+    let sys = flyer(&p);
+    let outputs = [Expr::var(0), Expr::var(2)];
+    let pro = Prolongation::new(&sys, &outputs, 0).unwrap();
+    let r = reference_17(2.0, 10.0);
+    let reference = reference_outcome(&sys, &pro, &r, 100, 0).unwrap();
+    assert!(
+        reference
+            .singular_times
+            .iter()
+            .any(|s| (s.t - 5.0).abs() < 1e-6),
+        "{:?}",
+        reference.singular_times
+    );
+    let law = ExactLaw::new(&sys, &outputs, &[vec![1.0, 2.0], vec![1.0, 2.0]]).unwrap();
+    let e0 = vec![0.1, 0.02, -0.1, 0.05];
+    let out = exact_tracking_outcome(&sys, &pro, &r, &law, &[e0.clone()], &reference);
+    let run = &out.runs[0];
+    assert!(run.left_at.is_none() && run.error.is_none(), "{run:?}");
+    let tape = Tape::compile(&r.outputs);
+    for ((t, s), ur) in reference
+        .times
+        .iter()
+        .zip(&run.states)
+        .zip(&reference.inputs)
+    {
+        let y = reference_jet(&tape, *t, 2);
+        let at = law.input(*t, s, &y, ur);
+        assert!(at.converged, "t={t}: {at:?}");
+        for (axis, (e, ed)) in [(0, (e0[0], e0[1])), (2, (e0[2], e0[3]))] {
+            let want = (e + (ed + e) * t) * (-t).exp();
+            let got = s[axis] - y[axis / 2];
+            assert!(
+                (got - want).abs() <= 1e-7,
+                "t={t} axis={axis}: {got} vs {want}"
+            );
+        }
+    }
+}
