@@ -391,7 +391,7 @@ fn exact_law_gives_linear_error_dynamics_through_the_singular_time() {
     );
     let law = ExactLaw::new(&sys, &outputs, &[vec![1.0, 2.0], vec![1.0, 2.0]]).unwrap();
     let e0 = vec![0.1, 0.02, -0.1, 0.05];
-    let out = exact_tracking_outcome(&sys, &pro, &r, &law, &[e0.clone()], &reference);
+    let out = exact_tracking_outcome(&sys, &pro, &r, &law, std::slice::from_ref(&e0), &reference);
     let run = &out.runs[0];
     assert!(run.left_at.is_none() && run.error.is_none(), "{run:?}");
     let tape = Tape::compile(&r.outputs);
