@@ -196,6 +196,30 @@ fn relative_degree(sys: &System, h: &Expr, points: &[Vec<f64>]) -> Option<(Vec<E
     None
 }
 
+/// The relative degrees, the coordinates `L^j h_i` (`j < k_i`, output by output) and the
+/// `L^{k_i} h_i` of all outputs.
+type LieDerivatives = (Vec<usize>, Vec<Expr>, Vec<Expr>);
+
+fn lie_derivatives(
+    sys: &System,
+    outputs: &[Expr],
+    points: &[Vec<f64>],
+) -> Result<LieDerivatives, ExactError> {
+    let mut lower: Vec<Expr> = Vec::new();
+    let mut top: Vec<Expr> = Vec::new();
+    let mut degrees = Vec::new();
+    for (i, h) in outputs.iter().enumerate() {
+        let (lo, tp) = relative_degree(sys, h, points).ok_or(ExactError::NoRelativeDegree {
+            output: i,
+            max: MAX_DERIVATIVE,
+        })?;
+        degrees.push(lo.len());
+        lower.extend(lo);
+        top.push(tp);
+    }
+    Ok((degrees, lower, top))
+}
+
 /// Whether `e` (in `x ++ u`) depends on an input: symbolically, and numerically at one of
 /// `points` (see [`DEPENDENCE_REL_TOL`]).
 fn depends_on_input(e: &Expr, n: usize, m: usize, points: &[Vec<f64>]) -> bool {
@@ -259,19 +283,7 @@ impl ExactLaw {
         let points: Vec<Vec<f64>> = (0..GENERIC_POINTS)
             .map(|_| generic_point(sys, 1, &mut rng))
             .collect();
-        let mut lower: Vec<Expr> = Vec::new();
-        let mut top: Vec<Expr> = Vec::new();
-        let mut degrees = Vec::new();
-        for (i, h) in outputs.iter().enumerate() {
-            let (lo, tp) =
-                relative_degree(sys, h, &points).ok_or(ExactError::NoRelativeDegree {
-                    output: i,
-                    max: MAX_DERIVATIVE,
-                })?;
-            degrees.push(lo.len());
-            lower.extend(lo);
-            top.push(tp);
-        }
+        let (degrees, lower, top) = lie_derivatives(sys, outputs, &points)?;
         let xu: Vec<usize> = (0..n + m).collect();
         let top_dxu = jacobian_tape(&top, &xu);
         check_decoupling(&top_dxu, &degrees, n, m, &points)?;
