@@ -10,8 +10,7 @@ use nlcheck::flat::roots::{RootOptions, find_roots};
 use nlcheck::flat::tracking::damped_inverse;
 use nlcheck::models::x4_flyer::X4Params;
 use nlcheck::models::x4_flyer::tracking::{
-    Branch, FlyerFlatMap, Gains, Law, ReferenceInputs, Tracker, lateral_bump_reference,
-    simulate_tracker,
+    Branch, FlyerFlatMap, ReferenceInputs, lateral_bump_reference,
 };
 use nlcheck::scalar::Scalar;
 use nlcheck::system::Dynamics;
@@ -442,39 +441,11 @@ fn damped_inverse_is_the_inverse_without_damping() {
 /// The nonlinear remainder is second order in |e0| = 0.07 m, so we allow twice the linear bound
 /// at T_f and 10 % above |e0| along the way. The reference is the lateral-bump one, along which
 /// u^r stays away from zero (delta = 0: the exact inverse).
+/// The hand-derived flat map of (15) is singular along (17) once, at T_f / 2 where the
+/// acceleration reverses: x''^2 + y''^2 has a double root there (the exact law's runs through it
+/// are in tests/exact_law.rs).
 #[test]
-fn corrected_law_converges_from_small_errors() {
-    let p = X4Params::default();
-    let r = lateral_bump_reference(2.0, 10.0, 1.0).expect("reference");
-    let inputs = ReferenceInputs::new(p, &r, &[]);
-    let tr = Tracker {
-        inputs,
-        law: Law::Corrected,
-        gains: Gains::uniform(2.0, 1.0),
-        delta: 0.0,
-    };
-    for e0 in [
-        [0.05, 0.0, -0.05, 0.0],
-        [0.07, 0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.07, 0.0],
-    ] {
-        let run = simulate_tracker(&tr, e0, 200, 0.02, "test").expect("simulation");
-        let n0 = (e0[0] * e0[0] + e0[2] * e0[2]).sqrt();
-        assert!(
-            run.final_error() <= 2.0 * 11.0 * (-10.0_f64).exp() * n0,
-            "{e0:?}: {}",
-            run.final_error()
-        );
-        assert!(run.max_error() <= 1.1 * n0, "{e0:?}: {}", run.max_error());
-    }
-}
-
-/// The exact flat inverse makes the error dynamics exactly linear, Delta'' = -k1 Delta' - k2 Delta,
-/// even through the singular time of (17): with k1 = 2, k2 = 1 each axis follows
-/// e(t) = (e0 + (e0' + e0) t) e^{-t}. The integrator runs at rtol 1e-9, atol 1e-11 on states of
-/// size ~2 m, so 1e-7 m bounds its global error with a wide margin.
-#[test]
-fn flat_inverse_gives_exactly_linear_error_dynamics_through_the_singular_time() {
+fn hand_flat_map_is_singular_once_along_17() {
     let p = X4Params::default();
     let r = RationalPointToPoint {
         target: vec![2.0, 2.0],
@@ -488,27 +459,6 @@ fn flat_inverse_gives_exactly_linear_error_dynamics_through_the_singular_time() 
         nlcheck::flat::flatmap::singular_points(&map, &r, &RootOptions::default()).expect("roots");
     assert_eq!(sing.len(), 1);
     assert!((sing[0].t - 5.0).abs() <= ROOT_TOL && sing[0].multiplicity == 2);
-    let inputs = ReferenceInputs::new(p, &r, &sing);
-    let tr = Tracker {
-        inputs,
-        law: Law::FlatInverse,
-        gains: Gains::uniform(2.0, 1.0),
-        delta: 0.0,
-    };
-    let e0 = [0.1, 0.02, -0.1, 0.05];
-    let run = simulate_tracker(&tr, e0, 100, 0.02, "test").expect("simulation");
-    assert!(run.escaped_at.is_none());
-    for (t, s) in run.times.iter().zip(&run.states) {
-        let ref_now = tr.inputs.at(*t);
-        for (axis, (e, ed)) in [(0, (e0[0], e0[1])), (2, (e0[2], e0[3]))] {
-            let want = (e + (ed + e) * t) * (-t).exp();
-            let got = s[axis] - ref_now.state[axis];
-            assert!(
-                (got - want).abs() <= 1e-7,
-                "t={t} axis={axis}: {got} vs {want}"
-            );
-        }
-    }
 }
 
 /// The paper's Sections 5-6 through `nlcheck::paper::flat`, against values derived by hand from

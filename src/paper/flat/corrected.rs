@@ -65,7 +65,6 @@ pub(super) fn path_series(run: &Run, label: &str, style: SeriesStyle) -> Series 
 pub(super) struct Setup<'a, R: Reference> {
     pub(super) p: X4Params,
     pub(super) r17: &'a RationalPointToPoint,
-    pub(super) sing: &'a [Root],
     pub(super) sing_printed: &'a [Root],
     pub(super) bump: &'a R,
     /// The printed (16) with the sign `+`, for the figure of `u^r`.
@@ -78,20 +77,20 @@ pub(super) struct Setup<'a, R: Reference> {
     pub(super) yaw: &'a YawRefs<'a>,
 }
 
-impl<'a, R: Reference> Setup<'a, R> {
-    pub(super) fn on17(
-        &self,
-        law: Law,
-        gains: Gains,
-        delta: f64,
-    ) -> Tracker<'a, RationalPointToPoint> {
-        Tracker {
-            inputs: ReferenceInputs::new(self.p, self.r17, self.sing),
-            law,
-            gains,
-            delta,
-        }
-    }
+/// The exact law derived from (15) and its flat outputs ([`ExactLaw`]: relative degrees,
+/// decoupling matrix and Newton on the branch of the reference inputs) with the error dynamics
+/// `e'' + k1 e' + k2 e = 0` on both axes.
+pub(super) fn exact_law(laws: &Laws<'_>) -> crate::Result<ExactLaw> {
+    let gains = vec![vec![K2, K1]; laws.g.spec.outputs.len()];
+    Ok(ExactLaw::new(&laws.g.sys, &laws.g.spec.outputs, &gains)?)
+}
+
+/// The exact law simulated by the generic tracking path from each of [`INITIAL_ERRORS`].
+pub(super) fn exact_sim(laws: &Laws<'_>) -> crate::Result<Vec<Run>> {
+    let law = exact_law(laws)?;
+    let errors: Vec<Vec<f64>> = initial_errors().iter().map(|e| e.to_vec()).collect();
+    let o = exact_tracking_outcome(&laws.g.sys, &laws.g.pro, laws.spec, &law, &errors, laws.out);
+    Ok(runs_of(&o, laws.out))
 }
 
 /// The corrected law (symbolic engine, [`Flyer::corrected_law`]) simulated by the generic
@@ -100,13 +99,12 @@ pub(super) fn corrected_sim(
     laws: &Laws<'_>,
     gains: (f64, f64, f64),
     errors: &[[f64; 4]],
-    tag: &str,
 ) -> crate::Result<Vec<Run>> {
     let law = laws.g.corrected_law(gains, laws.mass, errors)?;
     let o = laws.simulate(&law);
     Ok(o.runs
         .iter()
-        .map(|run| run_of(run, laws.out, tag, Yaw::Input(1)))
+        .map(|run| run_of(run, laws.out, Yaw::Input(1)))
         .collect())
 }
 
@@ -119,20 +117,12 @@ pub(super) fn yaw_sim<R: Reference>(
     let y = s.yaw;
     let law = y
         .planar
-        .yaw_loop_law((K1, K2, DELTA), (YAW.k1, YAW.k2), s.p.mass_kg, errors)?;
+        .yaw_loop_law((K1, K2, DELTA), YAW, s.p.mass_kg, errors)?;
     let spec = Planar::spec(y.spec17);
     let o = tracking_outcome(&y.planar.sys, &y.planar.pro, &spec, &law, &y.planar17);
     Ok(o.runs
         .iter()
-        .zip(INITIAL_ERRORS)
-        .map(|(run, (name, _))| {
-            run_of(
-                run,
-                &y.planar17,
-                &format!("yaw loop, {name}"),
-                Yaw::State(6),
-            )
-        })
+        .map(|run| run_of(run, &y.planar17, Yaw::State(6)))
         .collect())
 }
 
@@ -149,37 +139,19 @@ pub(super) struct Runs<'a> {
 pub(super) fn corrected_runs<'a, R: Reference>(
     s: &Setup<'_, R>,
     printed: &'a [Run],
-    cfg: &RunConfig,
 ) -> crate::Result<Runs<'a>> {
-    let n_out = cfg.pick(500, 200);
-    let gains = Gains::uniform(K1, K2);
-    let flat_inv = s.on17(Law::FlatInverse, gains, DELTA);
-    let ne = INITIAL_ERRORS.len();
     let errors = initial_errors();
-    let jobs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(ne + 3, |j| {
-        if j == ne + 2 {
-            return yaw_sim(s, &errors);
-        }
-        if j == ne {
-            return corrected_sim(s.l17, (K1, K2, DELTA), &errors, "corrected");
-        }
-        if j == ne + 1 {
-            return corrected_sim(s.lbump, (K1, K2, 0.0), &errors, "corrected on bump ref.");
-        }
-        let (name, e0) = INITIAL_ERRORS[j];
-        Ok(vec![simulate_tracker(
-            &flat_inv,
-            e0,
-            n_out,
-            H_MAX,
-            &format!("flat inverse, {name}"),
-        )?])
+    let jobs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(4, |j| match j {
+        0 => exact_sim(s.l17),
+        1 => corrected_sim(s.l17, (K1, K2, DELTA), &errors),
+        2 => corrected_sim(s.lbump, (K1, K2, 0.0), &errors),
+        _ => yaw_sim(s, &errors),
     });
     let mut runs: Vec<Vec<Run>> = jobs.into_iter().collect::<crate::Result<_>>()?;
     let yaw = runs.pop().unwrap_or_default();
     let onbump = runs.pop().unwrap_or_default();
     let corr = runs.pop().unwrap_or_default();
-    let finv = runs.into_iter().flatten().collect::<Vec<Run>>();
+    let finv = runs.pop().unwrap_or_default();
     Ok(Runs {
         printed,
         corr,
@@ -235,7 +207,7 @@ pub(super) fn recovered(runs: &[Run]) -> Vec<&'static str> {
 pub(super) fn delta_dependence<R: Reference>(s: &Setup<'_, R>) -> crate::Result<Vec<Run>> {
     let e_asym = INITIAL_ERRORS[1].1;
     let runs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(DELTAS.len(), |i| {
-        corrected_sim(s.l17, (K1, K2, DELTAS[i]), &[e_asym], "delta")
+        corrected_sim(s.l17, (K1, K2, DELTAS[i]), &[e_asym])
     });
     Ok(runs
         .into_iter()
@@ -251,8 +223,8 @@ pub(super) fn gain_dependence<R: Reference>(s: &Setup<'_, R>) -> crate::Result<V
     let e_asym = INITIAL_ERRORS[1].1;
     let runs: Vec<crate::Result<Option<(Run, Run)>>> = crate::parallel::map(GAIN_SET.len(), |i| {
         let (k1, k2) = GAIN_SET[i];
-        let a = corrected_sim(s.lbump, (k1, k2, 0.0), &[e_asym], "gains")?;
-        let b = corrected_sim(s.l17, (k1, k2, DELTA), &[e_asym], "gains")?;
+        let a = corrected_sim(s.lbump, (k1, k2, 0.0), &[e_asym])?;
+        let b = corrected_sim(s.l17, (k1, k2, DELTA), &[e_asym])?;
         Ok(a.into_iter().zip(b).next())
     });
     Ok(runs
@@ -284,15 +256,13 @@ pub(super) struct Linearizations {
     pub(super) eigenvalues: Vec<(f64, f64)>,
 }
 
-pub(super) fn linearizations<R: Reference>(
-    s: &Setup<'_, R>,
-    cfg: &RunConfig,
-) -> crate::Result<Linearizations> {
-    let g = Gains::uniform(K1, K2);
+pub(super) fn linearizations<R: Reference>(s: &Setup<'_, R>) -> crate::Result<Linearizations> {
     let target = second_order_error_matrix(&[(K1, K2), (K1, K2)]);
     let sing_t = s.l17.singular();
     let corrected = s.l17.at_reference(&s.l17.corrected((K1, K2, DELTA))?);
     let bump = s.lbump.at_reference(&s.lbump.corrected((K1, K2, 0.0))?);
+    let l = s.l17;
+    let exact = exact_law_at_reference(&l.g.sys, &l.g.pro, l.spec, &exact_law(l)?, l.out);
     let at = |t: f64| {
         corrected
             .iter()
@@ -302,40 +272,10 @@ pub(super) fn linearizations<R: Reference>(
     };
     Ok(Linearizations {
         corrected: scan(&corrected, &sing_t, SKIP_WINDOW, Some(&target)),
-        flat_inverse: linearization_scan(
-            &s.on17(Law::FlatInverse, g, DELTA),
-            cfg.pick(200, 50),
-            &sing_t,
-            SKIP_WINDOW,
-            Some(&target),
-        ),
+        flat_inverse: scan(&exact, &sing_t, SKIP_WINDOW, Some(&target)),
         bump: scan(&bump, &[], 0.0, Some(&target)),
         eigenvalues: at(0.3 * T_F),
     })
-}
-
-/// The exact flat inverse's linearization `A(t)` (the hand-written [`Law::FlatInverse`]) at
-/// `n - 1` interior times of `(0, T_f)`, skipping `window` around the times in `skip`.
-pub(super) fn linearization_scan<R: Reference>(
-    tr: &Tracker<'_, R>,
-    n: usize,
-    skip: &[f64],
-    window: f64,
-    target: Option<&DMatrix<f64>>,
-) -> Scan {
-    let tf = tr.inputs.reference.t_final();
-    let at: Vec<LawAtReference> = (1..n)
-        .map(|i| tf * i as f64 / n as f64)
-        .map(|t| {
-            let (jacobian, d) = tr.error_linearization(t);
-            LawAtReference {
-                t,
-                defect: vec![d],
-                jacobian,
-            }
-        })
-        .collect();
-    scan(&at, skip, window, target)
 }
 
 /// Largest |derivative of order 1, 2| of a reference at its two ends, and the largest
@@ -404,12 +344,11 @@ pub(super) fn summary<R: Reference>(
 pub(super) fn corrected_analysis<R: Reference>(
     s: &Setup<'_, R>,
     printed_runs: &[Run],
-    cfg: &RunConfig,
 ) -> crate::Result<(Analysis, Vec<Figure>)> {
-    let runs = corrected_runs(s, printed_runs, cfg)?;
+    let runs = corrected_runs(s, printed_runs)?;
     let deltas = delta_dependence(s)?;
     let gains = gain_dependence(s)?;
-    let lin = linearizations(s, cfg)?;
+    let lin = linearizations(s)?;
     let min_u_bump = min_abs_u(s.lbump.out);
     let max_u17 = s
         .l17
@@ -420,19 +359,11 @@ pub(super) fn corrected_analysis<R: Reference>(
         .fold(0.0, f64::max);
     let (table_rows, ev_runs) = runs.table();
     let summary = summary(s, &runs, &lin, min_u_bump);
-    let evidence = corrected_evidence(
-        s,
-        &lin,
-        ev_runs,
-        &deltas,
-        &gains,
-        (min_u_bump, max_u17),
-        cfg,
-    );
+    let evidence = corrected_evidence(s, &lin, ev_runs, &deltas, &gains, (min_u_bump, max_u17));
     let mut details = vec![
         para(format!(
             "Numbers used: m = {} kg, p_d = {P_D} m, T_f = {T_F} s, gains k1 = {K1}, k2 = {K2} on both axes, regularization delta = {DELTA} N (the corrected law's inverse is the damped inverse M^T (M M^T + delta^2 I)^-1, which equals M^-1 for delta = 0; along a singular direction with singular value sigma it acts as sigma/(sigma^2 + delta^2) <= 1/(2 delta) instead of 1/sigma), yaw-loop gains k1 = {}, k2 = {}. Initial errors (Dx, Dx', Dy, Dy') are listed in the table.",
-            s.p.mass_kg, YAW.k1, YAW.k2
+            s.p.mass_kg, YAW.0, YAW.1
         )),
         para(
             "Position error (m) and largest yaw deviation |psi - psi^r| (rad) per law and initial error:",
@@ -471,13 +402,12 @@ pub(super) fn corrected_evidence<R: Reference>(
     deltas: &[Run],
     gains: &[(Run, Run)],
     (min_u_bump, max_u17): (f64, f64),
-    cfg: &RunConfig,
 ) -> Value {
     let ev_delta: Vec<Value> = DELTAS.iter().zip(deltas).map(|(d, run)| json!({"delta": d, "max_error": num(run.max_error()), "final_error": num(run.final_error()), "escaped_at": run.escaped_at.map_or(Value::Null, num), "max_abs_dpsi": num(run.max_dpsi)})).collect();
     let ev_gain: Vec<Value> = GAIN_SET.iter().zip(gains).map(|((k1, k2), (a, b))| json!({"k1": k1, "k2": k2, "bump_final_error": num(a.final_error()), "bump_escaped_at": a.escaped_at.map_or(Value::Null, num), "r17_max_error": num(b.max_error()), "r17_final_error": num(b.final_error()), "r17_escaped_at": b.escaped_at.map_or(Value::Null, num)})).collect();
     let (rest, ends) = rest_at_ends(s.bump);
     json!({
-        "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA, "yaw_k1": YAW.k1, "yaw_k2": YAW.k2, "mass": s.p.mass_kg,
+        "p_d": P_D, "t_f": T_F, "k1": K1, "k2": K2, "delta": DELTA, "yaw_k1": YAW.0, "yaw_k2": YAW.1, "mass": s.p.mass_kg,
         "initial_errors": INITIAL_ERRORS.iter().map(|(n, e)| json!({"name": n, "error": e.to_vec()})).collect::<Vec<_>>(),
         "singular_times": times_json(&s.l17.out.singular_times),
         "singular_times_printed": s.sing_printed.iter().map(|r| num(r.t)).collect::<Vec<_>>(),
@@ -495,7 +425,7 @@ pub(super) fn corrected_evidence<R: Reference>(
         "r17_max_abs_u_r": num(max_u17),
         "delta_dependence": ev_delta,
         "gain_dependence": ev_gain,
-        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}; the printed and corrected laws and the yaw loop (on (1)-(2)) by the generic tracking path at the {} times of the reference grid (steps <= one grid cell); the exact flat inverse with steps <= {H_MAX} s at {} output times over [0, T_f]", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, s.l17.out.times.len(), cfg.pick(500, 200) + 1),
+        "integrator": format!("Dormand-Prince 5(4) (crate::sim), rtol {:.0e}, atol {:.0e}; every law (printed, corrected, exact flat inverse on (15); the yaw loop on (1)-(2)) by the generic tracking path at the {} times of the reference grid (steps <= one grid cell)", crate::flat::tracking::SIM_RTOL, crate::flat::tracking::SIM_ATOL, s.l17.out.times.len()),
     })
 }
 

@@ -22,13 +22,14 @@ use crate::flat::compare::{
     CompiledMatrix, ExprMatrix, adjugate, inverse as symbolic_inverse, is_integrator_of,
     latex_matrix, plain_matrix, second_order_error_matrix, solve_affine, symbolic_jacobian,
 };
+use crate::flat::exact::{ExactLaw, exact_law_at_reference, exact_tracking_outcome};
 use crate::flat::flatmap::singular_points;
 use crate::flat::reference::{PolynomialReference, RationalPointToPoint, Reference, derivatives};
 use crate::flat::roots::Root;
 use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa, wrap_angle};
 use crate::models::x4_flyer::tracking::{
-    Branch, FlyerFlatMap, Gains, Law, PrintedFlatMap, RefPoint, ReferenceInputs, Run, Tracker,
-    YawGains, lateral_bump_reference, root_options, simulate_tracker,
+    Branch, FlyerFlatMap, PrintedFlatMap, RefPoint, ReferenceInputs, lateral_bump_reference,
+    root_options,
 };
 use crate::models::x4_flyer::{Translational, X4Params, planar, translational};
 use crate::results::{
@@ -43,6 +44,7 @@ mod jacobian;
 mod plan;
 mod printed;
 mod reference_inputs;
+mod run;
 mod stable;
 mod yaw;
 
@@ -50,6 +52,7 @@ use corrected::*;
 use jacobian::*;
 use plan::*;
 use reference_inputs::*;
+use run::{Run, unwrap};
 use stable::*;
 use yaw::*;
 
@@ -59,7 +62,6 @@ use crate::flat::model::{
     parametrization_outcome, reference_jet, tracking_outcome,
 };
 use crate::model_file::flat::{Parametrization, ReferenceSpec, TrackingSpec};
-use crate::models::x4_flyer::tracking::unwrap;
 use generic::{Flyer, Planar};
 use printed::Feedforward;
 
@@ -91,7 +93,8 @@ const CHOSEN: usize = 1;
 const K1: f64 = GAIN_SET[CHOSEN].0;
 const K2: f64 = GAIN_SET[CHOSEN].1;
 const DELTA: f64 = 0.02;
-const YAW: YawGains = YawGains { k1: 4.0, k2: 4.0 };
+/// Gains `(k1, k2)` of the Remark's yaw loop.
+const YAW: (f64, f64) = (4.0, 4.0);
 /// Initial errors `(Dx, Dx', Dy, Dy')` (m, m/s).
 const INITIAL_ERRORS: [(&str, [f64; 4]); 4] = [
     ("symmetric (0.1, 0.1)", [0.1, 0.0, 0.1, 0.0]),
@@ -237,7 +240,6 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let setup = Setup {
         p,
         r17: &r17,
-        sing: &sing17,
         sing_printed: &sing_printed,
         bump: &bump,
         claim16: g.parametrization_16(1.0)?,
@@ -246,7 +248,7 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
         lbump: &lbump,
         yaw: &yaw_refs,
     };
-    let (analysis, figures) = corrected_analysis(&setup, &runs17, cfg)?;
+    let (analysis, figures) = corrected_analysis(&setup, &runs17)?;
     part.analyses.push(analysis);
     part.figures.extend(figures);
     Ok(part)

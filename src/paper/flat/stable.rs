@@ -207,11 +207,10 @@ pub(super) fn yaw_at(tr: &TrackingRun, o: &ReferenceOutcome, i: usize, yaw: Yaw)
 
 /// A generic tracking run as a [`Run`] of the flyer (position error, applied yaw) for the
 /// tables and figures.
-pub(super) fn run_of(tr: &TrackingRun, o: &ReferenceOutcome, label: &str, yaw: Yaw) -> Run {
+pub(super) fn run_of(tr: &TrackingRun, o: &ReferenceOutcome, yaw: Yaw) -> Run {
     let k = tr.states.len().min(o.times.len());
     let (mut psi, mut psir) = (Vec::new(), Vec::new());
     let mut run = Run {
-        label: label.into(),
         times: o.times[..k].to_vec(),
         states: Vec::new(),
         psi: Vec::new(),
@@ -238,11 +237,10 @@ pub(super) fn run_of(tr: &TrackingRun, o: &ReferenceOutcome, label: &str, yaw: Y
     run
 }
 
-pub(super) fn runs_of(o: &TrackingOutcome, r: &ReferenceOutcome, tag: &str) -> Vec<Run> {
+pub(super) fn runs_of(o: &TrackingOutcome, r: &ReferenceOutcome) -> Vec<Run> {
     o.runs
         .iter()
-        .zip(INITIAL_ERRORS)
-        .map(|(run, (name, _))| run_of(run, r, &format!("{tag}, {name}"), Yaw::Input(1)))
+        .map(|run| run_of(run, r, Yaw::Input(1)))
         .collect()
 }
 
@@ -257,7 +255,7 @@ pub(super) fn tracking_stable_claim(
     );
     let scans = gain_scans(laws)?;
     let chosen = laws.printed(Feedforward::Printed16, (K1, K2, DELTA))?;
-    let runs = runs_of(&laws.simulate(&chosen), laws.out, "printed");
+    let runs = runs_of(&laws.simulate(&chosen), laws.out);
     // The paper asks for "the appropriate choice" of gains: some positive pair must make the
     // reference a solution of the printed closed loop with a Hurwitz linearization, and the
     // simulations at that pair must converge.
@@ -273,7 +271,7 @@ pub(super) fn tracking_stable_claim(
         None => Verdict::Inconclusive,
         Some(g) => {
             let law = laws.printed(Feedforward::Printed16, (g.k1, g.k2, DELTA))?;
-            let rs = runs_of(&laws.simulate(&law), laws.out, "printed");
+            let rs = runs_of(&laws.simulate(&law), laws.out);
             if rs
                 .iter()
                 .zip(INITIAL_ERRORS)

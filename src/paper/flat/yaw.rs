@@ -79,9 +79,7 @@ pub(super) fn yaw_replay<R: Reference>(
     ];
     let times: Vec<f64> = (0..=200).map(|i| tf * i as f64 / 200.0).collect();
     let xs = crate::flat::tracking::simulate::<8>(&rhs, &x0, &times, H_MAX, &|_, _| false)?;
-    let refs = crate::models::x4_flyer::tracking::unwrap(
-        &times.iter().map(|t| inputs.at(*t).psi).collect::<Vec<_>>(),
-    );
+    let refs = unwrap(&times.iter().map(|t| inputs.at(*t).psi).collect::<Vec<_>>());
     Ok(xs
         .iter()
         .zip(&refs)
