@@ -537,3 +537,78 @@ fn states_constant_to_rounding_do_not_count_as_leaving() {
     assert!((fe[0][0] - hand).abs() < 1e-3 * hand, "{fe:?} vs {hand}");
     assert!(fe[0][4].abs() < 1e-9, "{fe:?}");
 }
+
+fn analysis<'a>(r: &'a RunResults, id: &str) -> &'a nlcheck::results::Analysis {
+    r.analyses
+        .iter()
+        .find(|a| a.id == id)
+        .unwrap_or_else(|| panic!("no analysis {id}"))
+}
+
+/// Two methods that must agree: on the chain of integrators the `[tracking]` law and the exact
+/// law derived from the model have the same error dynamics (poles -2, -3, -4), so the same final
+/// errors; on model (15) the exact law's error on each axis is (e0 + (e0' + e0) t) e^-t by hand
+/// (gains k1 = 2, k2 = 1), through the reference's singular time.
+#[test]
+fn exact_law_from_model_files_agrees_with_the_expression_law_and_the_hand_solution() {
+    let load = |f: &str| nlcheck::model_file::load(std::path::Path::new(f)).unwrap();
+    let r = verify_model(&load("models/chain-flat.toml"), &cfg()).unwrap();
+    let ex = analysis(&r, "tracking.exact");
+    assert_eq!(ex.evidence["relative_degrees"], serde_json::json!([3]));
+    let fe = |v: &Value| -> Vec<Vec<f64>> { serde_json::from_value(v.clone()).unwrap() };
+    let (a, b) = (
+        fe(&ex.evidence["final_errors"]),
+        fe(&claim(&r, "tracking.converges").evidence["final_errors"]),
+    );
+    for (x, y) in a.iter().flatten().zip(b.iter().flatten()) {
+        assert!((x - y).abs() <= 1e-6 * y.abs().max(1e-6), "{a:?} vs {b:?}");
+    }
+    assert!(r.figures.iter().any(|f| f.name == "tracking-exact-errors"));
+    let r = verify_model(&load("models/x4-flat.toml"), &cfg()).unwrap();
+    let ex = analysis(&r, "tracking.exact");
+    let a = fe(&ex.evidence["final_errors"]);
+    let t = 10.0_f64;
+    for (got, e0) in a
+        .iter()
+        .zip([[0.05, 0.0, 0.05, 0.0], [-0.05, 0.0, 0.02, 0.0]])
+    {
+        for axis in [0, 2] {
+            let (e, ed) = (e0[axis], e0[axis + 1]);
+            let want = (e + (ed + e) * t) * (-t).exp();
+            assert!(
+                (got[axis] - want).abs() <= 1e-3 * want.abs(),
+                "{got:?} vs {want}"
+            );
+        }
+    }
+    assert_eq!(ex.evidence["converged"], serde_json::json!([true, true]));
+}
+
+#[test]
+fn exact_law_needs_a_static_linearization_and_matching_gains() {
+    let tracked = format!(
+        "{}\n[reference]\noutputs = [\"t\", \"t^2\"]\nhorizon = [0.0, 1.0]\n[tracking]\nlaw = [\"v_r\", \"omega_r\"]\ninitial_errors = [[0.01, 0.0, 0.0]]\nexact = [[1.0], [1.0]]\n",
+        UNICYCLE.replace("OMEGA", OMEGA)
+    );
+    let r = run(&tracked);
+    let ex = analysis(&r, "tracking.exact");
+    let e = ex.evidence["error"].as_str().unwrap();
+    assert!(e.contains("dynamic extension"), "{e}");
+    assert!(ex.evidence["relative_degrees"].is_null());
+    // Gains that do not match the relative degree: an input error naming the key.
+    let src = std::fs::read_to_string("models/chain-flat.toml").unwrap();
+    let bad = src.replace("exact = [[24.0, 26.0, 9.0]]", "exact = [[24.0, 26.0]]");
+    assert_ne!(bad, src);
+    let model = parse(&bad, "chain.toml").unwrap();
+    let msg = verify_model(&model, &cfg()).unwrap_err().to_string();
+    assert!(
+        msg.contains("chain.toml") && msg.contains("[tracking] exact"),
+        "{msg}"
+    );
+    assert!(msg.contains("relative degree 3"), "{msg}");
+    // One list per flat output, checked where the file is read (line and column).
+    let bad = src.replace("exact = [[24.0, 26.0, 9.0]]", "exact = [[24.0], [1.0]]");
+    let msg = parse(&bad, "chain.toml").unwrap_err().to_string();
+    let line = msg.split(':').nth(1).and_then(|l| l.parse::<usize>().ok());
+    assert!(msg.contains("tracking.exact") && line.is_some(), "{msg}");
+}

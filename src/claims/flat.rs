@@ -1,7 +1,7 @@
 //! Claims, analyses and figures of a model file's `[flat]`, `[reference]`, `[tracking]`
 //! sections, from the outcomes of [`crate::flat::model`]: `flat.inversion`,
 //! `flat.parametrization`, `tracking.converges` and the analysis `reference`
-//! (`spec/results-format.md`). Every sentence here is built from a computed value.
+//! (`spec/results-format.md`), and `tracking.exact` ([`super::flat_exact`]). Every sentence here is built from a computed value.
 
 use serde_json::json;
 
@@ -71,7 +71,23 @@ pub fn flat_part(model: &ModelFile, cfg: &RunConfig) -> crate::Result<Part> {
         if let Some(tr) = &sec.tracking {
             let to = tracking_outcome(sys, &p, r, tr, &ro);
             part.claims.push(tracking_claim(&to, sys));
-            part.figures.push(tracking_figure(&to, &sys.name));
+            part.figures.push(tracking_figure(
+                &to,
+                &sys.name,
+                "tracking-errors",
+                "tracking errors",
+            ));
+        }
+        if let Some((a, o)) = super::flat_exact::exact_analysis(model, sec, &p, r, &ro)? {
+            part.analyses.push(a);
+            if !o.runs.is_empty() {
+                part.figures.push(tracking_figure(
+                    &o,
+                    &sys.name,
+                    "tracking-exact-errors",
+                    "tracking errors, exact linearizing law",
+                ));
+            }
         }
     }
     Ok(part)
@@ -555,7 +571,7 @@ fn tracking_claim(o: &TrackingOutcome, sys: &System) -> Claim {
     }
 }
 
-fn tracking_figure(o: &TrackingOutcome, name: &str) -> Figure {
+fn tracking_figure(o: &TrackingOutcome, name: &str, id: &str, title: &str) -> Figure {
     let converged = o
         .runs
         .iter()
@@ -565,10 +581,10 @@ fn tracking_figure(o: &TrackingOutcome, name: &str) -> Figure {
         .iter()
         .all(|r| r.history.iter().all(|(_, e)| *e > 0.0 && e.is_finite()));
     Figure {
-        name: "tracking-errors".into(),
-        caption: format!("{name}: scaled tracking error norm of each simulated initial error."),
+        name: id.into(),
+        caption: format!("{name}: {title}, the scaled error norm of each simulated initial error."),
         plot: Plot::Lines(LinePlot {
-            title: "tracking errors".into(),
+            title: title.into(),
             x_label: "t".into(),
             y_label: "scaled error norm".into(),
             series: o

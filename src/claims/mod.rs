@@ -2,4 +2,5 @@
 
 pub mod controllability;
 pub mod flat;
+pub mod flat_exact;
 pub mod periodic;

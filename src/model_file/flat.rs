@@ -16,6 +16,10 @@
 //!   `<state>_r`, `<input>_r`; `initial_errors` is a non-empty list of state offsets (one
 //!   number per state each). A reference name that collides with a state, input or parameter
 //!   name is an error.
+//! - `[tracking] exact` (optional, beyond the spec): per flat output, the gains
+//!   `[c_0, .., c_(k-1)]` of the error dynamics of the exact linearizing law derived from the
+//!   model, `k` the output's relative degree (a count that does not match is an error naming
+//!   the output); simulated from the same `initial_errors` as the analysis `tracking.exact`.
 //!
 //! Every misuse is an [`crate::Error::Input`] naming the file, line, column and key.
 
@@ -33,7 +37,7 @@ pub const MAX_DERIVATIVE: usize = 12;
 
 const FLAT_KEYS: [&str; 4] = ["names", "outputs", "states", "inputs"];
 const REFERENCE_KEYS: [&str; 2] = ["outputs", "horizon"];
-const TRACKING_KEYS: [&str; 2] = ["law", "initial_errors"];
+const TRACKING_KEYS: [&str; 3] = ["law", "initial_errors", "exact"];
 
 /// `[flat]`: flat outputs and an optional claimed parametrization.
 #[derive(Clone, Debug)]
@@ -80,6 +84,11 @@ pub struct TrackingSpec {
     /// Highest reference-output derivative the law names.
     pub order: usize,
     pub text: Vec<String>,
+    /// `exact` (optional, beyond the spec): per flat output, the gains `c_0 .. c_(k-1)` of the
+    /// error dynamics `e^(k) + c_(k-1) e^(k-1) + ... + c_0 e = 0` of the exact linearizing law
+    /// derived from the model ([`crate::flat::exact::ExactLaw`]), simulated from the same
+    /// initial errors.
+    pub exact: Option<Vec<Vec<f64>>>,
 }
 
 /// The three sections of a model file.
@@ -476,11 +485,43 @@ impl Ctx<'_> {
             .enumerate()
             .map(|(i, v)| self.numbers(v, &format!("tracking.initial_errors[{i}]"), n, "state"))
             .collect::<Result<Vec<_>>>()?;
+        let exact = match t.get("exact") {
+            None => None,
+            Some(v) => Some(self.exact_gains(v, flat.names.len())?),
+        };
         Ok(TrackingSpec {
             order: used_order(&law, n + 1, flat.names.len()),
             law,
             initial_errors,
             text,
+            exact,
         })
+    }
+
+    /// `[tracking] exact`: one non-empty list of finite numbers per flat output.
+    fn exact_gains(&self, v: &Value<'_>, outputs: usize) -> Result<Vec<Vec<f64>>> {
+        let items = self.array(v, "tracking.exact", "one list of gains per flat output")?;
+        if items.len() != outputs {
+            return Err(self.err(
+                &v.span(),
+                "tracking.exact",
+                format!(
+                    "give one list of gains per flat output ({outputs}), found {}",
+                    items.len()
+                ),
+            ));
+        }
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let key = format!("tracking.exact[{i}]");
+                let len = self.array(g, &key, "gains (numbers)")?.len();
+                if len == 0 {
+                    return Err(self.err(&g.span(), &key, "give at least one gain"));
+                }
+                self.numbers(g, &key, len, "gain")
+            })
+            .collect()
     }
 }

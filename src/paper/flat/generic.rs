@@ -30,6 +30,7 @@ fn tracking_spec(
         order: used_order(&law, n + 1, p),
         text: law.iter().map(|e| to_source(e, scope)).collect(),
         law,
+        exact: None,
         initial_errors: errors
             .iter()
             .map(|e| {
