@@ -209,7 +209,14 @@ pub(super) fn delta_dependence<R: Reference>(s: &Setup<'_, R>) -> crate::Result<
     let runs: Vec<crate::Result<Vec<Run>>> = crate::parallel::map(DELTAS.len(), |i| {
         corrected_sim(s.l17, (K1, K2, DELTAS[i]), &[e_asym])
     });
-    Ok(runs
+    flatten_ok(runs)
+}
+
+/// The items of parallel jobs, in order, or the first job's error.
+pub(super) fn flatten_ok<I: IntoIterator>(
+    jobs: Vec<crate::Result<I>>,
+) -> crate::Result<Vec<I::Item>> {
+    Ok(jobs
         .into_iter()
         .collect::<crate::Result<Vec<_>>>()?
         .into_iter()
@@ -227,12 +234,7 @@ pub(super) fn gain_dependence<R: Reference>(s: &Setup<'_, R>) -> crate::Result<V
         let b = corrected_sim(s.l17, (k1, k2, DELTA), &[e_asym])?;
         Ok(a.into_iter().zip(b).next())
     });
-    Ok(runs
-        .into_iter()
-        .collect::<crate::Result<Vec<_>>>()?
-        .into_iter()
-        .flatten()
-        .collect())
+    flatten_ok(runs)
 }
 
 /// `Some(true)` when `v` increases, `Some(false)` when it decreases (weakly, over all entries),
