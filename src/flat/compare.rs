@@ -216,6 +216,26 @@ pub fn characteristic_polynomial(a: &DMatrix<f64>) -> Vec<f64> {
     c
 }
 
+/// `e^2` without its square root when `e = c sqrt(a)` or `sqrt(a)` (`c` constant, nonzero):
+/// `c^2 a`, smooth where `e` is not (at `a = 0`), with the same zeros as `e` (each of twice the
+/// multiplicity); `None` for any other form.
+pub fn square_of_root(e: &Expr) -> Option<Expr> {
+    use crate::expr::{Func, Node};
+    let root = |x: &Expr| match x.node() {
+        Node::Func(Func::Sqrt, a) => Some(a.clone()),
+        _ => None,
+    };
+    let scaled = |c: &Expr, r: &Expr| -> Option<Expr> {
+        let c = c.as_const().filter(|v| *v != 0.0)?;
+        root(r).map(|a| Expr::cst(c * c) * a)
+    };
+    match e.node() {
+        Node::Func(Func::Sqrt, a) => Some(a.clone()),
+        Node::Mul(x, y) => scaled(x, y).or_else(|| scaled(y, x)),
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -284,5 +304,19 @@ mod tests {
         );
         let d = determinant(&[vec![v(0), v(1)], vec![v(2), v(3)]]);
         assert!((d.eval(&[1.0, 2.0, 3.0, 4.0]) + 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn square_of_root_removes_the_root_only_for_c_sqrt_a() {
+        let (x, y) = (Expr::var(0), Expr::var(1));
+        let q = x.clone() * x.clone() + y.clone() * y.clone();
+        let e = Expr::cst(-3.0) * q.clone().sqrt();
+        let sq = square_of_root(&e).expect("c sqrt(a)");
+        let at = [0.7, -1.3];
+        let want = 9.0 * (0.7_f64 * 0.7 + 1.3 * 1.3);
+        assert!((Tape::compile(&[sq]).eval::<f64>(&at)[0] - want).abs() < 1e-12);
+        assert!(square_of_root(&(x.clone() * y.clone().sqrt())).is_none());
+        assert!(square_of_root(&(Expr::cst(0.0) * y.sqrt())).is_none());
+        assert!(square_of_root(&q).is_none());
     }
 }

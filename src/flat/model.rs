@@ -26,6 +26,7 @@ use serde::Serialize;
 use super::FlatError;
 use super::inversion::{NoConvergence, Prolongation, RANK_REL_TOL, Solution, generic_point};
 use super::jet::Jet;
+use super::roots::{Root, RootOptions, find_roots};
 use super::tracking::{jacobian_of, simulate};
 use crate::expr::{Expr, Tape};
 use crate::model_file::flat::{
@@ -486,6 +487,39 @@ pub fn reference_jet(tape: &Tape, t: f64, order: usize) -> Vec<f64> {
         }
     }
     y
+}
+
+/// The zeros over the reference's horizon of `e`, an expression in an output jet (`p`
+/// outputs, variable `k * p + i` = `y_i^(k)`, the layout of `[flat]` names), evaluated along the
+/// reference by exact jets: times and multiplicities ([`find_roots`]).
+///
+/// # Errors
+/// As [`find_roots`] (`e` not finite somewhere on the grid, or identically zero).
+pub fn roots_along(
+    e: &Expr,
+    p: usize,
+    r: &ReferenceSpec,
+    opts: &RootOptions,
+) -> Result<Vec<Root>, FlatError> {
+    let d = crate::model_file::flat::used_order(std::slice::from_ref(e), 0, p);
+    let (rt, et) = (
+        Tape::compile(&r.outputs),
+        Tape::compile(std::slice::from_ref(e)),
+    );
+    let g = |tj: &Jet| -> Jet {
+        let k = tj.order();
+        let ys = rt.eval::<Jet>(&[Jet::variable(tj.value(), k + d)]);
+        let mut vars = vec![Jet::constant(0.0, k); (MAX_DERIVATIVE + 1) * p];
+        for (i, y) in ys.iter().enumerate() {
+            let mut yj = y.clone();
+            for j in 0..=d {
+                vars[j * p + i] = yj.truncated(k);
+                yj = yj.derivative();
+            }
+        }
+        et.eval::<Jet>(&vars).swap_remove(0)
+    };
+    find_roots(&g, r.horizon.0, r.horizon.1, opts)
 }
 
 /// The reference inversion at `t`, warm-started from the regular grid solutions bracketing `t`,

@@ -1,8 +1,7 @@
 //! The flyer's translational model (15) by hand, as second methods for the generic flat path
 //! (`crate::flat::model`, `crate::flat::exact`), which runs every law of Sections 5-6: the
 //! hand-derived flat map and reference inputs (checked against the generic inversion's
-//! singular times and torque), the printed (16) as a candidate map ([`PrintedFlatMap`], for the
-//! roots of its `u^r`), and a curved reference with the same endpoints as (17).
+//! singular times and torque) and a curved reference with the same endpoints as (17).
 
 use super::X4Params;
 use crate::flat::FlatError;
@@ -67,32 +66,6 @@ impl FlatMap for FlyerFlatMap {
         let ax = y[0].derivative().derivative();
         let ay = y[1].derivative().derivative();
         ax.clone() * ax + ay.clone() * ay
-    }
-}
-
-/// The printed parametrization (16) as a candidate flat map (to be checked by substitution):
-/// `u = sign sqrt(x'^2 + y'^2)`, `psi = arctan(x'/y')`. Singular where `x'^2 + y'^2 = 0`.
-#[derive(Clone, Copy, Debug)]
-pub struct PrintedFlatMap {
-    pub sign: f64,
-}
-
-impl FlatMap for PrintedFlatMap {
-    fn n_outputs(&self) -> usize {
-        2
-    }
-    fn order(&self) -> usize {
-        1
-    }
-    fn map(&self, y: &[Jet]) -> (Vec<Jet>, Vec<Jet>) {
-        let (xd, yd) = (y[0].derivative(), y[1].derivative());
-        let u = Jet::cst(self.sign) * (xd.clone() * xd.clone() + yd.clone() * yd.clone()).sqrt();
-        let psi = (xd.clone() / yd.clone()).atan();
-        (vec![y[0].clone(), xd, y[1].clone(), yd], vec![u, psi])
-    }
-    fn regularity(&self, y: &[Jet]) -> Jet {
-        let (xd, yd) = (y[0].derivative(), y[1].derivative());
-        xd.clone() * xd + yd.clone() * yd
     }
 }
 

@@ -6,15 +6,17 @@
 
 use super::printed;
 use crate::expr::Expr;
-use crate::flat::compare::{damped_inverse, symbolic_jacobian};
+use crate::flat::compare::{damped_inverse, square_of_root, symbolic_jacobian};
 use crate::flat::inversion::Prolongation;
-use crate::flat::model::{ReferenceOutcome, reference_outcome};
+use crate::flat::model::{ReferenceOutcome, reference_outcome, roots_along};
 use crate::flat::reference::PolynomialReference;
+use crate::flat::roots::Root;
 use crate::model_file::flat::{
     FlatSpec, Parametrization, ReferenceSpec, TrackingSpec, jet_names, tracking_scope_names,
     used_order,
 };
 use crate::model_file::{parse_expression, to_source};
+use crate::models::x4_flyer::tracking::root_options;
 use crate::models::x4_flyer::{PLANAR_INPUTS, PLANAR_STATES, X4Params, planar, translational};
 use crate::system::System;
 
@@ -166,6 +168,23 @@ impl Flyer {
             states,
             inputs,
         })
+    }
+
+    /// The zeros of the printed `u^r` of (16) along `r`, as zeros of its square: the printed
+    /// `u^r = s sqrt(a)` is rewritten `s^2 a` by the symbolic engine ([`square_of_root`]), which
+    /// is smooth where `u^r` is not, so each root of `u^r` appears with twice its multiplicity.
+    ///
+    /// # Errors
+    /// [`crate::Error::Internal`] when the printed `u^r` is not of that form or is not finite
+    /// along `r`.
+    pub fn printed_u_roots(&self, r: &ReferenceSpec) -> crate::Result<Vec<Root>> {
+        let p16 = self.parametrization_16(1.0)?;
+        let sq = p16.inputs.first().and_then(square_of_root).ok_or_else(|| {
+            crate::Error::Internal(
+                "the printed u^r of (16) is not a constant times a square root".into(),
+            )
+        })?;
+        Ok(roots_along(&sq, self.spec.names.len(), r, &root_options())?)
     }
 
     /// The printed (17) for `(p_d, T_f)` on both outputs, horizon `[0, T_f]`.

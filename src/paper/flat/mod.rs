@@ -28,8 +28,7 @@ use crate::flat::reference::{PolynomialReference, RationalPointToPoint, Referenc
 use crate::flat::roots::Root;
 use crate::flat::tracking::{eigenvalues, input_jacobian, spectral_abscissa, wrap_angle};
 use crate::models::x4_flyer::tracking::{
-    Branch, FlyerFlatMap, PrintedFlatMap, RefPoint, ReferenceInputs, lateral_bump_reference,
-    root_options,
+    Branch, FlyerFlatMap, RefPoint, ReferenceInputs, lateral_bump_reference, root_options,
 };
 use crate::models::x4_flyer::{Translational, X4Params, planar, translational};
 use crate::results::{
@@ -195,7 +194,7 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let bump = lateral_bump_reference(P_D, T_F, bump_h.0)?;
     let model_map = model_flat_map(&p);
     let sing17 = singular_points(&model_map, &r17, &root_options())?;
-    let sing_printed = singular_points(&PrintedFlatMap { sign: 1.0 }, &r17, &root_options())?;
+    let sing_printed = g.printed_u_roots(&spec17)?;
 
     let mut part = Part::default();
     part.claims.push(jacobian_claim(&p, &samples));

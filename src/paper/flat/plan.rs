@@ -6,6 +6,7 @@ use super::*;
 pub(super) struct Plan {
     pub(super) pd: f64,
     pub(super) tf: f64,
+    pub(super) spec: ReferenceSpec,
     pub(super) out: ReferenceOutcome,
 }
 
@@ -13,8 +14,9 @@ pub(super) fn plans(g: &Flyer, grid: usize, seed: u64) -> crate::Result<Vec<Plan
     PLANS
         .iter()
         .map(|&(pd, tf)| {
-            let out = g.reference(&g.reference_17(pd, tf)?, grid, seed)?;
-            Ok(Plan { pd, tf, out })
+            let spec = g.reference_17(pd, tf)?;
+            let out = g.reference(&spec, grid, seed)?;
+            Ok(Plan { pd, tf, spec, out })
         })
         .collect()
 }
@@ -290,17 +292,12 @@ pub(super) type RegularDependence = (Vec<Value>, Vec<Vec<Vec<Inline>>>, usize, u
 
 /// Singular times of the generic inversion and of the printed u^r for each `(p_d, T_f)` of
 /// [`PLANS`]; how many plans have singular times, and how many only at T_f/2.
-pub(super) fn regular_dependence(plans: &[Plan]) -> crate::Result<RegularDependence> {
-    let opts = root_options();
+pub(super) fn regular_dependence(g: &Flyer, plans: &[Plan]) -> crate::Result<RegularDependence> {
     let (mut dep, mut rows) = (Vec::new(), Vec::new());
     let (mut with_sing, mut at_half) = (0usize, 0usize);
     for pl in plans {
-        let r = RationalPointToPoint {
-            target: vec![pl.pd, pl.pd],
-            t_final_s: pl.tf,
-        };
         let s = &pl.out.singular_times;
-        let sp = singular_points(&PrintedFlatMap { sign: 1.0 }, &r, &opts)?;
+        let sp = g.printed_u_roots(&pl.spec)?;
         if !s.is_empty() {
             with_sing += 1;
             at_half += usize::from(
@@ -370,7 +367,7 @@ pub(super) fn regular_claim(
         "Reference (17) is a regular trajectory: u^r != 0 along it, as (11)-(12) require.",
     );
     let sing = &reg.o17.singular_times;
-    let (dep, dep_rows, with_sing, at_half) = regular_dependence(plans)?;
+    let (dep, dep_rows, with_sing, at_half) = regular_dependence(g, plans)?;
     let alternatives = regular_alternatives(g, bump, reg.o17.times.len() - 1, cfg.seed)?;
     let agree = singular_agree(sing, reg.hand, T_F);
     c.verdict = if !agree {
