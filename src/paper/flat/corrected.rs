@@ -326,7 +326,7 @@ pub(super) fn summary<R: Reference>(
         )
     };
     format!(
-        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) the model's inversion is singular (u^r = 0) at t = {}. The law rebuilt from the model (the model's flat map for u^r, psi^r; (Delta u, Delta psi) = m M^+ nu with M the symbolic engine's Jacobian of (15) and M^+ its symbolic damped inverse, delta = {DELTA} N; simulated by the generic tracking path) {law}; from the {} initial errors its final errors are [{}] m ({}). The Remark's yaw loop with the model's tau_psi^r: [{}] m ({}). Exact inversion through the flat map: [{}] m ({}, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, singular times: {}) the corrected law with the exact inverse gives [{}] m.",
+        "Along (17) (p_d = {P_D} m, T_f = {T_F} s) the model's inversion is singular (u^r = 0) at t = {}. The law rebuilt from the model (the model's flat map for u^r, psi^r; (Delta u, Delta psi) = m M^+ nu with M the symbolic engine's Jacobian of (15) and M^+ its symbolic damped inverse, delta = {DELTA} N; simulated by the generic tracking path) {law}; from the {} initial errors its final errors are [{}] m ({}). The Remark's yaw loop with the model's tau_psi^r: [{}] m ({}). The exact linearizing law derived from (15) (relative degrees and decoupling matrix by the symbolic engine, Newton from the reference inputs): [{}] m ({}, yaw rate up to {} rad/s). Along a curved reference with the same endpoints (lateral bump h = {} m, min |u^r| = {} N, singular times: {}) the corrected law with the exact inverse gives [{}] m.",
         show_singular(&s.l17.out.singular_times),
         INITIAL_ERRORS.len(),
         finals(&runs.corr),
