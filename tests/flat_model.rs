@@ -612,3 +612,32 @@ fn exact_law_needs_a_static_linearization_and_matching_gains() {
     let line = msg.split(':').nth(1).and_then(|l| l.parse::<usize>().ok());
     assert!(msg.contains("tracking.exact") && line.is_some(), "{msg}");
 }
+
+/// `roots_along` on the chain's reference `Y = 10 s^3 - 15 s^4 + 6 s^5`, `s = t / 5`: by hand
+/// `Y' = 30 s^2 (1 - s)^2 / 5` vanishes at both ends with multiplicity 2 and nowhere inside,
+/// and `Y'' = 60 s (1 - s) (1 - 2 s) / 25` has simple zeros at 0, 2.5 and 5.
+#[test]
+fn roots_along_a_reference_have_the_hand_derived_times_and_multiplicities() {
+    use nlcheck::expr::Expr;
+    use nlcheck::flat::model::roots_along;
+    use nlcheck::flat::roots::RootOptions;
+    let model = nlcheck::model_file::load(std::path::Path::new("models/chain-flat.toml")).unwrap();
+    let r = model.flat.as_ref().unwrap().reference.clone().unwrap();
+    let got = |k: usize| -> Vec<(f64, usize)> {
+        roots_along(&Expr::var(k), 1, &r, &RootOptions::default())
+            .unwrap()
+            .iter()
+            .map(|x| (x.t, x.multiplicity))
+            .collect()
+    };
+    let close = |a: &[(f64, usize)], b: &[(f64, usize)]| {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| (x.0 - y.0).abs() < 1e-8 && x.1 == y.1)
+    };
+    let d1 = got(1);
+    assert!(close(&d1, &[(0.0, 2), (5.0, 2)]), "{d1:?}");
+    let d2 = got(2);
+    assert!(close(&d2, &[(0.0, 1), (2.5, 1), (5.0, 1)]), "{d2:?}");
+}
