@@ -603,39 +603,6 @@ impl Prolongation {
         })
     }
 
-    /// [`Prolongation::solve`] from several starts: `guess` first, then the generic point and
-    /// `extra` random points of the layout; the first that converges.
-    ///
-    /// # Errors
-    /// [`NoConvergence`] (the smallest residual seen) when no start converges.
-    pub fn solve_multistart(
-        &self,
-        sys: &System,
-        jet: &[f64],
-        guess: Option<&[f64]>,
-        extra: usize,
-        rng: &mut Rng,
-    ) -> Result<Solution, NoConvergence> {
-        let mut best = NoConvergence {
-            residual: f64::INFINITY,
-            iterations: 0,
-        };
-        let mut starts: Vec<Vec<f64>> = guess.map(<[f64]>::to_vec).into_iter().collect();
-        starts.push(self.generic.clone());
-        for _ in 0..extra {
-            let p = generic_point(sys, self.order.max(1), rng);
-            starts.push(self.unknowns.iter().map(|&v| p[v]).collect());
-        }
-        for s in starts {
-            match self.solve(jet, &s) {
-                Ok(sol) => return Ok(sol),
-                Err(e) if e.residual < best.residual => best = e,
-                Err(_) => {}
-            }
-        }
-        Err(best)
-    }
-
     /// A random point of the unknowns (see [`generic_point`]).
     pub fn random_unknowns(&self, sys: &System, rng: &mut Rng) -> Vec<f64> {
         let p = generic_point(sys, self.order.max(1), rng);

@@ -553,7 +553,7 @@ pub const BRANCH_ABS: f64 = 1e-6;
 pub fn reference_at(p: &Prolongation, tape: &Tape, o: &ReferenceOutcome, t: f64) -> Vec<f64> {
     let (a, b, guess) = interpolated(&o.times, &o.unknowns, &o.sigma_rel, t);
     let spread = p.scaled_gap(&o.unknowns[a], &o.unknowns[b]);
-    match invert_at(p, tape, &o.times, &o.unknowns, &o.sigma_rel, t) {
+    match p.solve(&reference_jet(tape, t, p.order()), &guess) {
         Ok(s) if p.scaled_gap(&s.z, &guess) <= BRANCH_FACTOR * spread + BRANCH_ABS => s.z,
         _ => guess,
     }
@@ -1095,6 +1095,15 @@ pub struct TrackingRun {
     pub states: Vec<Vec<f64>>,
     #[serde(skip)]
     pub inputs: Vec<Vec<f64>>,
+}
+
+impl TrackingRun {
+    /// The run stayed near the reference and ended below [`CONVERGE_RATIO`] of its initial
+    /// error norm (at least [`MIN_ERROR_NORM`]).
+    pub fn converged(&self) -> bool {
+        self.left_at.is_none()
+            && self.final_norm <= CONVERGE_RATIO * self.initial_norm.max(MIN_ERROR_NORM)
+    }
 }
 
 /// What [`tracking_outcome`] found.
