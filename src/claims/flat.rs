@@ -9,7 +9,7 @@ use crate::config::RunConfig;
 use crate::flat::inversion::{InversionError, Prolongation, RANK_REL_TOL};
 use crate::flat::model::{
     CONVERGE_RATIO, InversionOutcome, LEAVE_FACTOR, MIN_ERROR_NORM, PARAM_TOL,
-    ParametrizationOutcome, ReferenceOutcome, SINGULAR_FRACTION_MAX, TrackingOutcome,
+    ParametrizationOutcome, ReferenceOutcome, SINGULAR_FRACTION_MAX, TrackingOutcome, TrackingRun,
     inversion_outcome, jet_labels, parametrization_outcome, reference_outcome, tracking_outcome,
 };
 use crate::model_file::ModelFile;
@@ -80,7 +80,7 @@ pub fn flat_part(model: &ModelFile, cfg: &RunConfig) -> crate::Result<Part> {
         }
         if let Some((a, o)) = super::flat_exact::exact_analysis(model, sec, &p, r, &ro)? {
             part.analyses.push(a);
-            if !o.runs.is_empty() {
+            if let Some(o) = o {
                 part.figures.push(tracking_figure(
                     &o,
                     &sys.name,
@@ -492,10 +492,24 @@ fn reference_figures(o: &ReferenceOutcome, sys: &System, sec: &FlatSections) -> 
     ]
 }
 
-fn tracking_claim(o: &TrackingOutcome, sys: &System) -> Claim {
-    let converged = o.runs.iter().all(|r| {
-        r.left_at.is_none() && r.final_norm <= CONVERGE_RATIO * r.initial_norm.max(MIN_ERROR_NORM)
+/// `evidence` with the runs' keys that scripts read (`spec/results-format.md`): initial and
+/// final errors and norms, and where each run left the reference (null if it did not).
+pub fn with_runs(mut evidence: serde_json::Value, o: &TrackingOutcome) -> serde_json::Value {
+    let runs = json!({
+        "final_errors": o.runs.iter().map(|r| r.final_error.clone()).collect::<Vec<_>>(),
+        "initial_errors": o.runs.iter().map(|r| r.initial_error.clone()).collect::<Vec<_>>(),
+        "final_norms": o.runs.iter().map(|r| r.final_norm).collect::<Vec<_>>(),
+        "initial_norms": o.runs.iter().map(|r| r.initial_norm).collect::<Vec<_>>(),
+        "left_at": o.runs.iter().map(|r| r.left_at.as_ref().map(|(t, x)| json!({"t": t, "state": x}))).collect::<Vec<_>>(),
     });
+    if let (Some(e), serde_json::Value::Object(r)) = (evidence.as_object_mut(), runs) {
+        e.extend(r);
+    }
+    evidence
+}
+
+fn tracking_claim(o: &TrackingOutcome, sys: &System) -> Claim {
+    let converged = o.runs.iter().all(TrackingRun::converged);
     let left = o.runs.iter().position(|r| r.left_at.is_some());
     let grew = o
         .runs
@@ -557,15 +571,13 @@ fn tracking_claim(o: &TrackingOutcome, sys: &System) -> Claim {
              {CONVERGE_RATIO} of its initial error; fails when a run ends above its initial error or leaves the reference (error above \
              {LEAVE_FACTOR} times the initial, or a non-finite state); inconclusive otherwise (decaying, but not enough over the horizon)."
         ),
-        evidence: json!({
-            "final_errors": o.runs.iter().map(|r| r.final_error.clone()).collect::<Vec<_>>(),
-            "initial_errors": o.runs.iter().map(|r| r.initial_error.clone()).collect::<Vec<_>>(),
-            "final_norms": o.runs.iter().map(|r| r.final_norm).collect::<Vec<_>>(),
-            "initial_norms": o.runs.iter().map(|r| r.initial_norm).collect::<Vec<_>>(),
-            "left_at": o.runs.iter().map(|r| r.left_at.as_ref().map(|(t, x)| json!({"t": t, "state": x}))).collect::<Vec<_>>(),
-            "scales": o.scales,
-            "states": sys.states,
-        }),
+        evidence: with_runs(
+            json!({
+                "scales": o.scales,
+                "states": sys.states,
+            }),
+            o,
+        ),
         correction,
         details,
     }

@@ -5,10 +5,11 @@
 
 use serde_json::{Value, json};
 
+use super::flat::with_runs;
 use crate::flat::FlatError;
 use crate::flat::exact::{ExactError, ExactLaw, exact_law_at_reference, exact_tracking_outcome};
 use crate::flat::inversion::Prolongation;
-use crate::flat::model::{CONVERGE_RATIO, MIN_ERROR_NORM, ReferenceOutcome, TrackingOutcome};
+use crate::flat::model::{CONVERGE_RATIO, ReferenceOutcome, TrackingOutcome, TrackingRun};
 use crate::flat::tracking::spectral_abscissa;
 use crate::model_file::ModelFile;
 use crate::model_file::flat::{FlatSections, ReferenceSpec};
@@ -32,7 +33,7 @@ pub fn exact_analysis(
     p: &Prolongation,
     r: &ReferenceSpec,
     ro: &ReferenceOutcome,
-) -> crate::Result<Option<(Analysis, TrackingOutcome)>> {
+) -> crate::Result<Option<(Analysis, Option<TrackingOutcome>)>> {
     let Some(tr) = &sec.tracking else {
         return Ok(None);
     };
@@ -48,7 +49,7 @@ pub fn exact_analysis(
                 model.path
             )));
         }
-        Err(e) => return Ok(Some((not_linearizable(&e), empty_outcome()))),
+        Err(e) => return Ok(Some((not_linearizable(&e), None))),
     };
     let o = exact_tracking_outcome(sys, p, r, &law, &tr.initial_errors, ro);
     let at = exact_law_at_reference(sys, p, r, &law, ro);
@@ -67,16 +68,7 @@ pub fn exact_analysis(
         .filter(|a| a.jacobian.iter().all(|v| v.is_finite()))
         .map(|a| spectral_abscissa(&a.jacobian))
         .collect();
-    Ok(Some((summary(&law, gains, &o, defect, &abscissa), o)))
-}
-
-fn empty_outcome() -> TrackingOutcome {
-    TrackingOutcome {
-        runs: Vec::new(),
-        scales: Vec::new(),
-        converge_ratio: CONVERGE_RATIO,
-        leave_factor: crate::flat::model::LEAVE_FACTOR,
-    }
+    Ok(Some((summary(&law, gains, &o, defect, &abscissa), Some(o))))
 }
 
 fn not_linearizable(e: &FlatError) -> Analysis {
@@ -90,16 +82,6 @@ fn not_linearizable(e: &FlatError) -> Analysis {
     }
 }
 
-fn converged(o: &TrackingOutcome) -> Vec<bool> {
-    o.runs
-        .iter()
-        .map(|r| {
-            r.left_at.is_none()
-                && r.final_norm <= CONVERGE_RATIO * r.initial_norm.max(MIN_ERROR_NORM)
-        })
-        .collect()
-}
-
 fn summary(
     law: &ExactLaw,
     gains: &[Vec<f64>],
@@ -107,7 +89,7 @@ fn summary(
     defect: f64,
     abscissa: &[f64],
 ) -> Analysis {
-    let conv = converged(o);
+    let conv: Vec<bool> = o.runs.iter().map(TrackingRun::converged).collect();
     let n_conv = conv.iter().filter(|c| **c).count();
     let worst = abscissa.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let defect_words = if defect <= DEFECT_RTOL {
@@ -140,17 +122,16 @@ fn summary(
     Analysis {
         id: "tracking.exact".into(),
         summary,
-        evidence: json!({
-            "relative_degrees": law.degrees(),
-            "gains": gains,
-            "final_errors": o.runs.iter().map(|r| r.final_error.clone()).collect::<Vec<_>>(),
-            "final_norms": o.runs.iter().map(|r| r.final_norm).collect::<Vec<_>>(),
-            "initial_norms": o.runs.iter().map(|r| r.initial_norm).collect::<Vec<_>>(),
-            "converged": conv,
-            "left_at": o.runs.iter().map(|r| r.left_at.as_ref().map(|(t, x)| json!({"t": t, "state": x}))).collect::<Vec<_>>(),
-            "max_relative_defect": defect,
-            "max_spectral_abscissa": if worst.is_finite() { json!(worst) } else { Value::Null },
-        }),
+        evidence: with_runs(
+            json!({
+                "relative_degrees": law.degrees(),
+                "gains": gains,
+                "converged": conv,
+                "max_relative_defect": defect,
+                "max_spectral_abscissa": if worst.is_finite() { json!(worst) } else { Value::Null },
+            }),
+            o,
+        ),
         details,
     }
 }
