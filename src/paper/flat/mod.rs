@@ -81,9 +81,9 @@ const DEFECT_TOL: f64 = 1e-9;
 /// margin above eigenvalue rounding (~1e-12 for these 4x4 matrices).
 const HURWITZ_MARGIN: f64 = 1e-8;
 
-/// Largest integration step (s): T_f / 500, well below the width (~2 delta / |u^r'|, about
-/// 0.3 s at delta = 0.02 N) of the window around a singular time where the regularized law
-/// changes fast, so that the adaptive step cannot jump over it.
+/// Largest integration step (s) of the open-loop yaw replay (flat.yaw-reference's third
+/// method): T_f / 500, a cap so that the adaptive step samples the torque densely near the
+/// singular time; the replay's drift is evidence only, never decided on.
 const H_MAX: f64 = 0.02;
 const P_D: f64 = 2.0;
 const T_F: f64 = 10.0;
@@ -221,6 +221,7 @@ pub fn part(cfg: &RunConfig) -> crate::Result<Part> {
     let planar = Planar::new(&p, cfg.seed)?;
     let yaw_refs = YawRefs {
         r17: &r17,
+        sing17: &sing17,
         bump: &bump,
         spec17: &spec17,
         planar17: planar.reference(&spec17, grid, cfg.seed)?,

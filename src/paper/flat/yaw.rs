@@ -91,6 +91,8 @@ pub(super) fn yaw_replay<R: Reference>(
 /// hand-derived references and as the specs of the generic path.
 pub(super) struct YawRefs<'a> {
     pub(super) r17: &'a RationalPointToPoint,
+    /// The hand-derived flat map's roots along (17).
+    pub(super) sing17: &'a [Root],
     pub(super) bump: &'a PolynomialReference,
     pub(super) spec17: &'a ReferenceSpec,
     /// The generic path on (1)-(2) and its outcomes along (17) and the bump.
@@ -166,13 +168,10 @@ pub(super) fn yaw_claim(p: &X4Params, refs: &YawRefs<'_>, cfg: &RunConfig) -> cr
     };
     let (ob, o17) = (&refs.planar_bump, &refs.planar17);
     let opts = root_options();
-    let (sb, s17) = (
-        singular_points(&model_flat_map(p), refs.bump, &opts)?,
-        singular_points(&model_flat_map(p), refs.r17, &opts)?,
-    );
+    let sb = singular_points(&model_flat_map(p), refs.bump, &opts)?;
     let (ib, i17) = (
         ReferenceInputs::new(*p, refs.bump, &sb),
-        ReferenceInputs::new(*p, refs.r17, &s17),
+        ReferenceInputs::new(*p, refs.r17, refs.sing17),
     );
     let tape = Tape::compile(std::slice::from_ref(&tau));
     let (fb, f17) = (
