@@ -641,3 +641,52 @@ fn roots_along_a_reference_have_the_hand_derived_times_and_multiplicities() {
     let d2 = got(2);
     assert!(close(&d2, &[(0.0, 1), (2.5, 1), (5.0, 1)]), "{d2:?}");
 }
+
+/// `tracking.exact` on model (15) with positions in mm instead of m (states, sampling box,
+/// reference, initial errors and the law's nu rescaled): the relative degrees, the runs'
+/// convergence and the zero defect are the same, and so is `tracking.converges`.
+#[test]
+fn exact_law_analysis_does_not_depend_on_units() {
+    let src = std::fs::read_to_string("models/x4-flat.toml").unwrap();
+    let nu_x = "(-k1*(x1 - X_r_d1) - k2*(x - X_r))";
+    let nu_y = "(-k1*(y1 - Y_r_d1) - k2*(y - Y_r))";
+    let scaled = src
+        .replace("\"u*sin(psi)/m\"", "\"1000*u*sin(psi)/m\"")
+        .replace("\"u*cos(psi)/m\"", "\"1000*u*cos(psi)/m\"")
+        .replace(
+            "low  = [-1.0, -1.0, -1.0, -1.0]",
+            "low  = [-1e3, -1e3, -1e3, -1e3]",
+        )
+        .replace(
+            "high = [ 1.0,  1.0,  1.0,  1.0]",
+            "high = [ 1e3,  1e3,  1e3,  1e3]",
+        )
+        .replace("pd = 2.0", "pd = 2000.0")
+        .replace(
+            "[[0.05, 0.0, 0.05, 0.0], [-0.05, 0.0, 0.02, 0.0]]",
+            "[[50.0, 0.0, 50.0, 0.0], [-50.0, 0.0, 20.0, 0.0]]",
+        )
+        .replace(nu_x, &format!("{nu_x}/1000"))
+        .replace(nu_y, &format!("{nu_y}/1000"));
+    assert_ne!(scaled, src);
+    let a = run(&scaled);
+    let b = verify_model(
+        &nlcheck::model_file::load(std::path::Path::new("models/x4-flat.toml")).unwrap(),
+        &cfg(),
+    )
+    .unwrap();
+    let (ea, eb) = (
+        &analysis(&a, "tracking.exact").evidence,
+        &analysis(&b, "tracking.exact").evidence,
+    );
+    assert_eq!(ea["relative_degrees"], eb["relative_degrees"]);
+    assert_eq!(ea["converged"], eb["converged"]);
+    for e in [ea, eb] {
+        let d = e["max_relative_defect"].as_f64().unwrap();
+        assert!(d <= 1e-8, "{e}");
+    }
+    assert_eq!(
+        claim(&a, "tracking.converges").verdict,
+        claim(&b, "tracking.converges").verdict
+    );
+}

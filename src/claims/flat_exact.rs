@@ -9,17 +9,20 @@ use super::flat::with_runs;
 use crate::flat::FlatError;
 use crate::flat::exact::{ExactError, ExactLaw, exact_law_at_reference, exact_tracking_outcome};
 use crate::flat::inversion::Prolongation;
-use crate::flat::model::{CONVERGE_RATIO, ReferenceOutcome, TrackingOutcome, TrackingRun};
+use crate::flat::model::{
+    CONVERGE_RATIO, LawAtReference, ReferenceOutcome, TrackingOutcome, TrackingRun,
+};
 use crate::flat::tracking::spectral_abscissa;
 use crate::model_file::ModelFile;
 use crate::model_file::flat::{FlatSections, ReferenceSpec};
 use crate::results::pretty::num;
 use crate::results::{Analysis, para};
-use crate::system::Dynamics;
+use crate::system::{Dynamics, System};
 
-/// The law's reference inputs reproduce the model's: `|f(x_r, law(x_r)) - f(x_r, u_r)|` below
-/// this relative to `|f(x_r, u_r)|` (+1) at every grid time is a zero defect (Newton stops at
-/// a relative residual of 1e-12; 1e-8 leaves room for its conditioning).
+/// The law's reference inputs reproduce the model's: `|f_j(x_r, law(x_r)) - f_j(x_r, u_r)|`
+/// below this relative to the largest `|f_j(x_r, u_r)|` over the grid, for every state `j`, is
+/// a zero defect (Newton stops at a relative residual of 1e-12; 1e-8 leaves room for its
+/// conditioning).
 const DEFECT_RTOL: f64 = 1e-8;
 
 /// `tracking.exact`, or `None` without `[tracking] exact`.
@@ -53,22 +56,32 @@ pub fn exact_analysis(
     };
     let o = exact_tracking_outcome(sys, p, r, &law, &tr.initial_errors, ro);
     let at = exact_law_at_reference(sys, p, r, &law, ro);
-    let defect = at
-        .iter()
-        .zip(&ro.states)
-        .zip(&ro.inputs)
-        .map(|((a, x), u)| {
-            let f = sys.eval(x, u);
-            let scale = 1.0 + f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            a.defect.iter().fold(0.0_f64, |m, d| m.max(d.abs())) / scale
-        })
-        .fold(0.0, f64::max);
+    let defect = relative_defect(sys, ro, &at);
     let abscissa: Vec<f64> = at
         .iter()
         .filter(|a| a.jacobian.iter().all(|v| v.is_finite()))
         .map(|a| spectral_abscissa(&a.jacobian))
         .collect();
     Ok(Some((summary(&law, gains, &o, defect, &abscissa), Some(o))))
+}
+
+/// The largest defect of the law at the reference, per state relative to the largest
+/// `|f_j(x_r, u_r)|` over the grid (unit-invariant: each state in its own unit); a state whose
+/// derivative vanishes all along the reference is measured absolutely.
+fn relative_defect(sys: &System, ro: &ReferenceOutcome, at: &[LawAtReference]) -> f64 {
+    let n = sys.n();
+    let scale: Vec<f64> = ro
+        .states
+        .iter()
+        .zip(&ro.inputs)
+        .fold(vec![0.0; n], |s, (x, u)| {
+            let f = sys.eval(x, u);
+            s.iter().zip(&f).map(|(a, b)| a.max(b.abs())).collect()
+        });
+    at.iter()
+        .flat_map(|a| a.defect.iter().zip(&scale))
+        .map(|(d, s)| if *s > 0.0 { d.abs() / s } else { d.abs() })
+        .fold(0.0, f64::max)
 }
 
 fn not_linearizable(e: &FlatError) -> Analysis {
